@@ -1,0 +1,252 @@
+#include "app/commands.hpp"
+
+#include <chrono>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+
+#include <fmt/format.h>
+#include <omp.h>
+
+#include "app/case_file.hpp"
+#include "core/case.hpp"
+#include "core/simulation.hpp"
+#include "reports/html_report.hpp"
+#include "reports/results_file.hpp"
+
+namespace lamiflow::app {
+namespace fs = std::filesystem;
+
+namespace {
+
+/// Writes results.h5 as the run goes: mesh at the start, frames when due, the history with
+/// every frame and every 200 samples, and /failure when the run stops on an error.
+class H5Sink final : public OutputSink {
+ public:
+  H5Sink(const std::string& path, std::string resolved) : m_w(path), m_resolved(std::move(resolved)) {}
+
+  void on_start(const Simulation& s) override {
+    const Mesh& m = s.mesh();
+    std::vector<double> nodes(3 * m.n_nodes());
+    for (std::size_t i = 0; i < m.n_nodes(); ++i) {
+      nodes[3 * i] = m.x[i];
+      nodes[3 * i + 1] = m.y[i];
+      nodes[3 * i + 2] = m.z[i];
+    }
+    std::vector<std::int64_t> hex(m.hex.begin(), m.hex.end());
+    std::vector<std::int32_t> mat(m.n_elements());
+    for (std::size_t e = 0; e < m.n_elements(); ++e) mat[e] = s.element_material(e);
+    reports::MeshView mv{nodes, hex, mat, m.layer, {}};
+    for (const auto& ms : s.spec().materials) mv.material_names.push_back(ms.name);
+    m_w.write_mesh(mv);
+    m_w.write_attribute("title", s.spec().title);
+    m_w.write_attribute("resolved_case", m_resolved);
+  }
+  void on_frame(const Simulation& s) override {
+    const std::size_t nn = s.n_nodes(), ne = s.n_elements();
+    m_pos.resize(3 * nn);
+    m_vel.resize(3 * nn);
+    for (std::size_t i = 0; i < nn; ++i) {
+      m_pos[3 * i] = s.x()[i];
+      m_pos[3 * i + 1] = s.y()[i];
+      m_pos[3 * i + 2] = s.z()[i];
+      m_vel[3 * i] = s.vx()[i];
+      m_vel[3 * i + 1] = s.vy()[i];
+      m_vel[3 * i + 2] = s.vz()[i];
+    }
+    m_ori.resize(6 * ne);
+    m_sig.resize(6 * ne);
+    for (std::size_t e = 0; e < ne; ++e)
+      for (int k = 0; k < 6; ++k) {
+        m_ori[6 * e + k] = s.orientation(k)[e];
+        m_sig[6 * e + k] = s.stress(k)[e];
+      }
+    reports::FrameView f;
+    f.time = s.time();
+    f.positions = m_pos;
+    f.velocities = m_vel;
+    f.orientation = m_ori;
+    f.stress = m_sig;
+    f.pressure = s.pressure();
+    f.jacobian = s.jacobian();
+    f.viscosity = s.viscosity();
+    m_w.write_frame(f);
+    m_w.write_history(s.history());
+  }
+  void on_history(const Simulation& s) override {
+    if (++m_samples % 200 == 0) m_w.write_history(s.history());
+  }
+  void on_failure(const Simulation& s, const SimulationError& e) override {
+    m_w.write_history(s.history());
+    reports::FailureInfo fi;
+    fi.message = e.what();
+    fi.step = e.step;
+    fi.element = e.element;
+    fi.time = e.time;
+    for (int k = 0; k < 3; ++k) fi.position[k] = e.position[k];
+    m_w.write_failure(fi);
+    m_w.write_attribute("steps", std::to_string(s.step()));
+    m_w.write_attribute("wall_seconds", "-");
+  }
+  void on_finish(const Simulation& s, const RunSummary& r) override {
+    m_w.write_history(s.history());
+    m_w.write_attribute("steps", std::to_string(r.steps));
+    m_w.write_attribute("wall_seconds", fmt::format("{:.3f}", r.wall_seconds));
+  }
+
+ private:
+  reports::ResultsWriter m_w;
+  std::string m_resolved;
+  std::vector<double> m_pos, m_vel, m_ori, m_sig;
+  long m_samples = 0;
+};
+
+void print_model(const Simulation& sim, const std::string& case_file) {
+  const StableStepReport& r = sim.stable_step_report();
+  fmt::print(stderr,
+             "{}: {} elements, {} nodes, {} materials\n"
+             "  stable step (physical density): wave {:.3e} s, viscous {:.3e} s, combined {:.3e} s "
+             "(element {})\n  step used: {:.3e} s\n",
+             case_file, sim.n_elements(), sim.n_nodes(), sim.spec().materials.size(), r.wave, r.viscous,
+             r.combined, r.limiting_element, r.used);
+}
+
+}  // namespace
+
+int run_case(const RunOptions& o) {
+  Case c;
+  ModelSpec spec;
+  try {
+    c = read_case(o.case_file, o.sets);
+    spec = build_model(c);
+  } catch (const std::exception& e) {
+    fmt::print(stderr, "error: {}\n", e.what());
+    return 2;
+  }
+  const std::string dir = o.output_dir.empty() ? (fs::path("results") / fs::path(o.case_file).stem()).string() : o.output_dir;
+  fs::create_directories(dir);
+  const std::string resolved = resolved_toml(c);
+  {
+    std::ofstream(fs::path(dir) / "resolved.toml") << resolved;
+  }
+  if (o.quiet) spec.output.progress_seconds = 0.0;
+  std::unique_ptr<Simulation> sim;
+  try {
+    sim = std::make_unique<Simulation>(std::move(spec));
+  } catch (const std::exception& e) {
+    fmt::print(stderr, "error: {}: {}\n", o.case_file, e.what());
+    return 2;
+  }
+  if (!o.quiet) print_model(*sim, o.case_file);
+  H5Sink sink((fs::path(dir) / "results.h5").string(), resolved);
+  int rc = 0;
+  RunSummary s;
+  try {
+    s = sim->run(&sink);
+  } catch (const SimulationError& e) {
+    fmt::print(stderr, "error: {}\n  results.h5 keeps the frames written before the failure and /failure\n", e.what());
+    rc = 3;
+  }
+  if (rc == 0) {
+    std::ofstream(fs::path(dir) / "summary.json")
+        << fmt::format("{{\"steps\": {}, \"time\": {:.9g}, \"wall_seconds\": {:.6g}, \"added_mass_ratio\": {:.6g}, "
+                       "\"energy_balance_error\": {:.6g}, \"max_volume_error\": {:.6g}, \"element_cycles_per_s\": {:.6g}}}\n",
+                       s.steps, s.time, s.wall_seconds, s.added_mass_ratio, s.energy_balance_error,
+                       s.max_volume_error, s.element_cycles_per_second);
+    if (!o.quiet)
+      fmt::print(stderr,
+                 "done: {} steps, {:.3f} s wall, {:.3g} element-cycles/s, energy balance error {:.3g} %, "
+                 "max |J-1| {:.3g}, added mass {:.3g}\n",
+                 s.steps, s.wall_seconds, s.element_cycles_per_second, 100 * s.energy_balance_error,
+                 s.max_volume_error, s.added_mass_ratio);
+  }
+  if (o.report) {
+    try {
+      reports::write_report(dir);
+      if (!o.quiet) fmt::print(stderr, "report: {}\n", (fs::path(dir) / "report" / "index.html").string());
+    } catch (const std::exception& e) {
+      fmt::print(stderr, "warning: report not written: {}\n", e.what());
+    }
+  }
+  if (!o.quiet) fmt::print(stderr, "results: {}\n", (fs::path(dir) / "results.h5").string());
+  return rc;
+}
+
+int check_case(const std::string& case_file, const std::vector<std::string>& sets) {
+  try {
+    Case c = read_case(case_file, sets);
+    Simulation sim(build_model(c));
+    print_model(sim, case_file);
+    fmt::print(stderr, "ok: {} is valid\n", case_file);
+    return 0;
+  } catch (const std::exception& e) {
+    fmt::print(stderr, "error: {}\n", e.what());
+    return 2;
+  }
+}
+
+int report_run(const std::string& run_dir) {
+  try {
+    reports::write_report(run_dir);
+    fmt::print(stderr, "report: {}\n", (fs::path(run_dir) / "report" / "index.html").string());
+    return 0;
+  } catch (const std::exception& e) {
+    fmt::print(stderr, "error: {}\n", e.what());
+    return 2;
+  }
+}
+
+int bench_kernel(const BenchOptions& o) {
+  if (o.threads > 0) omp_set_num_threads(o.threads);
+  const int threads = o.threads > 0 ? o.threads : omp_get_max_threads();
+  // A block of about `elements` elements, 2:2:1 proportions, with a homogeneous squeeze-flow
+  // velocity field so that every element does real work (D != 0, W != 0 from a small shear).
+  const double n1 = std::cbrt(static_cast<double>(o.elements) / 4.0);
+  const int nx = std::max(1, static_cast<int>(std::round(2 * n1)));
+  const int ny = nx;
+  const int nz = std::max(1, static_cast<int>(std::round(static_cast<double>(o.elements) / (nx * ny))));
+  ModelSpec spec;
+  spec.title = "kernel benchmark";
+  spec.mesh = make_block({0, 0, 0}, {double(nx), double(ny), double(nz)}, {nx, ny, nz}, 2, {});
+  MaterialSpec m;
+  m.name = o.material;
+  if (o.material == "orthotropic") {
+    m.law = OrthotropicParams{};
+  } else if (o.material == "suspension") {
+    SuspensionParams p;
+    p.viscosity = o.viscosity == "tensor" ? ViscosityModel::tensor : ViscosityModel::iiso;
+    p.orientation.closure = orientation::parse_closure(o.closure);
+    m.law = p;
+  } else {
+    fmt::print(stderr, "error: --material {} is not admissible: suspension or orthotropic\n", o.material);
+    return 2;
+  }
+  spec.materials.push_back(m);
+  spec.element_material.assign(spec.mesh.n_elements(), 0);
+  spec.time.end_time = 1.0;
+  spec.time.mass_scaling = MassScaling::fixed;
+  spec.time.target_dt = 1e-4;
+  spec.output.progress_seconds = 0.0;
+  Simulation sim(std::move(spec));
+  const double rate = 1e-3;
+  for (std::size_t i = 0; i < sim.n_nodes(); ++i) {
+    const double x = sim.x()[i], y = sim.y()[i], z = sim.z()[i];
+    sim.set_node_velocity(i, rate * (x + 0.1 * z), rate * y, -2.0 * rate * z);
+  }
+  sim.advance_steps(2);  // warm-up
+  const auto t0 = std::chrono::steady_clock::now();
+  sim.advance_steps(o.steps);
+  const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  const double cycles = static_cast<double>(sim.n_elements()) * static_cast<double>(o.steps);
+  const double per_s = cycles / wall;
+  const double ns = 1e9 * wall * threads / cycles;
+  fmt::print(stderr, "{} elements x {} steps on {} threads: {:.3f} s\n", sim.n_elements(), o.steps, threads, wall);
+  fmt::print("{{\"element_cycles_per_s\": {:.6g}, \"ns_per_element_cycle_per_core\": {:.4g}, \"threads\": {}, "
+             "\"elements\": {}, \"steps\": {}, \"material\": \"{}\", \"viscosity\": \"{}\", \"closure\": \"{}\", "
+             "\"wall_seconds\": {:.4g}, \"bytes_per_element\": {:.0f}}}\n",
+             per_s, ns, threads, sim.n_elements(), o.steps, o.material, o.viscosity, o.closure, wall,
+             0.0);
+  return 0;
+}
+
+}  // namespace lamiflow::app

@@ -1,0 +1,93 @@
+/// \file main.cpp
+/// The lamiflow command line. CLI11 is confined to this translation unit (it costs ~11 s of
+/// compile time per file); every command is a plain function in app/.
+#include <iostream>
+
+#include <CLI/CLI.hpp>
+#include <fmt/format.h>
+
+#include "app/case_file.hpp"
+#include "app/commands.hpp"
+#include "app/orientation_tool.hpp"
+
+int main(int argc, char** argv) {
+  using namespace lamiflow::app;
+  CLI::App app{"lamiflow: compression molding of hybrid WFT/LFT thermoplastic laminates\n"
+               "(explicit Lagrangian solver; units mm, s, tonne, N, MPa)"};
+  app.require_subcommand(1);
+  app.set_version_flag("--version", "lamiflow 0.1.0");
+
+  RunOptions run;
+  auto* c_run = app.add_subcommand("run", "Run a case: writes resolved.toml, results.h5, summary.json and report/");
+  c_run->add_option("case", run.case_file, "Case file (TOML)")->required()->check(CLI::ExistingFile);
+  c_run->add_option("-o,--output", run.output_dir, "Output folder (default: results/<case name>)");
+  c_run->add_option("--set", run.sets, "Override a case key: key.path=value (repeatable)");
+  c_run->add_flag("-q,--quiet", run.quiet, "No progress output");
+  bool no_report = false;
+  c_run->add_flag("--no-report", no_report, "Do not write report/");
+
+  std::string check_file;
+  std::vector<std::string> check_sets;
+  auto* c_check = app.add_subcommand("check", "Validate a case and build the model without solving");
+  c_check->add_option("case", check_file, "Case file (TOML)")->required()->check(CLI::ExistingFile);
+  c_check->add_option("--set", check_sets, "Override a case key: key.path=value (repeatable)");
+
+  std::string help_topic;
+  auto* c_help = app.add_subcommand("help", "Reference documentation: `lamiflow help case` lists every case-file key");
+  c_help->add_option("topic", help_topic, "Topic: case")->required()->check(CLI::IsMember({"case"}));
+
+  std::string report_dir;
+  auto* c_report = app.add_subcommand("report", "Regenerate report/ of a finished run from its results.h5");
+  c_report->add_option("run_dir", report_dir, "Run output folder")->required()->check(CLI::ExistingDirectory);
+
+  OrientationToolOptions ot;
+  auto* c_ori = app.add_subcommand("orientation", "Fibre orientation A(t) in a homogeneous flow (Eq. 9); CSV to stdout");
+  c_ori->add_option("--L", ot.L, "Velocity gradient \"L11 L12 L13 L21 L22 L23 L31 L32 L33\", L_ij = dv_i/dx_j (1/s)")->required();
+  c_ori->add_option("--A0", ot.A0, "Initial orientation \"A11 A22 A33 A12 A13 A23\"")->required();
+  c_ori->add_option("--model", ot.model, "jeffery | folgar-tucker | rsc")->capture_default_str();
+  c_ori->add_option("--closure", ot.closure, "linear | quadratic | hybrid | ibof | orf")->capture_default_str();
+  c_ori->add_option("--scheme", ot.scheme, "euler | heun | rk4")->capture_default_str();
+  c_ori->add_option("--xi", ot.xi, "Shape factor xi (Eq. 4), default 1");
+  c_ori->add_option("--aspect-ratio", ot.aspect_ratio, "Fibre aspect ratio a = l/d (sets xi)");
+  c_ori->add_option("--ci", ot.ci, "Folgar-Tucker C_I")->capture_default_str();
+  c_ori->add_option("--kappa", ot.kappa, "RSC strain-reduction factor")->capture_default_str();
+  c_ori->add_option("--t-end", ot.t_end, "End time (s)")->required();
+  c_ori->add_option("--samples", ot.samples, "Output intervals (rows - 1)")->capture_default_str();
+  c_ori->add_option("--substeps", ot.substeps_per_sample, "Steps per output interval (0: adaptive, error ~1e-9)")->capture_default_str();
+  c_ori->add_option("--mirror", ot.mirror_axes, "Filippov mirror average over axes \"i,j\" (ORF sliding modes)");
+
+  auto* c_bench = app.add_subcommand("bench", "Benchmarks");
+  c_bench->require_subcommand(1);
+  BenchOptions bo;
+  auto* c_kernel = c_bench->add_subcommand("kernel", "Time the element + material + hourglass + nodal update on a block");
+  c_kernel->add_option("--elements", bo.elements, "Elements (approximately)")->capture_default_str();
+  c_kernel->add_option("--steps", bo.steps, "Timed steps")->capture_default_str();
+  c_kernel->add_option("--threads", bo.threads, "OpenMP threads (0: default)")->capture_default_str();
+  c_kernel->add_option("--material", bo.material, "suspension | orthotropic")->capture_default_str()->check(CLI::IsMember({"suspension", "orthotropic"}));
+  c_kernel->add_option("--viscosity", bo.viscosity, "iiso | tensor")->capture_default_str()->check(CLI::IsMember({"iiso", "tensor"}));
+  c_kernel->add_option("--closure", bo.closure, "Closure of the suspension")->capture_default_str();
+
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e);
+  }
+  try {
+    if (*c_run) {
+      run.report = !no_report;
+      return run_case(run);
+    }
+    if (*c_check) return check_case(check_file, check_sets);
+    if (*c_help) {
+      std::cout << case_reference();
+      return 0;
+    }
+    if (*c_report) return report_run(report_dir);
+    if (*c_ori) return run_orientation_tool(ot, std::cout);
+    if (*c_kernel) return bench_kernel(bo);
+  } catch (const std::exception& e) {
+    fmt::print(stderr, "error: {}\n", e.what());
+    return 2;
+  }
+  return 0;
+}

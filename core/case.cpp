@@ -1,0 +1,288 @@
+#include "core/case.hpp"
+
+#include <cmath>
+#include <stdexcept>
+
+#include <fmt/format.h>
+
+namespace lamiflow {
+
+namespace {
+constexpr double INF = std::numeric_limits<double>::infinity();
+}
+
+void CaseInfo::visit(Visitor& v) {
+  v.begin_section("case", "Identification of the case.");
+  v.value({"title", "-", "Title shown in outputs and reports."}, title);
+  v.end_section();
+}
+
+void BlockMeshSection::visit(Visitor& v) {
+  v.begin_section("block", "Structured block mesh (used when mesh.type = \"block\").");
+  v.value({"origin", "mm", "Corner with the smallest coordinates [x, y, z].", -INF, INF, false, false, {}, 3, 3}, origin);
+  v.value({"size", "mm", "Edge lengths [lx, ly, lz].", 0.0, INF, true, false, {}, 3, 3}, size);
+  v.value({"divisions", "-", "Elements along x, y, z (the stacking axis is set by [[layers]] when given).", 1, 1e7, false, false, {}, 3, 3}, divisions);
+  v.value({"stack_axis", "-", "Axis along which [[layers]] stack (thickness direction).", -INF, INF, false, false, {"x", "y", "z"}}, stack_axis);
+  v.end_section();
+}
+
+void CylinderMeshSection::visit(Visitor& v) {
+  v.begin_section("cylinder", "Disk mesh (O-grid) in the xy-plane, thickness along z from [[layers]] (mesh.type = \"cylinder\").");
+  v.value({"radius", "mm", "Disk radius.", 0.0, INF, true}, radius);
+  v.value({"core_divisions", "-", "Elements along each side of the square core (and around a quarter of the ring).", 1, 10000}, core_divisions);
+  v.value({"ring_divisions", "-", "Elements radially in the outer ring.", 1, 10000}, ring_divisions);
+  v.value({"quarter", "-", "Mesh one quarter (x >= 0, y >= 0) with node sets x0 and y0 for symmetry planes."}, quarter);
+  v.end_section();
+}
+
+void MeshSection::visit(Visitor& v) {
+  v.begin_section("mesh", "Built-in verification meshes. Node sets: block: xmin xmax ymin ymax zmin zmax all; cylinder: zmin zmax rim x0 y0 all.");
+  v.value({"type", "-", "Mesh generator.", -INF, INF, false, false, {"block", "cylinder"}}, type);
+  if (type == "block" || v.all_branches()) block.visit(v);
+  if (type == "cylinder" || v.all_branches()) cylinder.visit(v);
+  v.end_section();
+}
+
+void LayerSection::visit(Visitor& v) {
+  v.value({"material", "-", "Name of a [materials.<name>] table.", -INF, INF, false, false, {}, 0, static_cast<std::size_t>(-1), true}, material);
+  v.value({"thickness", "mm", "Layer thickness; the layers stack along the thickness axis from the bottom.", 0.0, INF, true}, thickness);
+  v.value({"divisions", "-", "Elements through the layer thickness.", 1, 100000}, divisions);
+  v.value({"angle", "deg", "In-plane angle of the orthotropic axis 1 from x (orthotropic layers; adds to the material's angle).", -360, 360}, angle);
+  v.value({"A0", "-", "Initial orientation tensor [A11, A22, A33, A12, A13, A23] for a suspension layer (empty: the material's).", -1, 1, false, false, {}, 0, 6}, A0);
+}
+
+void MaterialSection::visit(Visitor& v) {
+  v.value({"type", "-", "Constitutive model.", -INF, INF, false, false, {"suspension", "orthotropic"}}, type);
+  const bool all = v.all_branches();
+  if (type == "suspension" || all) {
+    v.value({"eta_E", "MPa*s", "[suspension] Extensional viscosity along the fibres, Eq. (11) (Table 2: 4.7).", 0.0, INF, true}, eta_E);
+    v.value({"eta_S", "MPa*s", "[suspension] Shear viscosity, Eq. (11) (Table 2: 0.094 = eta_E/50).", 0.0, INF, true}, eta_S);
+    v.value({"kappa", "MPa", "[suspension] Penalty bulk modulus, Eq. (17) (Table 2: 88.7); initial value when adaptive.", 0.0, INF, true}, kappa);
+    v.value({"kappa_mode", "-", "[suspension] fixed kappa, or adaptive kappa from Eq. (19) (lagged one increment).", -INF, INF, false, false, {"fixed", "adaptive"}}, kappa_mode);
+    v.value({"viscosity", "-", "[suspension] iiso: informed isotropic viscosity, Eqs. (12)-(14); tensor: full anisotropic viscosity, Eq. (11).", -INF, INF, false, false, {"iiso", "tensor"}}, viscosity);
+    v.value({"model", "-", "[suspension] Orientation evolution: Jeffery (Eq. 9), Folgar-Tucker (+ C_I) or RSC.", -INF, INF, false, false, {"jeffery", "folgar-tucker", "rsc"}}, model);
+    v.value({"closure", "-", "[suspension] Fourth-order closure A4(A).", -INF, INF, false, false, {"quadratic", "linear", "hybrid", "ibof", "orf"}}, closure);
+    v.value({"scheme", "-", "[suspension] Orientation update per step: euler (seed A2.1), heun, rk4.", -INF, INF, false, false, {"euler", "heun", "rk4"}}, scheme);
+    v.value({"xi", "-", "[suspension] Particle shape factor, Eq. (4); ignored when aspect_ratio > 0.", 0.0, 1.0, true, false}, xi);
+    v.value({"aspect_ratio", "-", "[suspension] Fibre aspect ratio l/d; > 0 sets xi = (a^2-1)/(a^2+1), 0 uses xi.", 0.0, INF}, aspect_ratio);
+    v.value({"C_I", "-", "[suspension] Folgar-Tucker interaction coefficient.", 0.0, 1.0}, C_I);
+    v.value({"rsc_kappa", "-", "[suspension] RSC strain-reduction factor (1 = Folgar-Tucker).", 0.0, 1.0, true, false}, rsc_kappa);
+    v.value({"A0", "-", "[suspension] Initial orientation tensor [A11, A22, A33, A12, A13, A23] (Eq. 15: planar isotropic).", -1.0, 1.0, false, false, {}, 6, 6}, A0);
+  }
+  if (type == "orthotropic" || all) {
+    v.value({"E1", "MPa", "[orthotropic] Warp modulus (Table 2: 4000).", 0.0, INF, true}, ortho.E1);
+    v.value({"E2", "MPa", "[orthotropic] Weft modulus (Table 2: 4000).", 0.0, INF, true}, ortho.E2);
+    v.value({"E3", "MPa", "[orthotropic] Through-thickness modulus (default E1/4, see README).", 0.0, INF, true}, ortho.E3);
+    v.value({"nu12", "-", "[orthotropic] In-plane Poisson ratio (Table 2: 0.067); |nu12| < sqrt(E1/E2).", -INF, INF}, ortho.nu12);
+    v.value({"nu13", "-", "[orthotropic] Poisson ratio 13 (default 0.3).", -INF, INF}, ortho.nu13);
+    v.value({"nu23", "-", "[orthotropic] Poisson ratio 23 (default 0.3).", -INF, INF}, ortho.nu23);
+    v.value({"G12", "MPa", "[orthotropic] In-plane shear modulus (Table 2: 300).", 0.0, INF, true}, ortho.G12);
+    v.value({"G13", "MPa", "[orthotropic] Transverse shear modulus 13 (default G12).", 0.0, INF, true}, ortho.G13);
+    v.value({"G23", "MPa", "[orthotropic] Transverse shear modulus 23 (default G12).", 0.0, INF, true}, ortho.G23);
+    v.value({"angle", "deg", "[orthotropic] In-plane angle of axis 1 (warp) from x.", -360.0, 360.0}, ortho.angle_deg);
+  }
+  v.value({"density", "tonne/mm^3", "Density; default 1.455e-9 (suspension) or 1.73e-9 (orthotropic), Table 2. -1 selects the default.", -1.0, INF}, density);
+  v.value({"hourglass", "-", "Hourglass coefficient; -1 selects the default: 0.1 (suspension, viscous) or 1.0 (orthotropic, physical stiffness).", -1.0, 10.0}, hourglass);
+}
+
+void BcSection::visit(Visitor& v) {
+  v.value({"type", "-", "fixed: zero velocity; velocity: prescribed velocity * history(t); symmetry: zero normal velocity (one component).", -INF, INF, false, false, {"fixed", "velocity", "symmetry"}}, type);
+  v.value({"nodes", "-", "Node set name (see [mesh]).", -INF, INF, false, false, {}, 0, static_cast<std::size_t>(-1), true}, nodes);
+  v.value({"components", "-", "Components the condition applies to: any of \"x\", \"y\", \"z\".", -INF, INF, false, false, {"x", "y", "z"}, 1, 3, true}, components);
+  v.value({"velocity", "mm/s", "Prescribed velocity (type = velocity).", -INF, INF}, velocity);
+  v.value({"history", "-", "Scale of the velocity over time as [[t (s), factor], ...], piecewise linear, constant beyond the ends; empty: 1.", -INF, INF, false, false, {}, 0, 100000}, history);
+  v.value({"press", "-", "Record /history/press_force (N, positive in compression) and /history/gap for this set."}, press);
+  v.value({"gap_to", "-", "Node set the gap is measured to along the prescribed component (press only)."}, gap_to);
+}
+
+void TimeSection::visit(Visitor& v) {
+  v.begin_section("time", "Time integration: central difference, stable step from the element wave and viscous limits (README \"Time step\").");
+  v.value({"end_time", "s", "Simulated time.", 0.0, INF, true, false, {}, 0, static_cast<std::size_t>(-1), true}, end_time);
+  v.value({"safety", "-", "Factor on the estimated stable step (> 1 only for stability studies).", 0.0, 100.0, true}, safety);
+  v.value({"dt", "s", "Fixed time step; 0 = automatic.", 0.0, INF}, dt);
+  v.value({"mass_scaling", "-", "off; fixed: scale element densities once so the step reaches target_dt; dynamic: also rescale every 100 steps.", -INF, INF, false, false, {"off", "fixed", "dynamic"}}, mass_scaling);
+  v.value({"target_dt", "s", "Target stable step for mass scaling.", 0.0, INF}, target_dt);
+  v.value({"bulk_q1", "-", "Linear bulk viscosity coefficient.", 0.0, 10.0}, bulk_q1);
+  v.value({"bulk_q2", "-", "Quadratic bulk viscosity coefficient.", 0.0, 100.0}, bulk_q2);
+  v.value({"max_steps", "-", "Stop after this many steps.", 1, 1e12}, max_steps);
+  v.end_section();
+}
+
+void OutputSection::visit(Visitor& v) {
+  v.begin_section("output", "What is written to results.h5 and when.");
+  v.value({"frames", "-", "Frames at equal time intervals after the initial one.", 0, 100000}, frames);
+  v.value({"history_every", "-", "Steps between history samples; 0 = automatic (about 1000 samples).", 0, 1e12}, history_every);
+  v.value({"progress_seconds", "s", "Wall time between progress lines; 0 = silent.", 0.0, INF}, progress_seconds);
+  v.value({"write_frames", "-", "Write frames (false: history only, for studies)."}, write_frames);
+  v.end_section();
+}
+
+void Case::visit(Visitor& v) {
+  info.visit(v);
+  mesh.visit(v);
+  {
+    const std::size_t n = v.begin_array("layers", "Laminate stack from the bottom (block: along mesh.block.stack_axis; cylinder: along z).", layers.size());
+    layers.resize(n);
+    for (std::size_t i = 0; i < n; ++i) {
+      v.begin_item(i);
+      layers[i].visit(v);
+      v.end_item();
+    }
+    v.end_array();
+  }
+  {
+    std::vector<std::string> names;
+    for (const auto& [k, m] : materials) names.push_back(k);
+    names = v.begin_map("materials", "Materials by name, referenced by [[layers]].", names);
+    std::map<std::string, MaterialSection> out;
+    for (const auto& n : names) {
+      MaterialSection m = materials.count(n) ? materials.at(n) : MaterialSection{};
+      v.begin_entry(n);
+      m.visit(v);
+      v.end_entry();
+      out.emplace(n, std::move(m));
+    }
+    materials = std::move(out);
+    v.end_map();
+  }
+  {
+    const std::size_t n = v.begin_array("bc", "Boundary conditions on node sets.", bcs.size());
+    bcs.resize(n);
+    for (std::size_t i = 0; i < n; ++i) {
+      v.begin_item(i);
+      bcs[i].visit(v);
+      v.end_item();
+    }
+    v.end_array();
+  }
+  time.visit(v);
+  output.visit(v);
+}
+
+// ---------------------------------------------------------------------------------------------
+
+ModelSpec build_model(const Case& c) {
+  ModelSpec s;
+  s.title = c.info.title;
+  if (c.materials.empty()) throw std::invalid_argument("[materials]: at least one material is needed");
+  std::vector<LayerSection> layers = c.layers;
+  if (layers.empty()) {
+    if (c.materials.size() != 1)
+      throw std::invalid_argument("[[layers]] is missing: with several materials, each layer must name its material");
+    LayerSection l;
+    l.material = c.materials.begin()->first;
+    l.thickness = c.mesh.type == "block" ? c.mesh.block.size[c.mesh.block.stack_axis[0] - 'x'] : 1.0;
+    l.divisions = c.mesh.type == "block" ? static_cast<long>(c.mesh.block.divisions[c.mesh.block.stack_axis[0] - 'x']) : 1;
+    layers.push_back(l);
+  }
+  std::vector<LayerSpec> ls;
+  for (std::size_t i = 0; i < layers.size(); ++i) {
+    const auto& l = layers[i];
+    if (!c.materials.count(l.material))
+      throw std::invalid_argument(fmt::format("layers[{}].material = \"{}\" is not a [materials.<name>] table", i, l.material));
+    ls.push_back({l.thickness, static_cast<int>(l.divisions)});
+  }
+  if (c.mesh.type == "block") {
+    const auto& b = c.mesh.block;
+    const int axis = b.stack_axis[0] - 'x';
+    double total = 0.0;
+    for (const auto& l : ls) total += l.thickness;
+    std::array<double, 3> size{b.size[0], b.size[1], b.size[2]};
+    if (!c.layers.empty()) {
+      if (std::abs(total - size[axis]) > 1e-9 * std::max(1.0, total))
+        throw std::invalid_argument(fmt::format(
+            "mesh.block.size[{}] = {} mm but the [[layers]] thicknesses add up to {} mm", axis, size[axis], total));
+    }
+    std::array<int, 3> div{};
+    for (int d = 0; d < 3; ++d) {
+      if (b.divisions[d] != std::floor(b.divisions[d]))
+        throw std::invalid_argument(fmt::format("mesh.block.divisions[{}] = {} must be an integer", d, b.divisions[d]));
+      div[d] = static_cast<int>(b.divisions[d]);
+    }
+    s.mesh = make_block({b.origin[0], b.origin[1], b.origin[2]}, size, div, axis, ls);
+  } else {
+    const auto& cy = c.mesh.cylinder;
+    s.mesh = make_cylinder(cy.radius, static_cast<int>(cy.core_divisions), static_cast<int>(cy.ring_divisions), cy.quarter, ls);
+  }
+  // One material instance per layer (the layer's angle / A0 applied).
+  for (std::size_t i = 0; i < layers.size(); ++i) {
+    const auto& l = layers[i];
+    const MaterialSection& m = c.materials.at(l.material);
+    const std::string where = fmt::format("materials.{}", l.material);
+    MaterialSpec spec;
+    spec.name = l.material;
+    if (m.type == "suspension") {
+      SuspensionParams p;
+      p.eta_E = m.eta_E;
+      p.eta_S = m.eta_S;
+      p.kappa = m.kappa;
+      p.density = m.density > 0 ? m.density : 1.455e-9;
+      p.viscosity = m.viscosity == "tensor" ? ViscosityModel::tensor : ViscosityModel::iiso;
+      p.kappa_mode = m.kappa_mode == "adaptive" ? KappaMode::adaptive : KappaMode::fixed;
+      p.orientation.model = orientation::parse_model(m.model);
+      p.orientation.closure = orientation::parse_closure(m.closure);
+      p.scheme = orientation::parse_scheme(m.scheme);
+      p.orientation.xi = m.aspect_ratio > 0 ? orientation::xi_from_aspect_ratio(m.aspect_ratio) : m.xi;
+      p.orientation.C_I = m.C_I;
+      p.orientation.kappa_rsc = m.rsc_kappa;
+      const std::vector<double>& a = l.A0.empty() ? m.A0 : l.A0;
+      if (a.size() != 6)
+        throw std::invalid_argument(fmt::format("layers[{}].A0 must have 6 components [A11, A22, A33, A12, A13, A23]", i));
+      p.A0 = {a[0], a[1], a[2], a[3], a[4], a[5]};
+      p.hourglass = m.hourglass >= 0 ? m.hourglass : 0.1;
+      validate(p, l.A0.empty() ? where : fmt::format("layers[{}]", i));
+      spec.law = p;
+    } else {
+      OrthotropicParams p = m.ortho;
+      p.density = m.density > 0 ? m.density : 1.73e-9;
+      p.angle_deg += l.angle;
+      p.hourglass = m.hourglass >= 0 ? m.hourglass : 1.0;
+      validate(p, where);
+      spec.law = p;
+    }
+    s.materials.push_back(std::move(spec));
+  }
+  s.element_material.resize(s.mesh.n_elements());
+  for (std::size_t e = 0; e < s.mesh.n_elements(); ++e) s.element_material[e] = s.mesh.layer[e];
+  for (std::size_t i = 0; i < c.bcs.size(); ++i) {
+    const BcSection& b = c.bcs[i];
+    BoundaryCondition bc;
+    bc.kind = b.type == "velocity" ? BcKind::velocity : BcKind::fixed;
+    bc.node_set = b.nodes;
+    for (const auto& comp : b.components) bc.components[comp[0] - 'x'] = true;
+    if (b.type == "symmetry" && b.components.size() != 1)
+      throw std::invalid_argument(fmt::format("bc[{}]: a symmetry plane fixes exactly one (the normal) component", i));
+    bc.value = b.velocity;
+    for (std::size_t r = 0; r < b.history.size(); ++r) {
+      if (b.history[r].size() != 2)
+        throw std::invalid_argument(fmt::format("bc[{}].history[{}] must be a pair [t, factor]", i, r));
+      if (r > 0 && !(b.history[r][0] > b.history[r - 1][0]))
+        throw std::invalid_argument(fmt::format("bc[{}].history: times must increase (row {})", i, r));
+      bc.history.t.push_back(b.history[r][0]);
+      bc.history.value.push_back(b.history[r][1]);
+    }
+    bc.press = b.press;
+    bc.gap_to = b.gap_to;
+    if (bc.press && (bc.kind != BcKind::velocity || b.components.size() != 1))
+      throw std::invalid_argument(fmt::format("bc[{}]: press = true needs type = \"velocity\" and one component", i));
+    s.bcs.push_back(bc);
+  }
+  s.time.end_time = c.time.end_time;
+  s.time.safety = c.time.safety;
+  s.time.dt = c.time.dt;
+  s.time.mass_scaling = c.time.mass_scaling == "fixed" ? MassScaling::fixed
+                        : c.time.mass_scaling == "dynamic" ? MassScaling::dynamic : MassScaling::off;
+  s.time.target_dt = c.time.target_dt;
+  if (s.time.mass_scaling != MassScaling::off && !(s.time.target_dt > 0.0))
+    throw std::invalid_argument("time.mass_scaling is on but time.target_dt = 0: give the target step in s");
+  s.time.bulk_q1 = c.time.bulk_q1;
+  s.time.bulk_q2 = c.time.bulk_q2;
+  s.time.max_steps = c.time.max_steps;
+  s.output.frames = static_cast<int>(c.output.frames);
+  s.output.history_every = c.output.history_every;
+  s.output.progress_seconds = c.output.progress_seconds;
+  s.output.frames_enabled = c.output.write_frames;
+  return s;
+}
+
+}  // namespace lamiflow

@@ -1,0 +1,157 @@
+#pragma once
+/// \file case.hpp
+/// Case-file sections as plain structs. Each struct declares its keys with default, unit,
+/// admissible range and documentation in one place, its visit() function (STYLE.md 6); the
+/// app's TOML reader, the resolved-case writer and `lamiflow help case` are visitors.
+#include <limits>
+#include <map>
+#include <string>
+#include <vector>
+
+#include "core/model.hpp"
+
+namespace lamiflow {
+
+/// Metadata of one case-file key.
+struct Key {
+  const char* name;
+  const char* unit = "-";
+  const char* doc = "";
+  double min = -std::numeric_limits<double>::infinity();
+  double max = std::numeric_limits<double>::infinity();
+  bool min_open = false;                ///< min itself excluded
+  bool max_open = false;                ///< max itself excluded
+  std::vector<std::string> choices = {};///< admissible strings (empty: any)
+  std::size_t min_len = 0, max_len = static_cast<std::size_t>(-1);  ///< array lengths
+  bool required = false;
+};
+
+/// Walks the case structure; implemented by the reader, the writer and the help printer.
+class Visitor {
+ public:
+  virtual ~Visitor() = default;
+  virtual void value(const Key& k, double& v) = 0;
+  virtual void value(const Key& k, long& v) = 0;
+  virtual void value(const Key& k, bool& v) = 0;
+  virtual void value(const Key& k, std::string& v) = 0;
+  virtual void value(const Key& k, std::vector<double>& v) = 0;
+  virtual void value(const Key& k, std::vector<std::string>& v) = 0;
+  /// A list of rows such as [[t0, v0], [t1, v1]]; Key::min_len/max_len bound the row count.
+  virtual void value(const Key& k, std::vector<std::vector<double>>& v) = 0;
+  virtual void begin_section(const char* name, const char* doc) = 0;
+  virtual void end_section() = 0;
+  /// Array of tables [[name]]: returns the number of items to visit.
+  virtual std::size_t begin_array(const char* name, const char* doc, std::size_t current) = 0;
+  virtual void begin_item(std::size_t i) = 0;
+  virtual void end_item() = 0;
+  virtual void end_array() = 0;
+  /// Table of named tables [name.<entry>]: returns the entry names to visit.
+  virtual std::vector<std::string> begin_map(const char* name, const char* doc,
+                                             const std::vector<std::string>& current) = 0;
+  virtual void begin_entry(const std::string& entry) = 0;
+  virtual void end_entry() = 0;
+  virtual void end_map() = 0;
+  /// True for the help printer: visit every alternative branch.
+  virtual bool all_branches() const { return false; }
+  /// Reports an inconsistency between keys (after they were read): names the key path.
+  virtual void fail(const std::string& key, const std::string& message) = 0;
+};
+
+struct CaseInfo {
+  std::string title = "lamiflow case";
+  void visit(Visitor& v);
+};
+
+struct BlockMeshSection {
+  std::vector<double> origin{0.0, 0.0, 0.0};
+  std::vector<double> size{1.0, 1.0, 1.0};
+  std::vector<double> divisions{1, 1, 1};
+  std::string stack_axis = "z";
+  void visit(Visitor& v);
+};
+
+struct CylinderMeshSection {
+  double radius = 50.0;
+  long core_divisions = 4;
+  long ring_divisions = 4;
+  bool quarter = true;
+  void visit(Visitor& v);
+};
+
+struct MeshSection {
+  std::string type = "block";
+  BlockMeshSection block;
+  CylinderMeshSection cylinder;
+  void visit(Visitor& v);
+};
+
+struct LayerSection {
+  std::string material;
+  double thickness = 1.0;
+  long divisions = 1;
+  double angle = 0.0;          ///< overrides the orthotropic material's angle
+  std::vector<double> A0;      ///< overrides the suspension material's A0 (empty: keep)
+  void visit(Visitor& v);
+};
+
+struct MaterialSection {
+  std::string type = "suspension";
+  // suspension
+  double eta_E = 4.7, eta_S = 0.094, kappa = 88.7, density = -1.0;
+  std::string viscosity = "iiso", kappa_mode = "fixed";
+  std::string model = "jeffery", closure = "quadratic", scheme = "euler";
+  double xi = 1.0, aspect_ratio = 0.0, C_I = 0.0, rsc_kappa = 1.0;
+  std::vector<double> A0{0.5, 0.5, 0.0, 0.0, 0.0, 0.0};
+  double hourglass = -1.0;
+  // orthotropic
+  OrthotropicParams ortho;
+  void visit(Visitor& v);
+};
+
+struct BcSection {
+  std::string type = "fixed";
+  std::string nodes;
+  std::vector<std::string> components;
+  double velocity = 0.0;
+  std::vector<std::vector<double>> history;
+  bool press = false;
+  std::string gap_to;
+  void visit(Visitor& v);
+};
+
+struct TimeSection {
+  double end_time = 1.0;
+  double safety = 0.9;
+  double dt = 0.0;
+  std::string mass_scaling = "off";
+  double target_dt = 0.0;
+  double bulk_q1 = 0.06, bulk_q2 = 1.5;
+  long max_steps = 50'000'000;
+  void visit(Visitor& v);
+};
+
+struct OutputSection {
+  long frames = 10;
+  long history_every = 0;
+  double progress_seconds = 2.0;
+  bool write_frames = true;
+  void visit(Visitor& v);
+};
+
+/// A whole case file.
+struct Case {
+  CaseInfo info;
+  MeshSection mesh;
+  std::vector<LayerSection> layers;
+  std::map<std::string, MaterialSection> materials;
+  std::vector<BcSection> bcs;
+  TimeSection time;
+  OutputSection output;
+  void visit(Visitor& v);
+};
+
+/// Builds the model (mesh, materials per element, BCs, controls). Throws std::invalid_argument
+/// naming the case key on inconsistent input.
+ModelSpec build_model(const Case& c);
+
+}  // namespace lamiflow

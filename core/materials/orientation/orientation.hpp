@@ -1,0 +1,96 @@
+#pragma once
+/// \file orientation.hpp
+/// Fibre-orientation evolution: Jeffery / Folgar-Tucker / RSC with closures.
+///
+/// Seed paper (Lee, Shin, Kim, Ji, Compos. Part C 2021), Eq. (9):
+///   dA/dt = W A - A W + xi (D A + A D - 2 A4:D)
+/// plus the Folgar-Tucker diffusion 2 C_I gdot (I - 3 A), gdot = sqrt(2 D:D),
+/// and the RSC modification (Wang, O'Gara, Tucker 2008) of A4:D and C_I.
+/// xi from the aspect ratio, Eq. (4): xi = (a^2 - 1)/(a^2 + 1).
+///
+/// A is a Sym3 (order 11, 22, 33, 12, 13, 23). W is a Spin (W = (L - L^T)/2,
+/// L_ij = dv_i/dx_j). The same functions are used by the solver's element
+/// kernel and by `lamiflow orientation`.
+#include <string_view>
+
+#include "core/tensor.hpp"
+
+namespace lamiflow::orientation {
+
+enum class Model { jeffery, folgar_tucker, rsc };
+enum class Closure { linear, quadratic, hybrid, ibof, orf };
+/// Time integration of Eq. (9) over one step with L held constant.
+/// euler: the seed's A2.1 update A + dA/dt dt; heun: 2nd order; rk4: 4th order.
+enum class Scheme { euler, heun, rk4 };
+
+/// A mirror of the flow that swaps two coordinate axes (0-based; first == second == -1: none).
+/// With an active mirror, orientation_rate returns the Filippov average
+/// (f(A) + P f(P A P) P)/2, P the permutation swapping the two axes. This is needed only for
+/// the ORF closure on trajectories that keep two eigenvalues equal for all time (uniaxial
+/// from I/3, biaxial from I/3 or diag(0.5, 0.5, 0)): there the fitted closure is not
+/// symmetric, its rate jumps where the two eigenvalues cross, and the exact solution slides
+/// on the symmetric state (see shared/reference/fiber_orientation/README.md). The average
+/// equals f wherever f is smooth, provided the flow itself is mirror symmetric
+/// (P L P = L, checked by the orientation tool); other uses are the caller's responsibility.
+struct AxisSwap {
+  int first = -1;   ///< first axis, 0..2, or -1 for no mirror
+  int second = -1;  ///< second axis, 0..2, != first, or -1 for no mirror
+  bool active() const { return first >= 0; }
+};
+
+struct Params {
+  Model model = Model::jeffery;
+  Closure closure = Closure::quadratic;
+  double xi = 1.0;         ///< shape factor, Eq. (4), 0 <= xi <= 1 (-); a = 1 gives 0
+  double C_I = 0.0;        ///< Folgar-Tucker interaction coefficient (-), >= 0
+  double kappa_rsc = 1.0;  ///< RSC strain-reduction factor (-), 0 < kappa <= 1
+  AxisSwap mirror{};       ///< optional Filippov mirror average (see AxisSwap)
+};
+
+/// Throw std::invalid_argument naming the parameter, its value and the admissible range
+/// when a field of p is out of range (xi, C_I, kappa_rsc, mirror axes).
+void validate(const Params& p);
+
+/// xi from the fibre aspect ratio a = l/d, Eq. (4). a = infinity gives 1.
+double xi_from_aspect_ratio(double a);
+
+/// Parse names as used in case files and on the command line; throw std::invalid_argument
+/// naming the value and the admissible set.
+Model parse_model(std::string_view name);         ///< "jeffery" | "folgar-tucker" (alias "ft") | "rsc"
+Closure parse_closure(std::string_view name);     ///< "linear" | "quadratic" | "hybrid" | "ibof" | "orf"
+Scheme parse_scheme(std::string_view name);       ///< "euler" | "heun" | "rk4"
+std::string_view name(Model);
+std::string_view name(Closure);
+std::string_view name(Scheme);
+
+/// A4:D for the given closure (the symmetric second-order tensor A_ijkl D_kl).
+Sym3<double> contract_closure(Closure c, const Sym3<double>& A, const Sym3<double>& D);
+
+/// D:A4:D (a scalar), used by the IISO viscosity, Eq. (14).
+double double_contract_closure(Closure c, const Sym3<double>& A, const Sym3<double>& D);
+
+/// dA/dt of Eq. (9) with the chosen model and closure.
+Sym3<double> orientation_rate(const Params& p, const Sym3<double>& A, const Sym3<double>& D,
+                              const Spin<double>& W);
+
+/// Advance A over dt with constant D, W, using `substeps` (>= 1, else std::invalid_argument)
+/// steps of `scheme`, then restore admissibility (see project_admissible). Returns the new A.
+Sym3<double> advance(const Params& p, const Sym3<double>& A, const Sym3<double>& D,
+                     const Spin<double>& W, double dt, Scheme scheme, int substeps = 1);
+
+/// Restore an admissible orientation tensor: symmetric by storage, trace scaled to 1,
+/// negative eigenvalues clipped to 0 (then trace renormalised). Cheap when A is already
+/// admissible (principal-minor test first, eigen decomposition only when it fails).
+/// A non-finite A is returned unchanged (the caller's finiteness check reports it); an A
+/// with no positive eigenvalue carries no orientation information and maps to I/3.
+Sym3<double> project_admissible(const Sym3<double>& A);
+
+/// True when A is symmetric PSD with |tr A - 1| <= tol and min eigenvalue >= -tol.
+bool is_admissible(const Sym3<double>& A, double tol, double* min_eigenvalue = nullptr);
+
+/// Eigen decomposition of a symmetric 3x3 tensor: eigenvalues descending, eigenvectors
+/// as columns of vecs (vecs[i][k] = i-th component of the k-th eigenvector), unit length,
+/// right-handed. Robust for repeated eigenvalues.
+void eigen_sym(const Sym3<double>& A, double values[3], double vecs[3][3]);
+
+}  // namespace lamiflow::orientation

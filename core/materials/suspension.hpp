@@ -1,0 +1,67 @@
+#pragma once
+/// \file suspension.hpp
+/// LFT layer: anisotropic viscous fibre suspension with penalty pressure.
+///
+/// Seed paper equations: deviatoric stress tau = eta : D, Eq. (10), with either the full
+/// anisotropic viscosity tensor, Eq. (11), or the informed isotropic (IISO) scalar viscosity,
+/// Eqs. (12)-(14); total stress sigma = -p I + tau, Eq. (16); penalty pressure
+/// p = -kappa (J - 1), Eq. (17), with a fixed kappa or the adaptive kappa of Eq. (19).
+/// D is taken trace-free (D' = dev D): the theory is that of an incompressible suspension and
+/// the penalty term carries the volumetric part.
+#include <array>
+#include <string>
+
+#include "core/materials/orientation/orientation.hpp"
+#include "core/tensor.hpp"
+
+namespace lamiflow {
+
+enum class ViscosityModel { iiso, tensor };
+enum class KappaMode { fixed, adaptive };
+
+/// Validated parameters of a suspension material (units: MPa*s, MPa, tonne/mm^3).
+struct SuspensionParams {
+  double eta_E = 4.7;          ///< extensional viscosity along the fibres, MPa*s (Table 2)
+  double eta_S = 0.094;        ///< shear viscosity, MPa*s (Table 2: eta_E / 50)
+  double kappa = 88.7;         ///< penalty bulk modulus, MPa (Table 2); initial value when adaptive
+  double density = 1.455e-9;   ///< tonne/mm^3 (Table 2)
+  ViscosityModel viscosity = ViscosityModel::iiso;
+  KappaMode kappa_mode = KappaMode::fixed;
+  orientation::Params orientation;  ///< model, closure, xi, C_I, RSC factor
+  orientation::Scheme scheme = orientation::Scheme::euler;
+  Sym3<double> A0{0.5, 0.5, 0.0, 0.0, 0.0, 0.0};  ///< initial orientation (Eq. 15: planar isotropic)
+  double hourglass = 0.1;      ///< viscous hourglass coefficient (-), fraction of the physical value
+};
+
+/// Throws std::invalid_argument naming the parameter, value and admissible range.
+void validate(const SuspensionParams& p, const std::string& where);
+
+/// Upper bound of the effective extensional "viscous modulus" (MPa*s) used for the stable
+/// step: 4/3 max(eta_S, eta_E/3). Under IISO eta <= eta_S + (eta_E - 3 eta_S)/3 = eta_E/3
+/// (Eq. 14 with the quadratic closure), and the full tensor's stiffest uniaxial-strain
+/// tangent is 4/9 eta_E (Eq. 11): both give this bound.
+inline double viscous_modulus_bound(const SuspensionParams& p) {
+  const double eta = p.eta_E / 3.0 > p.eta_S ? p.eta_E / 3.0 : p.eta_S;
+  return 4.0 / 3.0 * eta;
+}
+
+/// IISO viscosity, Eq. (14): eta = eta_S + (eta_E - 3 eta_S) D:A4:D / (2 D:D), given
+/// dad = D:A4:D and dd = D:D (D trace-free). Returns eta_S for a vanishing D.
+template <class T>
+inline T iiso_viscosity(T eta_E, T eta_S, T dad, T dd) {
+  const T tiny = T(1e-300);
+  return eta_S + (eta_E - T(3) * eta_S) * dad / (T(2) * (dd > tiny ? dd : tiny));
+}
+
+/// Full-tensor deviatoric stress, Eq. (11) applied to a trace-free D:
+/// tau = (eta_E - 3 eta_S) A4:D + (eta_S - eta_E/3) (A:D) I + 2 eta_S D.
+template <class T>
+inline Sym3<T> tensor_viscous_stress(T eta_E, T eta_S, const Sym3<T>& a4d, T ad, const Sym3<T>& d) {
+  const T c1 = eta_E - T(3) * eta_S;
+  const T c2 = (eta_S - eta_E / T(3)) * ad;
+  const T c3 = T(2) * eta_S;
+  return {c1 * a4d.xx + c2 + c3 * d.xx, c1 * a4d.yy + c2 + c3 * d.yy, c1 * a4d.zz + c2 + c3 * d.zz,
+          c1 * a4d.xy + c3 * d.xy,      c1 * a4d.xz + c3 * d.xz,      c1 * a4d.yz + c3 * d.yz};
+}
+
+}  // namespace lamiflow

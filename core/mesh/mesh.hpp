@@ -1,0 +1,45 @@
+#pragma once
+/// \file mesh.hpp
+/// Hexahedral mesh: reference coordinates (SoA), connectivity, materials, layers, node sets.
+#include <array>
+#include <cstdint>
+#include <map>
+#include <string>
+#include <vector>
+
+namespace lamiflow {
+
+/// Hexahedral mesh in VTK/gmsh node order: nodes 0-3 the bottom face counter-clockwise seen
+/// from +zeta, 4-7 the top face above them. Units: mm.
+struct Mesh {
+  std::vector<double> x, y, z;               ///< reference coordinates, size n_nodes
+  std::vector<std::int32_t> hex;             ///< 8 node ids per element, size 8 * n_elements
+  std::vector<std::int32_t> layer;           ///< layer index per element (index into the case's layers)
+  std::map<std::string, std::vector<std::int32_t>> node_sets;  ///< sorted, unique node ids
+
+  std::size_t n_nodes() const { return x.size(); }
+  std::size_t n_elements() const { return layer.size(); }
+};
+
+/// One layer of a laminate stacked along the thickness axis.
+struct LayerSpec {
+  double thickness = 1.0;  ///< mm
+  int divisions = 1;       ///< elements through the layer thickness
+};
+
+/// Structured block [origin, origin + size] with divisions along x, y, z. The layers stack
+/// along `stack_axis` (0, 1 or 2) and their thicknesses must add up to size[stack_axis]
+/// (a single layer when `layers` is empty, with divisions[stack_axis] elements).
+/// Node sets: xmin, xmax, ymin, ymax, zmin, zmax, all.
+Mesh make_block(const std::array<double, 3>& origin, const std::array<double, 3>& size,
+                const std::array<int, 3>& divisions, int stack_axis,
+                const std::vector<LayerSpec>& layers);
+
+/// Disk of radius R in the xy-plane, z from 0 to the sum of the layer thicknesses, meshed
+/// with a butterfly (O-grid): a square core of n_core x n_core elements and an outer ring of
+/// n_ring elements radially. `quarter` meshes x >= 0, y >= 0 only (symmetry planes x0, y0).
+/// Node sets: zmin, zmax, rim, x0, y0 (quarter only), all.
+Mesh make_cylinder(double radius, int n_core, int n_ring, bool quarter,
+                   const std::vector<LayerSpec>& layers);
+
+}  // namespace lamiflow

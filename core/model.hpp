@@ -1,0 +1,74 @@
+#pragma once
+/// \file model.hpp
+/// The built model a Simulation runs: mesh, element materials, boundary conditions and
+/// controls. Produced from a case file by core/case.cpp (or directly by tests).
+#include <array>
+#include <limits>
+#include <string>
+#include <variant>
+#include <vector>
+
+#include "core/materials/orthotropic.hpp"
+#include "core/materials/suspension.hpp"
+#include "core/mesh/mesh.hpp"
+
+namespace lamiflow {
+
+/// One material instance as used by elements (a case material with its layer's overrides).
+struct MaterialSpec {
+  std::string name;
+  std::variant<SuspensionParams, OrthotropicParams> law;
+};
+
+/// Piecewise-linear time function given by samples (t_i, value_i); constant beyond the ends.
+/// Empty means the constant 1.
+struct TimeFunction {
+  std::vector<double> t, value;
+  double operator()(double time) const;
+};
+
+enum class BcKind { fixed, velocity };
+
+/// Prescribed motion of the components of a node set. `fixed` holds them at zero velocity;
+/// `velocity` prescribes value * history(t). Symmetry planes are fixed normal components.
+struct BoundaryCondition {
+  BcKind kind = BcKind::fixed;
+  std::string node_set;
+  std::array<bool, 3> components{false, false, false};
+  double value = 0.0;          ///< mm/s
+  TimeFunction history;        ///< scale factor of value over time
+  bool press = false;          ///< record /history/press_force and /history/gap for this set
+  std::string gap_to;          ///< node set the gap is measured to (press only)
+};
+
+enum class MassScaling { off, fixed, dynamic };
+
+struct TimeControl {
+  double end_time = 1.0;             ///< s
+  double safety = 0.9;               ///< factor on the stable-step estimate
+  double dt = 0.0;                   ///< fixed step (s) if > 0, else automatic
+  MassScaling mass_scaling = MassScaling::off;
+  double target_dt = 0.0;            ///< s, for mass scaling
+  double bulk_q1 = 0.06;             ///< linear bulk viscosity coefficient (-)
+  double bulk_q2 = 1.5;              ///< quadratic bulk viscosity coefficient (-)
+  long max_steps = 50'000'000;
+};
+
+struct OutputControl {
+  int frames = 10;                   ///< frames at equal time intervals after the initial one (0: first and last only)
+  long history_every = 0;            ///< steps between history samples; 0: automatic (about 1000 samples)
+  double progress_seconds = 2.0;     ///< wall time between progress lines; <= 0: silent
+  bool frames_enabled = true;        ///< false: no frames at all (studies)
+};
+
+struct ModelSpec {
+  std::string title;
+  Mesh mesh;
+  std::vector<MaterialSpec> materials;       ///< element materials
+  std::vector<std::int32_t> element_material;///< per element, index into materials
+  std::vector<BoundaryCondition> bcs;
+  TimeControl time;
+  OutputControl output;
+};
+
+}  // namespace lamiflow

@@ -1,0 +1,1164 @@
+#include "core/simulation.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <numeric>
+#include <set>
+
+#include <fmt/format.h>
+#include <omp.h>
+
+#include "core/element/hex8.hpp"
+#include "core/materials/orientation/closure_inline.hpp"
+
+namespace lamiflow {
+
+double TimeFunction::operator()(double time) const {
+  if (t.empty()) return 1.0;
+  if (time <= t.front()) return value.front();
+  if (time >= t.back()) return value.back();
+  const auto it = std::upper_bound(t.begin(), t.end(), time);
+  const std::size_t i = static_cast<std::size_t>(it - t.begin());
+  const double w = (time - t[i - 1]) / (t[i] - t[i - 1]);
+  return (1.0 - w) * value[i - 1] + w * value[i];
+}
+
+namespace {
+
+constexpr int NB = 16;               ///< elements per SIMD batch
+constexpr std::size_t CHUNK = 512;   ///< elements per scheduling chunk
+
+/// Per-batch scratch: nodal forces of the batch before the scatter-add.
+struct Batch {
+  alignas(64) double f[24][NB];
+  alignas(64) double bad[NB];
+};
+
+/// Gathers of the 8 nodes of element e.
+struct Gathered {
+  double x[8], y[8], z[8], vx[8], vy[8], vz[8];
+};
+
+/// Inputs common to all kernels of one step.
+struct StepIn {
+  const double *x, *y, *z, *vx, *vy, *vz;
+  const std::int32_t* conn;
+  double dt;
+  double q1, q2;
+  bool store, energy;
+};
+
+/// Scatter-add the batch forces into the node arrays. Serial within the chunk; chunks of one
+/// colour share no nodes, so this needs no atomics and the sum order is fixed (deterministic).
+inline void scatter(const std::int32_t* conn, std::size_t e0, int nb, const Batch& b, double* fx,
+                    double* fy, double* fz) {
+  for (int l = 0; l < nb; ++l) {
+    const std::int32_t* c = conn + 8 * (e0 + l);
+    for (int a = 0; a < 8; ++a) {
+      fx[c[a]] += b.f[3 * a][l];
+      fy[c[a]] += b.f[3 * a + 1][l];
+      fz[c[a]] += b.f[3 * a + 2][l];
+    }
+  }
+}
+
+}  // namespace
+
+struct Simulation::StepSums {
+  double p_int = 0.0;     ///< internal power -sum f.v (element rates), W
+  double p_visc = 0.0;    ///< viscous dissipation rate (suspension + bulk viscosity)
+  double p_hg = 0.0;      ///< hourglass power
+  double e_stored = 0.0;  ///< stored energy (penalty pressure, elastic), at energy steps
+  double e_hg_stored = 0.0; ///< hourglass spring energy (orthotropic), at energy steps
+  double dt_min = std::numeric_limits<double>::infinity();
+  long dt_elem = -1;
+  long bad_elem = -1;
+  double max_vol_err = 0.0;
+  double ke = 0.0;
+};
+
+namespace {
+
+// ---------------------------------------------------------------------------------------------
+// Suspension kernel (LFT). Seed Eqs. (9), (11)-(14), (16), (17), (19); A2.1 for the kinematics.
+// ---------------------------------------------------------------------------------------------
+struct SuspensionData {
+  double* A[6];
+  double* kappa;
+  double* dte;
+  const double* V0;
+  const double* rho;
+  double* sig[6];
+  double* p;
+  double* jac;
+  double* eta;
+};
+
+template <bool TENSOR, bool ADAPTIVE, bool FAST>
+void suspension_chunk(const StepIn& in, const SuspensionParams& mp, const SuspensionData& d,
+                      std::size_t e_begin, std::size_t e_end, double* fx, double* fy, double* fz,
+                      double& p_int, double& p_visc, double& p_hg, double& e_stored,
+                      double& max_vol_err, long& bad_elem) {
+  const double eta_E = mp.eta_E, eta_S = mp.eta_S, xi = mp.orientation.xi;
+  const double vmod = viscous_modulus_bound(mp);
+  const double chg = mp.hourglass * (8.0 / 3.0);
+  const double dt = in.dt;
+  Batch b;
+  for (std::size_t e0 = e_begin; e0 < e_end; e0 += NB) {
+    const int nb = static_cast<int>(std::min<std::size_t>(NB, e_end - e0));
+    double s_int = 0.0, s_visc = 0.0, s_hg = 0.0, s_store = 0.0, s_vol = 0.0;
+#pragma omp simd reduction(+ : s_int, s_visc, s_hg, s_store) reduction(max : s_vol)
+    for (int l = 0; l < nb; ++l) {
+      const std::size_t e = e0 + l;
+      const std::int32_t* c = in.conn + 8 * e;
+      double x[8], y[8], z[8], vx[8], vy[8], vz[8], xm[8], ym[8], zm[8];
+      for (int a = 0; a < 8; ++a) {
+        x[a] = in.x[c[a]];
+        y[a] = in.y[c[a]];
+        z[a] = in.z[c[a]];
+        vx[a] = in.vx[c[a]];
+        vy[a] = in.vy[c[a]];
+        vz[a] = in.vz[c[a]];
+        xm[a] = x[a] - 0.5 * dt * vx[a];
+        ym[a] = y[a] - 0.5 * dt * vy[a];
+        zm[a] = z[a] - 0.5 * dt * vz[a];
+      }
+      // Velocity gradient at the mid-step configuration, L = (dv/dxi)(dx/dxi)^-1 (A2.1).
+      const Mat3<double> gv = hex8::parametric_gradient(vx, vy, vz);
+      const Mat3<double> jm = hex8::parametric_gradient(xm, ym, zm);
+      const double detm = det(jm);
+      const Mat3<double> lgrad = hex8::matmul(gv, hex8::inverse(jm, detm));
+      Sym3<double> dfull;
+      Spin<double> w;
+      split_velocity_gradient(lgrad, dfull, w);
+      const double trd = trace(dfull);
+      const Sym3<double> dd = dev(dfull);
+      // End-of-step configuration: volume, J = V / V0, gradients for the nodal forces.
+      const Mat3<double> je = hex8::parametric_gradient(x, y, z);
+      const double dete = det(je);
+      const double vol = 8.0 * dete;
+      const double jac = vol / d.V0[e];
+      const Mat3<double> jinv = hex8::inverse(je, dete);
+      const double amax = std::sqrt(hex8::max_face_area_sq(x, y, z));
+      const double lc = vol / amax;
+      // Orientation and viscosity.
+      Sym3<double> A{d.A[0][e], d.A[1][e], d.A[2][e], d.A[3][e], d.A[4][e], d.A[5][e]};
+      const double ad = ddot(A, dd);
+      const double dsq = ddot(dd, dd);
+      Sym3<double> tau;
+      double eta;
+      Sym3<double> a4d;
+      if constexpr (FAST) {
+        a4d = ad * A;  // quadratic closure: A4:D = (A:D) A
+      } else {
+        a4d = orientation::contract_closure(mp.orientation.closure, A, dd);
+      }
+      if constexpr (TENSOR) {
+        // Eq. (11) applied to the trace-free D.
+        tau = tensor_viscous_stress(eta_E, eta_S, a4d, ad, dd);
+        eta = ddot(tau, dd) / (2.0 * (dsq > 1e-300 ? dsq : 1e-300));
+        eta = dsq > 1e-300 ? eta : eta_S;
+      } else {
+        // Eq. (14): eta = eta_S + (eta_E - 3 eta_S) D:A4:D / (2 D:D).
+        eta = iiso_viscosity(eta_E, eta_S, ddot(a4d, dd), dsq);
+        tau = (2.0 * eta) * dd;  // Eq. (12)
+      }
+      // Orientation update, Eq. (9), explicit as in A2.1, then trace renormalisation.
+      Sym3<double> an;
+      if constexpr (FAST) {
+        const Sym3<double> adot = orientation::jeffery_rate_quadratic(A, dd, w, xi);
+        an = A + dt * adot;
+        an = (1.0 / trace(an)) * an;
+      } else {
+        an = orientation::advance(mp.orientation, A, dd, w, dt, mp.scheme, 1);
+      }
+      // Penalty pressure, Eq. (17), and bulk viscosity (compression only).
+      double kap = d.kappa[e];
+      const double rho = d.rho[e];
+      const double cw = std::sqrt(kap / rho);
+      const double q = trd < 0.0 ? rho * lc * (in.q2 * lc * trd * trd - in.q1 * cw * trd) : 0.0;
+      const double ppen = -kap * (jac - 1.0);
+      if constexpr (ADAPTIVE) {
+        // Eq. (19), lagged by one increment: kappa from this step's tau and J for the next.
+        const double jm1 = jac - 1.0;
+        const double knew = -0.5 * (tau.xx + tau.zz) / (jm1 < -1e-12 ? jm1 : -1e-12);
+        kap = (jm1 < -1e-12 && knew > 0.0) ? knew : kap;
+        d.kappa[e] = kap;
+      }
+      const double ptot = ppen + q;
+      const Sym3<double> sig{tau.xx - ptot, tau.yy - ptot, tau.zz - ptot, tau.xy, tau.xz, tau.yz};
+      // Nodal forces: P = V sigma J^-T, viscous hourglass with the current gamma vectors.
+      Mat3<double> pm = hex8::sym_matmul_bt(sig, jinv);
+      for (int i = 0; i < 3; ++i)
+        for (int j = 0; j < 3; ++j) pm.m[i][j] *= vol;
+      double hx[4][3], hv[4][3], cc[4][3], r[4][3];
+      hex8::hourglass_moments(x, y, z, hx);
+      hex8::hourglass_moments(vx, vy, vz, hv);
+      hex8::hourglass_c(jinv, hx, cc);
+      const double nu = chg * eta * std::sqrt(amax);
+      double hg_pow = 0.0;
+      for (int al = 0; al < 4; ++al) {
+        for (int i = 0; i < 3; ++i) {
+          const double qa = 0.125 * (hv[al][i] - (gv.m[i][0] * cc[al][0] + gv.m[i][1] * cc[al][1] + gv.m[i][2] * cc[al][2]));
+          hg_pow += nu * qa * qa;
+          r[al][i] = 0.125 * nu * qa;
+        }
+      }
+      for (int i = 0; i < 3; ++i)
+        for (int k = 0; k < 3; ++k)
+          pm.m[i][k] -= r[0][i] * cc[0][k] + r[1][i] * cc[1][k] + r[2][i] * cc[2][k] + r[3][i] * cc[3][k];
+      double fxl[8], fyl[8], fzl[8];
+      hex8::assemble_forces(pm, r, fxl, fyl, fzl);
+      double pw = 0.0;
+      for (int a = 0; a < 8; ++a) {
+        b.f[3 * a][l] = fxl[a];
+        b.f[3 * a + 1][l] = fyl[a];
+        b.f[3 * a + 2][l] = fzl[a];
+        pw -= fxl[a] * vx[a] + fyl[a] * vy[a] + fzl[a] * vz[a];
+      }
+      s_int += pw;
+      s_visc += (ddot(tau, dd) - q * trd) * vol;
+      s_hg += hg_pow;
+      // Stable step (README "Time step"): P-wave modulus kappa, viscous modulus E_v.
+      const double ev = vmod + (trd < 0.0 ? rho * lc * (in.q1 * cw - 2.0 * in.q2 * lc * trd) : 0.0);
+      const double lc2 = lc * lc;
+      const double w2 = 4.0 * kap / (rho * lc2);
+      const double lam = 4.0 * ev / (rho * lc2);
+      d.dte[e] = 4.0 / (lam + std::sqrt(lam * lam + 4.0 * w2));
+      // Admissibility of A: symmetric by storage, unit trace above; PSD via principal minors.
+      const double m2 = std::min({an.xx * an.yy - an.xy * an.xy, an.xx * an.zz - an.xz * an.xz,
+                                  an.yy * an.zz - an.yz * an.yz});
+      const double m1 = std::min({an.xx, an.yy, an.zz});
+      const double m3 = det(an);
+      const bool psd = m1 >= -1e-14 && m2 >= -1e-14 && m3 >= -1e-16;
+      b.bad[l] = (dete > 0.0 && detm > 0.0 && std::isfinite(pw)) ? (psd ? 0.0 : 2.0) : 1.0;
+      d.A[0][e] = an.xx;
+      d.A[1][e] = an.yy;
+      d.A[2][e] = an.zz;
+      d.A[3][e] = an.xy;
+      d.A[4][e] = an.xz;
+      d.A[5][e] = an.yz;
+      const double ve = std::abs(jac - 1.0);
+      s_vol = ve > s_vol ? ve : s_vol;
+      if (in.energy) s_store += 0.5 * kap * (jac - 1.0) * (jac - 1.0) * d.V0[e];
+      if (in.store) {
+        d.sig[0][e] = sig.xx;
+        d.sig[1][e] = sig.yy;
+        d.sig[2][e] = sig.zz;
+        d.sig[3][e] = sig.xy;
+        d.sig[4][e] = sig.xz;
+        d.sig[5][e] = sig.yz;
+        d.p[e] = ptot;
+        d.jac[e] = jac;
+        d.eta[e] = eta;
+      }
+    }
+    for (int l = 0; l < nb; ++l) {
+      if (b.bad[l] == 1.0 && bad_elem < 0) bad_elem = static_cast<long>(e0 + l);
+      if (b.bad[l] == 2.0) {
+        const std::size_t e = e0 + l;
+        const Sym3<double> a{d.A[0][e], d.A[1][e], d.A[2][e], d.A[3][e], d.A[4][e], d.A[5][e]};
+        const Sym3<double> pa = orientation::project_admissible(a);
+        d.A[0][e] = pa.xx;
+        d.A[1][e] = pa.yy;
+        d.A[2][e] = pa.zz;
+        d.A[3][e] = pa.xy;
+        d.A[4][e] = pa.xz;
+        d.A[5][e] = pa.yz;
+      }
+    }
+    scatter(in.conn, e0, nb, b, fx, fy, fz);
+    p_int += s_int;
+    p_visc += s_visc;
+    p_hg += s_hg;
+    e_stored += s_store;
+    max_vol_err = std::max(max_vol_err, s_vol);
+  }
+}
+
+}  // namespace
+
+namespace {
+
+// ---------------------------------------------------------------------------------------------
+// Orthotropic kernel (WFT): St. Venant-Kirchhoff in material axes, total Lagrangian, with a
+// physically scaled hourglass stiffness in the element's co-rotated parametric frame.
+// ---------------------------------------------------------------------------------------------
+struct OrthotropicData {
+  const double* J0inv[9];
+  const double* c0[12];
+  const double* khg[12];
+  double* dte;
+  const double* V0;
+  const double* rho;
+  double* sig[6];
+  double* p;
+  double* jac;
+  double* eta;
+};
+
+/// Columns of m orthonormalised (Gram-Schmidt): the element's current parametric frame.
+inline Mat3<double> gram_schmidt(const Mat3<double>& m) {
+  double e1[3] = {m.m[0][0], m.m[1][0], m.m[2][0]};
+  const double n1 = 1.0 / std::sqrt(e1[0] * e1[0] + e1[1] * e1[1] + e1[2] * e1[2]);
+  for (double& v : e1) v *= n1;
+  double e2[3] = {m.m[0][1], m.m[1][1], m.m[2][1]};
+  const double p = e1[0] * e2[0] + e1[1] * e2[1] + e1[2] * e2[2];
+  for (int i = 0; i < 3; ++i) e2[i] -= p * e1[i];
+  const double n2 = 1.0 / std::sqrt(e2[0] * e2[0] + e2[1] * e2[1] + e2[2] * e2[2]);
+  for (double& v : e2) v *= n2;
+  const double e3[3] = {e1[1] * e2[2] - e1[2] * e2[1], e1[2] * e2[0] - e1[0] * e2[2], e1[0] * e2[1] - e1[1] * e2[0]};
+  Mat3<double> r;
+  for (int i = 0; i < 3; ++i) {
+    r.m[i][0] = e1[i];
+    r.m[i][1] = e2[i];
+    r.m[i][2] = e3[i];
+  }
+  return r;
+}
+
+void orthotropic_chunk(const StepIn& in, const std::array<double, 36>& C, double mwave,
+                       const OrthotropicData& d, std::size_t e_begin, std::size_t e_end, double* fx,
+                       double* fy, double* fz, double& p_int, double& p_visc, double& e_hg_stored,
+                       double& e_stored, double& max_vol_err, long& bad_elem) {
+  Batch b;
+  for (std::size_t e0 = e_begin; e0 < e_end; e0 += NB) {
+    const int nb = static_cast<int>(std::min<std::size_t>(NB, e_end - e0));
+    double s_int = 0.0, s_visc = 0.0, s_hg = 0.0, s_store = 0.0, s_vol = 0.0;
+#pragma omp simd reduction(+ : s_int, s_visc, s_hg, s_store) reduction(max : s_vol)
+    for (int l = 0; l < nb; ++l) {
+      const std::size_t e = e0 + l;
+      const std::int32_t* c = in.conn + 8 * e;
+      double x[8], y[8], z[8], vx[8], vy[8], vz[8];
+      for (int a = 0; a < 8; ++a) {
+        x[a] = in.x[c[a]];
+        y[a] = in.y[c[a]];
+        z[a] = in.z[c[a]];
+        vx[a] = in.vx[c[a]];
+        vy[a] = in.vy[c[a]];
+        vz[a] = in.vz[c[a]];
+      }
+      const Mat3<double> je = hex8::parametric_gradient(x, y, z);
+      const Mat3<double> gv = hex8::parametric_gradient(vx, vy, vz);
+      const double dete = det(je);
+      const double vol = 8.0 * dete;
+      const double v0 = d.V0[e];
+      const double jac = vol / v0;
+      Mat3<double> j0i;
+      for (int i = 0; i < 3; ++i)
+        for (int j = 0; j < 3; ++j) j0i.m[i][j] = d.J0inv[3 * i + j][e];
+      const Mat3<double> F = hex8::matmul(je, j0i);
+      // Green-Lagrange strain and second Piola-Kirchhoff stress S = C : E.
+      Sym3<double> E;
+      E.xx = 0.5 * (F.m[0][0] * F.m[0][0] + F.m[1][0] * F.m[1][0] + F.m[2][0] * F.m[2][0] - 1.0);
+      E.yy = 0.5 * (F.m[0][1] * F.m[0][1] + F.m[1][1] * F.m[1][1] + F.m[2][1] * F.m[2][1] - 1.0);
+      E.zz = 0.5 * (F.m[0][2] * F.m[0][2] + F.m[1][2] * F.m[1][2] + F.m[2][2] * F.m[2][2] - 1.0);
+      E.xy = 0.5 * (F.m[0][0] * F.m[0][1] + F.m[1][0] * F.m[1][1] + F.m[2][0] * F.m[2][1]);
+      E.xz = 0.5 * (F.m[0][0] * F.m[0][2] + F.m[1][0] * F.m[1][2] + F.m[2][0] * F.m[2][2]);
+      E.yz = 0.5 * (F.m[0][1] * F.m[0][2] + F.m[1][1] * F.m[1][2] + F.m[2][1] * F.m[2][2]);
+      const double ev[6] = {E.xx, E.yy, E.zz, 2.0 * E.xy, 2.0 * E.xz, 2.0 * E.yz};
+      double sv[6];
+      for (int i = 0; i < 6; ++i)
+        sv[i] = C[6 * i] * ev[0] + C[6 * i + 1] * ev[1] + C[6 * i + 2] * ev[2] + C[6 * i + 3] * ev[3] +
+                C[6 * i + 4] * ev[4] + C[6 * i + 5] * ev[5];
+      const Sym3<double> S{sv[0], sv[1], sv[2], sv[3], sv[4], sv[5]};
+      // Bulk viscosity from the volumetric rate tr(D) = tr(L), L = (dv/dxi) J^-1.
+      const Mat3<double> jinv = hex8::inverse(je, dete);
+      double trd = 0.0;
+      for (int i = 0; i < 3; ++i)
+        for (int k = 0; k < 3; ++k) trd += gv.m[i][k] * jinv.m[k][i];
+      const double amax = std::sqrt(hex8::max_face_area_sq(x, y, z));
+      const double lc = vol / amax;
+      const double rho = d.rho[e];
+      const double cw = std::sqrt(mwave / rho);
+      const double q = trd < 0.0 ? rho * lc * (in.q2 * lc * trd * trd - in.q1 * cw * trd) : 0.0;
+      // P = V0 F S J0^-T - q V J^-T.
+      Mat3<double> fs;
+      {
+        const double s[3][3] = {{S.xx, S.xy, S.xz}, {S.xy, S.yy, S.yz}, {S.xz, S.yz, S.zz}};
+        for (int i = 0; i < 3; ++i)
+          for (int j = 0; j < 3; ++j) fs.m[i][j] = F.m[i][0] * s[0][j] + F.m[i][1] * s[1][j] + F.m[i][2] * s[2][j];
+      }
+      Mat3<double> pm = hex8::matmul_bt(fs, j0i);
+      for (int i = 0; i < 3; ++i)
+        for (int j = 0; j < 3; ++j) pm.m[i][j] = v0 * pm.m[i][j] - q * vol * jinv.m[j][i];
+      // Hourglass: total-Lagrangian modes Q^alpha = (h^alpha . x - J c0^alpha) / 8, stiffness per
+      // mode and element axis in the co-rotated frame R (objective under rigid rotation).
+      double hx[4][3], r[4][3];
+      hex8::hourglass_moments(x, y, z, hx);
+      const Mat3<double> R = gram_schmidt(je);
+      double hg_energy = 0.0;
+      for (int al = 0; al < 4; ++al) {
+        const double c0a[3] = {d.c0[3 * al][e], d.c0[3 * al + 1][e], d.c0[3 * al + 2][e]};
+        double Q[3];
+        for (int i = 0; i < 3; ++i)
+          Q[i] = 0.125 * (hx[al][i] - (je.m[i][0] * c0a[0] + je.m[i][1] * c0a[1] + je.m[i][2] * c0a[2]));
+        double floc[3];
+        for (int k = 0; k < 3; ++k) {
+          const double ql = R.m[0][k] * Q[0] + R.m[1][k] * Q[1] + R.m[2][k] * Q[2];
+          const double kk = d.khg[3 * al + k][e];
+          floc[k] = kk * ql;
+          hg_energy += 0.5 * kk * ql * ql;
+        }
+        for (int i = 0; i < 3; ++i) {
+          const double fa = R.m[i][0] * floc[0] + R.m[i][1] * floc[1] + R.m[i][2] * floc[2];
+          r[al][i] = 0.125 * fa;
+        }
+        for (int i = 0; i < 3; ++i)
+          for (int k = 0; k < 3; ++k) pm.m[i][k] -= r[al][i] * c0a[k];
+      }
+      double fxl[8], fyl[8], fzl[8];
+      hex8::assemble_forces(pm, r, fxl, fyl, fzl);
+      double pw = 0.0;
+      for (int a = 0; a < 8; ++a) {
+        b.f[3 * a][l] = fxl[a];
+        b.f[3 * a + 1][l] = fyl[a];
+        b.f[3 * a + 2][l] = fzl[a];
+        pw -= fxl[a] * vx[a] + fyl[a] * vy[a] + fzl[a] * vz[a];
+      }
+      s_int += pw;
+      s_visc += -q * trd * vol;
+      const double evm = trd < 0.0 ? rho * lc * (in.q1 * cw - 2.0 * in.q2 * lc * trd) : 0.0;
+      const double lc2 = lc * lc;
+      const double w2 = 4.0 * mwave / (rho * lc2);
+      const double lam = 4.0 * evm / (rho * lc2);
+      d.dte[e] = 4.0 / (lam + std::sqrt(lam * lam + 4.0 * w2));
+      b.bad[l] = (dete > 0.0 && std::isfinite(pw)) ? 0.0 : 1.0;
+      const double ve = std::abs(jac - 1.0);
+      s_vol = ve > s_vol ? ve : s_vol;
+      if (in.energy) {
+        s_store += 0.5 * ddot(S, E) * v0;
+        s_hg += hg_energy;
+      }
+      if (in.store) {
+        // Cauchy stress sigma = F S F^T / J - q I.
+        const Mat3<double> sg = hex8::matmul_bt(fs, F);
+        const double ij = 1.0 / jac;
+        d.sig[0][e] = sg.m[0][0] * ij - q;
+        d.sig[1][e] = sg.m[1][1] * ij - q;
+        d.sig[2][e] = sg.m[2][2] * ij - q;
+        d.sig[3][e] = 0.5 * (sg.m[0][1] + sg.m[1][0]) * ij;
+        d.sig[4][e] = 0.5 * (sg.m[0][2] + sg.m[2][0]) * ij;
+        d.sig[5][e] = 0.5 * (sg.m[1][2] + sg.m[2][1]) * ij;
+        d.p[e] = -(d.sig[0][e] + d.sig[1][e] + d.sig[2][e]) / 3.0;
+        d.jac[e] = jac;
+        d.eta[e] = 0.0;
+      }
+    }
+    for (int l = 0; l < nb; ++l)
+      if (b.bad[l] != 0.0 && bad_elem < 0) bad_elem = static_cast<long>(e0 + l);
+    scatter(in.conn, e0, nb, b, fx, fy, fz);
+    p_int += s_int;
+    p_visc += s_visc;
+    e_hg_stored += s_hg;
+    e_stored += s_store;
+    max_vol_err = std::max(max_vol_err, s_vol);
+  }
+}
+
+}  // namespace
+
+// ---------------------------------------------------------------------------------------------
+// Setup
+// ---------------------------------------------------------------------------------------------
+
+namespace {
+
+const char* material_where(const MaterialSpec& m) { return m.name.c_str(); }
+
+/// Reference Jacobian of element e.
+Mat3<double> reference_jacobian(const Mesh& mesh, const std::int32_t* c) {
+  double x[8], y[8], z[8];
+  for (int a = 0; a < 8; ++a) {
+    x[a] = mesh.x[c[a]];
+    y[a] = mesh.y[c[a]];
+    z[a] = mesh.z[c[a]];
+  }
+  return hex8::parametric_gradient(x, y, z);
+}
+
+/// Stress-Voigt vector (order 11,22,33,12,13,23) of a unit uniaxial stress n (x) n
+/// (shear = false, a = b = n) or a unit shear stress a (x) b + b (x) a (shear = true), so that
+/// v . S . v is the compliance 1/E_n or 1/G_ab for the engineering-Voigt compliance S.
+std::array<double, 6> voigt_dyad(const double a[3], const double b[3], bool shear) {
+  const double f = shear ? 2.0 : 1.0;
+  return {f * a[0] * b[0], f * a[1] * b[1], f * a[2] * b[2],
+          shear ? a[0] * b[1] + a[1] * b[0] : a[0] * b[1],
+          shear ? a[0] * b[2] + a[2] * b[0] : a[0] * b[2],
+          shear ? a[1] * b[2] + a[2] * b[1] : a[1] * b[2]};
+}
+
+double quad_form(const std::array<double, 36>& s, const std::array<double, 6>& v) {
+  double r = 0.0;
+  for (int i = 0; i < 6; ++i)
+    for (int j = 0; j < 6; ++j) r += v[i] * s[6 * i + j] * v[j];
+  return r;
+}
+
+}  // namespace
+
+Simulation::Simulation(ModelSpec spec) : m_spec(std::move(spec)) {
+  Mesh& mesh = m_spec.mesh;
+  const std::size_t ne = mesh.n_elements();
+  if (ne == 0) throw std::invalid_argument("the model has no elements");
+  if (m_spec.element_material.size() != ne)
+    throw std::invalid_argument("element_material must have one entry per element");
+  for (const MaterialSpec& m : m_spec.materials)
+    std::visit([&](const auto& p) { validate(p, fmt::format("materials.{}", m.name)); }, m.law);
+  // Elements sorted by material: each material runs its own tight kernel over a contiguous
+  // range, so a scene without an elastic layer pays nothing for it.
+  std::vector<std::size_t> order(ne);
+  std::iota(order.begin(), order.end(), 0);
+  std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) {
+    return m_spec.element_material[a] < m_spec.element_material[b];
+  });
+  {
+    std::vector<std::int32_t> hex(8 * ne), layer(ne), mat(ne);
+    for (std::size_t i = 0; i < ne; ++i) {
+      std::copy_n(mesh.hex.begin() + 8 * order[i], 8, hex.begin() + 8 * i);
+      layer[i] = mesh.layer[order[i]];
+      mat[i] = m_spec.element_material[order[i]];
+    }
+    mesh.hex = std::move(hex);
+    mesh.layer = std::move(layer);
+    m_spec.element_material = std::move(mat);
+  }
+  m_conn = mesh.hex;
+  m_x = mesh.x;
+  m_y = mesh.y;
+  m_z = mesh.z;
+  const std::size_t nn = mesh.n_nodes();
+  for (auto* v : {&m_vx, &m_vy, &m_vz, &m_fx, &m_fy, &m_fz, &m_mass, &m_inv_mass}) v->assign(nn, 0.0);
+  setup_elements();
+  setup_chunks();
+  setup_bcs();
+  setup_mass();
+}
+
+void Simulation::setup_elements() {
+  const Mesh& mesh = m_spec.mesh;
+  const std::size_t ne = mesh.n_elements();
+  m_V0.resize(ne);
+  m_rho.resize(ne);
+  m_rho_phys.resize(ne);
+  m_kappa.assign(ne, 0.0);
+  m_dte.assign(ne, 0.0);
+  for (auto& a : m_A) a.assign(ne, 0.0);
+  bool any_ortho = false;
+  for (const auto& m : m_spec.materials) any_ortho |= std::holds_alternative<OrthotropicParams>(m.law);
+  if (any_ortho) {
+    for (auto& a : m_J0inv) a.assign(ne, 0.0);
+    for (auto& a : m_c0) a.assign(ne, 0.0);
+    for (auto& a : m_khg) a.assign(ne, 0.0);
+  }
+  for (auto& a : m_sig) a.assign(ne, 0.0);
+  m_p.assign(ne, 0.0);
+  m_jac.assign(ne, 1.0);
+  m_eta.assign(ne, 0.0);
+  m_stiffness.resize(m_spec.materials.size());
+  for (std::size_t k = 0; k < m_spec.materials.size(); ++k)
+    if (const auto* o = std::get_if<OrthotropicParams>(&m_spec.materials[k].law))
+      m_stiffness[k] = stiffness_global(*o);
+
+  for (std::size_t e = 0; e < ne; ++e) {
+    const std::int32_t* c = m_conn.data() + 8 * e;
+    const Mat3<double> j0 = reference_jacobian(mesh, c);
+    const double d0 = det(j0);
+    if (!(d0 > 0.0)) {
+      const auto p = element_centroid(e);
+      throw std::invalid_argument(fmt::format(
+          "element {} (layer {}) at ({:.4g}, {:.4g}, {:.4g}) mm has a non-positive reference "
+          "Jacobian ({:.3g}): inverted or degenerate, or its nodes are not in VTK order",
+          e, mesh.layer[e], p[0], p[1], p[2], d0));
+    }
+    m_V0[e] = 8.0 * d0;
+    const MaterialSpec& ms = m_spec.materials[m_spec.element_material[e]];
+    if (const auto* s = std::get_if<SuspensionParams>(&ms.law)) {
+      m_rho_phys[e] = s->density;
+      m_kappa[e] = s->kappa;
+      const double a[6] = {s->A0.xx, s->A0.yy, s->A0.zz, s->A0.xy, s->A0.xz, s->A0.yz};
+      for (int k = 0; k < 6; ++k) m_A[k][e] = a[k];
+    } else {
+      const auto& o = std::get<OrthotropicParams>(ms.law);
+      m_rho_phys[e] = o.density;
+      const Mat3<double> j0i = hex8::inverse(j0, d0);
+      for (int i = 0; i < 3; ++i)
+        for (int j = 0; j < 3; ++j) m_J0inv[3 * i + j][e] = j0i.m[i][j];
+      double X[8], Y[8], Z[8];
+      for (int a = 0; a < 8; ++a) {
+        X[a] = mesh.x[c[a]];
+        Y[a] = mesh.y[c[a]];
+        Z[a] = mesh.z[c[a]];
+      }
+      double hX[4][3], c0[4][3];
+      hex8::hourglass_moments(X, Y, Z, hX);
+      hex8::hourglass_c(j0i, hX, c0);
+      for (int al = 0; al < 4; ++al)
+        for (int k = 0; k < 3; ++k) m_c0[3 * al + k][e] = c0[al][k];
+      // Physical hourglass stiffness (README "Hourglass control"): per mode alpha = xi_i xi_j
+      // and element axis k, the energy of the trilinear mode without its parasitic shear:
+      // k == i or j: bending, C = 4/3 E_k V / L_k^2; otherwise twist,
+      // C = 4/3 V (G_ki / L_i^2 + G_kj / L_j^2); mode xi eta zeta: 4/9 V sum of both kinds.
+      const Mat3<double> r0 = gram_schmidt(j0);
+      double L[3], n[3][3];
+      for (int k = 0; k < 3; ++k) {
+        L[k] = 2.0 * std::sqrt(j0.m[0][k] * j0.m[0][k] + j0.m[1][k] * j0.m[1][k] + j0.m[2][k] * j0.m[2][k]);
+        for (int i = 0; i < 3; ++i) n[k][i] = r0.m[i][k];
+      }
+      const std::array<double, 36> comp = compliance_global(o);
+      double Ek[3], G[3][3];
+      for (int k = 0; k < 3; ++k) {
+        Ek[k] = 1.0 / quad_form(comp, voigt_dyad(n[k], n[k], false));
+        for (int l = 0; l < 3; ++l)
+          G[k][l] = k == l ? 0.0 : 1.0 / quad_form(comp, voigt_dyad(n[k], n[l], true));
+      }
+      const int modes[3][2] = {{0, 1}, {1, 2}, {2, 0}};
+      const double V = m_V0[e], ch = o.hourglass;
+      for (int al = 0; al < 3; ++al) {
+        const int i = modes[al][0], j = modes[al][1];
+        for (int k = 0; k < 3; ++k) {
+          double kk;
+          if (k == i || k == j)
+            kk = 4.0 / 3.0 * Ek[k] * V / (L[k] * L[k]);
+          else
+            kk = 4.0 / 3.0 * V * (G[k][i] / (L[i] * L[i]) + G[k][j] / (L[j] * L[j]));
+          m_khg[3 * al + k][e] = ch * kk;
+        }
+      }
+      for (int k = 0; k < 3; ++k) {
+        double s = Ek[k] / (L[k] * L[k]);
+        for (int i = 0; i < 3; ++i)
+          if (i != k) s += G[k][i] / (L[i] * L[i]);
+        m_khg[9 + k][e] = ch * 4.0 / 9.0 * V * s;
+      }
+    }
+    m_rho[e] = m_rho_phys[e];
+  }
+  (void)material_where;
+}
+
+void Simulation::setup_chunks() {
+  const std::size_t ne = n_elements();
+  m_chunks.clear();
+  std::size_t b = 0;
+  while (b < ne) {
+    const int mat = m_spec.element_material[b];
+    std::size_t e = b;
+    while (e < ne && e - b < CHUNK && m_spec.element_material[e] == mat) ++e;
+    m_chunks.push_back({b, e, mat});
+    b = e;
+  }
+  // Greedy colouring of the chunk graph (chunks sharing a node get different colours).
+  const std::size_t nn = n_nodes();
+  std::vector<std::vector<std::int32_t>> node_chunks(nn);
+  for (std::size_t ci = 0; ci < m_chunks.size(); ++ci)
+    for (std::size_t e = m_chunks[ci].begin; e < m_chunks[ci].end; ++e)
+      for (int a = 0; a < 8; ++a) {
+        auto& v = node_chunks[m_conn[8 * e + a]];
+        if (v.empty() || v.back() != static_cast<std::int32_t>(ci)) v.push_back(static_cast<std::int32_t>(ci));
+      }
+  std::vector<int> color(m_chunks.size(), -1);
+  int n_colors = 0;
+  for (std::size_t ci = 0; ci < m_chunks.size(); ++ci) {
+    std::set<int> used;
+    for (std::size_t e = m_chunks[ci].begin; e < m_chunks[ci].end; ++e)
+      for (int a = 0; a < 8; ++a)
+        for (std::int32_t cj : node_chunks[m_conn[8 * e + a]])
+          if (color[cj] >= 0) used.insert(color[cj]);
+    int c = 0;
+    while (used.count(c)) ++c;
+    color[ci] = c;
+    n_colors = std::max(n_colors, c + 1);
+  }
+  m_colors.assign(n_colors, {});
+  for (std::size_t ci = 0; ci < m_chunks.size(); ++ci) m_colors[color[ci]].push_back(ci);
+}
+
+void Simulation::setup_bcs() {
+  const std::size_t nn = n_nodes();
+  m_dof_bc.assign(3 * nn, -1);
+  m_bc_nodes.clear();
+  m_bc_reaction.assign(m_spec.bcs.size(), 0.0);
+  for (std::size_t b = 0; b < m_spec.bcs.size(); ++b) {
+    const BoundaryCondition& bc = m_spec.bcs[b];
+    const auto it = m_spec.mesh.node_sets.find(bc.node_set);
+    if (it == m_spec.mesh.node_sets.end()) {
+      std::string names;
+      for (const auto& [n, ids] : m_spec.mesh.node_sets) names += (names.empty() ? "" : ", ") + n;
+      throw std::invalid_argument(fmt::format(
+          "bc[{}]: node set '{}' does not exist; this mesh has: {}", b, bc.node_set, names));
+    }
+    if (bc.press && !bc.gap_to.empty() && !m_spec.mesh.node_sets.count(bc.gap_to))
+      throw std::invalid_argument(
+          fmt::format("bc[{}]: gap_to node set '{}' does not exist", b, bc.gap_to));
+    m_bc_nodes.push_back(it->second);
+    for (std::int32_t n : it->second)
+      for (int k = 0; k < 3; ++k)
+        if (bc.components[k]) {
+          std::int32_t& slot = m_dof_bc[3 * n + k];
+          // A prescribed velocity wins over a fixed (or symmetry) condition on the same DOF.
+          if (slot < 0 || (m_spec.bcs[slot].kind == BcKind::fixed && bc.kind == BcKind::velocity))
+            slot = static_cast<std::int32_t>(b);
+        }
+  }
+}
+
+/// P-wave modulus M, viscous modulus E_v and characteristic length L = V / A_max of element e
+/// in the current configuration (no bulk viscosity: used for the step estimate and mass scaling).
+static void element_limits(const Simulation& sim, const std::vector<std::int32_t>& conn,
+                           const std::vector<std::array<double, 36>>& stiff, const std::vector<double>& kappa,
+                           std::size_t e, double& M, double& Ev, double& L) {
+  double x[8], y[8], z[8];
+  for (int a = 0; a < 8; ++a) {
+    x[a] = sim.x()[conn[8 * e + a]];
+    y[a] = sim.y()[conn[8 * e + a]];
+    z[a] = sim.z()[conn[8 * e + a]];
+  }
+  const double vol = 8.0 * det(hex8::parametric_gradient(x, y, z));
+  L = vol / std::sqrt(hex8::max_face_area_sq(x, y, z));
+  const MaterialSpec& ms = sim.spec().materials[sim.element_material(e)];
+  if (const auto* s = std::get_if<SuspensionParams>(&ms.law)) {
+    M = kappa[e];
+    Ev = viscous_modulus_bound(*s);
+  } else {
+    const auto& C = stiff[sim.element_material(e)];
+    M = std::max({C[0], C[7], C[14]});
+    Ev = 0.0;
+  }
+}
+
+void Simulation::setup_mass() {
+  const std::size_t ne = n_elements();
+  const TimeControl& tc = m_spec.time;
+  m_dt_report = {};
+  double wave = 1e300, visc = 1e300, comb = 1e300;
+  for (std::size_t e = 0; e < ne; ++e) {
+    double M, Ev, L;
+    element_limits(*this, m_conn, m_stiffness, m_kappa, e, M, Ev, L);
+    const double rho = m_rho_phys[e];
+    wave = std::min(wave, L / std::sqrt(M / rho));
+    if (Ev > 0.0) visc = std::min(visc, rho * L * L / (2.0 * Ev));
+    const double dte = element_stable_dt(M, Ev, rho, L);
+    if (dte < comb) {
+      comb = dte;
+      m_dt_report.limiting_element = static_cast<long>(e);
+    }
+    if (tc.mass_scaling != MassScaling::off && tc.target_dt > 0.0 && dte * tc.safety < tc.target_dt)
+      m_rho[e] = std::max(rho, density_for_stable_dt(M, Ev, L, tc.target_dt / tc.safety));
+  }
+  m_dt_report.wave = wave;
+  m_dt_report.viscous = visc < 1e299 ? visc : std::numeric_limits<double>::infinity();
+  m_dt_report.combined = comb;
+  // Lumped nodal masses: an eighth of each element's (scaled) mass.
+  std::fill(m_mass.begin(), m_mass.end(), 0.0);
+  m_mass_phys = 0.0;
+  double phys = 0.0;
+  for (std::size_t e = 0; e < ne; ++e) {
+    const double me = m_rho[e] * m_V0[e];
+    phys += m_rho_phys[e] * m_V0[e];
+    for (int a = 0; a < 8; ++a) m_mass[m_conn[8 * e + a]] += 0.125 * me;
+  }
+  m_mass_phys = phys;
+  for (std::size_t i = 0; i < n_nodes(); ++i) {
+    if (!(m_mass[i] > 0.0))
+      throw std::invalid_argument(fmt::format("node {} belongs to no element (zero mass)", i));
+    m_inv_mass[i] = 1.0 / m_mass[i];
+  }
+  double used = 1e300;
+  for (std::size_t e = 0; e < ne; ++e) {
+    double M, Ev, L;
+    element_limits(*this, m_conn, m_stiffness, m_kappa, e, M, Ev, L);
+    used = std::min(used, element_stable_dt(M, Ev, m_rho[e], L));
+  }
+  m_dt = tc.dt > 0.0 ? tc.dt : tc.safety * used;
+  m_dt_report.used = m_dt;
+}
+
+void Simulation::apply_dynamic_mass_scaling() {
+  const TimeControl& tc = m_spec.time;
+  bool changed = false;
+  const double target = tc.target_dt / tc.safety * 1.1;  // 10 % margin: rescaled every 100 steps
+  for (std::size_t e = 0; e < n_elements(); ++e) {
+    if (m_dte[e] >= tc.target_dt / tc.safety) continue;
+    double M, Ev, L;
+    element_limits(*this, m_conn, m_stiffness, m_kappa, e, M, Ev, L);
+    const double need = density_for_stable_dt(M, Ev, L, target);
+    if (need > m_rho[e]) {
+      const double dm = 0.125 * (need - m_rho[e]) * m_V0[e];
+      for (int a = 0; a < 8; ++a) m_mass[m_conn[8 * e + a]] += dm;
+      m_rho[e] = need;
+      changed = true;
+    }
+  }
+  if (changed)
+    for (std::size_t i = 0; i < n_nodes(); ++i) m_inv_mass[i] = 1.0 / m_mass[i];
+}
+
+std::array<double, 3> Simulation::element_centroid(std::size_t e) const {
+  std::array<double, 3> c{0, 0, 0};
+  for (int a = 0; a < 8; ++a) {
+    const std::int32_t n = m_conn[8 * e + a];
+    c[0] += 0.125 * (m_x.empty() ? m_spec.mesh.x[n] : m_x[n]);
+    c[1] += 0.125 * (m_y.empty() ? m_spec.mesh.y[n] : m_y[n]);
+    c[2] += 0.125 * (m_z.empty() ? m_spec.mesh.z[n] : m_z[n]);
+  }
+  return c;
+}
+
+// ---------------------------------------------------------------------------------------------
+// Step phases
+// ---------------------------------------------------------------------------------------------
+
+Simulation::StepSums Simulation::element_pass(bool store, bool energy) {
+  const StepIn in{m_x.data(), m_y.data(), m_z.data(), m_vx.data(), m_vy.data(), m_vz.data(),
+                  m_conn.data(), m_dt, m_spec.time.bulk_q1, m_spec.time.bulk_q2, store, energy};
+  SuspensionData sd{{m_A[0].data(), m_A[1].data(), m_A[2].data(), m_A[3].data(), m_A[4].data(), m_A[5].data()},
+                    m_kappa.data(), m_dte.data(), m_V0.data(), m_rho.data(),
+                    {m_sig[0].data(), m_sig[1].data(), m_sig[2].data(), m_sig[3].data(), m_sig[4].data(), m_sig[5].data()},
+                    m_p.data(), m_jac.data(), m_eta.data()};
+  OrthotropicData od{};
+  if (!m_J0inv[0].empty()) {
+    for (int k = 0; k < 9; ++k) od.J0inv[k] = m_J0inv[k].data();
+    for (int k = 0; k < 12; ++k) {
+      od.c0[k] = m_c0[k].data();
+      od.khg[k] = m_khg[k].data();
+    }
+  }
+  od.dte = m_dte.data();
+  od.V0 = m_V0.data();
+  od.rho = m_rho.data();
+  for (int k = 0; k < 6; ++k) od.sig[k] = m_sig[k].data();
+  od.p = m_p.data();
+  od.jac = m_jac.data();
+  od.eta = m_eta.data();
+
+  StepSums total;
+  double* fx = m_fx.data();
+  double* fy = m_fy.data();
+  double* fz = m_fz.data();
+#pragma omp parallel
+  {
+    StepSums loc;
+    for (const auto& color : m_colors) {
+#pragma omp for schedule(dynamic, 1)
+      for (std::size_t k = 0; k < color.size(); ++k) {
+        const Chunk& ch = m_chunks[color[k]];
+        const MaterialSpec& ms = m_spec.materials[ch.material];
+        long bad = -1;
+        if (const auto* s = std::get_if<SuspensionParams>(&ms.law)) {
+          const bool fast = s->orientation.model == orientation::Model::jeffery &&
+                            s->orientation.closure == orientation::Closure::quadratic &&
+                            s->scheme == orientation::Scheme::euler;
+          const bool tensor = s->viscosity == ViscosityModel::tensor;
+          const bool adaptive = s->kappa_mode == KappaMode::adaptive;
+          // One dispatch per chunk, outside the element loop (STYLE.md 3).
+#define LAMIFLOW_SUSP(T, A, F)                                                                  \
+  suspension_chunk<T, A, F>(in, *s, sd, ch.begin, ch.end, fx, fy, fz, loc.p_int, loc.p_visc, \
+                            loc.p_hg, loc.e_stored, loc.max_vol_err, bad)
+          if (fast) {
+            if (tensor) {
+              if (adaptive) LAMIFLOW_SUSP(true, true, true); else LAMIFLOW_SUSP(true, false, true);
+            } else {
+              if (adaptive) LAMIFLOW_SUSP(false, true, true); else LAMIFLOW_SUSP(false, false, true);
+            }
+          } else {
+            if (tensor) {
+              if (adaptive) LAMIFLOW_SUSP(true, true, false); else LAMIFLOW_SUSP(true, false, false);
+            } else {
+              if (adaptive) LAMIFLOW_SUSP(false, true, false); else LAMIFLOW_SUSP(false, false, false);
+            }
+          }
+#undef LAMIFLOW_SUSP
+        } else {
+          const auto& C = m_stiffness[ch.material];
+          const double mwave = std::max({C[0], C[7], C[14]});
+          orthotropic_chunk(in, C, mwave, od, ch.begin, ch.end, fx, fy, fz, loc.p_int, loc.p_visc,
+                            loc.e_hg_stored, loc.e_stored, loc.max_vol_err, bad);
+        }
+        for (std::size_t e = ch.begin; e < ch.end; ++e)
+          if (m_dte[e] < loc.dt_min) {
+            loc.dt_min = m_dte[e];
+            loc.dt_elem = static_cast<long>(e);
+          }
+        if (bad >= 0 && (loc.bad_elem < 0 || bad < loc.bad_elem)) loc.bad_elem = bad;
+      }
+    }
+#pragma omp critical(lamiflow_sums)
+    {
+      total.p_int += loc.p_int;
+      total.p_visc += loc.p_visc;
+      total.p_hg += loc.p_hg;
+      total.e_stored += loc.e_stored;
+      total.e_hg_stored += loc.e_hg_stored;
+      total.max_vol_err = std::max(total.max_vol_err, loc.max_vol_err);
+      if (loc.dt_min < total.dt_min || (loc.dt_min == total.dt_min && loc.dt_elem < total.dt_elem)) {
+        total.dt_min = loc.dt_min;
+        total.dt_elem = loc.dt_elem;
+      }
+      if (loc.bad_elem >= 0 && (total.bad_elem < 0 || loc.bad_elem < total.bad_elem))
+        total.bad_elem = loc.bad_elem;
+    }
+  }
+  m_element_cycles += static_cast<long>(n_elements());
+  return total;
+}
+
+void Simulation::check_failure(const StepSums& s) const {
+  if (s.bad_elem >= 0) {
+    const auto p = element_centroid(static_cast<std::size_t>(s.bad_elem));
+    throw SimulationError(
+        fmt::format("step {}, t = {:.6g} s: element {} (layer {}) at ({:.4g}, {:.4g}, {:.4g}) mm "
+                    "is inverted or non-finite (time step {:.3g} s; unstable: reduce time.safety "
+                    "or increase mass scaling)",
+                    m_step, m_time, s.bad_elem, m_spec.mesh.layer[s.bad_elem], p[0], p[1], p[2], m_dt),
+        m_step, s.bad_elem, m_time, p);
+  }
+  if (!std::isfinite(s.p_int) || !std::isfinite(s.dt_min)) {
+    const long e = s.dt_elem >= 0 ? s.dt_elem : 0;
+    const auto p = element_centroid(static_cast<std::size_t>(e));
+    throw SimulationError(fmt::format("step {}, t = {:.6g} s: non-finite internal power near element {}",
+                                      m_step, m_time, e),
+                          m_step, e, m_time, p);
+  }
+}
+
+void Simulation::node_pass(double dt_old, double dt_new, StepSums& sums) {
+  const std::size_t nn = n_nodes();
+  const double dt_avg = 0.5 * (dt_old + dt_new);
+  const double t_half = m_time + 0.5 * dt_new;
+  const std::size_t nbc = m_spec.bcs.size();
+  std::vector<double> bc_value(nbc, 0.0);
+  for (std::size_t b = 0; b < nbc; ++b)
+    bc_value[b] = m_spec.bcs[b].kind == BcKind::velocity ? m_spec.bcs[b].value * m_spec.bcs[b].history(t_half) : 0.0;
+  std::fill(m_bc_reaction.begin(), m_bc_reaction.end(), 0.0);
+  double w_int = 0.0, w_ext = 0.0, ke = 0.0;
+  bool finite = true;
+  double* X[3] = {m_x.data(), m_y.data(), m_z.data()};
+  double* V[3] = {m_vx.data(), m_vy.data(), m_vz.data()};
+  double* F[3] = {m_fx.data(), m_fy.data(), m_fz.data()};
+#pragma omp parallel reduction(+ : w_int, w_ext, ke) reduction(&& : finite)
+  {
+    std::vector<double> react(nbc, 0.0);
+#pragma omp for schedule(static)
+    for (std::size_t i = 0; i < nn; ++i) {
+      const double m = m_mass[i], im = m_inv_mass[i];
+      for (int k = 0; k < 3; ++k) {
+        const double f = F[k][i];
+        const double vo = V[k][i];
+        double vn = vo + dt_avg * f * im;
+        const std::int32_t b = m_dof_bc[3 * i + k];
+        if (b >= 0) {
+          vn = bc_value[b];
+          const double r = m * (vn - vo) / dt_avg - f;  // reaction of the support on the node
+          react[b] += r;
+          w_ext += r * (0.5 * dt_old * vo + 0.5 * dt_new * vn);
+        }
+        w_int -= f * (0.5 * dt_old * vo + 0.5 * dt_new * vn);
+        ke += 0.5 * m * vn * vn;
+        V[k][i] = vn;
+        X[k][i] += dt_new * vn;
+        F[k][i] = 0.0;
+        finite = finite && std::isfinite(vn);
+      }
+    }
+#pragma omp critical(lamiflow_react)
+    for (std::size_t b = 0; b < nbc; ++b) m_bc_reaction[b] += react[b];
+  }
+  m_w_int += w_int;
+  m_w_ext += w_ext;
+  sums.ke = ke;
+  if (!finite) {
+    std::size_t bad = 0;
+    for (std::size_t i = 0; i < nn; ++i)
+      if (!std::isfinite(m_vx[i]) || !std::isfinite(m_vy[i]) || !std::isfinite(m_vz[i])) {
+        bad = i;
+        break;
+      }
+    throw SimulationError(fmt::format("step {}, t = {:.6g} s: node {} has a non-finite velocity (unstable run)",
+                                      m_step, m_time, bad),
+                          m_step, -1, m_time, {m_x[bad], m_y[bad], m_z[bad]});
+  }
+}
+
+double Simulation::gap_of(std::size_t b) const {
+  const BoundaryCondition& bc = m_spec.bcs[b];
+  int k = 0;
+  for (int c = 0; c < 3; ++c)
+    if (bc.components[c]) k = c;
+  const double* X = k == 0 ? m_x.data() : (k == 1 ? m_y.data() : m_z.data());
+  const auto mean = [&](const std::vector<std::int32_t>& ids) {
+    double s = 0.0;
+    for (std::int32_t n : ids) s += X[n];
+    return ids.empty() ? 0.0 : s / static_cast<double>(ids.size());
+  };
+  const double mine = mean(m_bc_nodes[b]);
+  if (bc.gap_to.empty()) return mine;
+  return std::abs(mine - mean(m_spec.mesh.node_sets.at(bc.gap_to)));
+}
+
+void Simulation::record_history(const StepSums& s) {
+  auto& h = m_history;
+  h["time"].push_back(m_time);
+  h["dt"].push_back(m_dt);
+  h["kinetic_energy"].push_back(s.ke);
+  h["internal_energy"].push_back(s.e_stored);
+  h["viscous_dissipation"].push_back(m_e_visc);
+  h["hourglass_energy"].push_back(m_e_hg + s.e_hg_stored);
+  h["external_work"].push_back(m_w_ext);
+  double mass = 0.0;
+  for (std::size_t e = 0; e < n_elements(); ++e) mass += m_rho[e] * m_V0[e];
+  h["added_mass_ratio"].push_back(mass / m_mass_phys - 1.0);
+  const double bal = m_w_ext - (s.ke + s.e_stored + m_e_visc + m_e_hg + s.e_hg_stored);
+  h["energy_error"].push_back(bal);
+  h["max_volume_error"].push_back(s.max_vol_err);
+  int n_press = 0;
+  for (std::size_t b = 0; b < m_spec.bcs.size(); ++b) {
+    if (!m_spec.bcs[b].press) continue;
+    const std::string suffix = n_press == 0 ? "" : fmt::format("_{}", n_press);
+    const double sign = m_spec.bcs[b].value >= 0.0 ? 1.0 : -1.0;
+    h["gap" + suffix].push_back(gap_of(b));
+    h["press_force" + suffix].push_back(sign * m_bc_reaction[b]);
+    ++n_press;
+  }
+  bool adaptive = false;
+  for (const auto& m : m_spec.materials)
+    if (const auto* sp = std::get_if<SuspensionParams>(&m.law)) adaptive |= sp->kappa_mode == KappaMode::adaptive;
+  if (adaptive) {
+    double sum = 0.0;
+    long n = 0;
+    for (std::size_t e = 0; e < n_elements(); ++e)
+      if (std::holds_alternative<SuspensionParams>(m_spec.materials[element_material(e)].law)) {
+        sum += m_kappa[e];
+        ++n;
+      }
+    h["kappa_mean"].push_back(n ? sum / n : 0.0);
+  }
+  m_max_volume_error = std::max(m_max_volume_error, s.max_vol_err);
+}
+
+void Simulation::refresh_fields() {
+  // Re-evaluate the element fields for the current state with a zero step: no orientation
+  // change and no forces kept.
+  const double dt = m_dt;
+  const std::vector<double> A[6] = {m_A[0], m_A[1], m_A[2], m_A[3], m_A[4], m_A[5]};
+  const std::vector<double> kap = m_kappa;
+  StepSums s = element_pass(true, true);
+  for (int k = 0; k < 6; ++k) m_A[k] = A[k];
+  m_kappa = kap;
+  std::fill(m_fx.begin(), m_fx.end(), 0.0);
+  std::fill(m_fy.begin(), m_fy.end(), 0.0);
+  std::fill(m_fz.begin(), m_fz.end(), 0.0);
+  m_dt = dt;
+  m_element_cycles -= static_cast<long>(n_elements());
+  (void)s;
+}
+
+void Simulation::advance_steps(long n) {
+  for (long i = 0; i < n; ++i) {
+    StepSums s = element_pass(false, false);
+    check_failure(s);
+    const double dt_new = m_spec.time.dt > 0.0 ? m_spec.time.dt : m_spec.time.safety * s.dt_min;
+    node_pass(m_dt, dt_new, s);
+    m_e_visc += s.p_visc * m_dt;
+    m_e_hg += s.p_hg * m_dt;
+    m_time += dt_new;
+    m_dt = dt_new;
+    ++m_step;
+  }
+}
+
+RunSummary Simulation::run(OutputSink* sink) {
+  using clock = std::chrono::steady_clock;
+  const auto t0 = clock::now();
+  const TimeControl& tc = m_spec.time;
+  const OutputControl& oc = m_spec.output;
+  const double t_end = tc.end_time;
+  const long est_steps = std::max(1L, static_cast<long>(std::ceil(t_end / m_dt)));
+  const long hist_every = oc.history_every > 0 ? oc.history_every : std::max(1L, est_steps / 1000);
+  const int n_frames = oc.frames_enabled ? std::max(oc.frames, 0) : -1;
+  int next_frame = 0;  // frame k at t = k t_end / n_frames
+  const auto frame_time = [&](int k) { return n_frames > 0 ? t_end * k / n_frames : (k == 0 ? 0.0 : t_end); };
+  auto last_progress = t0;
+  if (sink) sink->on_start(*this);
+  RunSummary sum;
+  const long cycles0 = m_element_cycles;
+  try {
+    bool done = false;
+    while (!done) {
+      const bool last = m_time >= t_end * (1.0 - 1e-12) || m_step >= tc.max_steps;
+      const bool frame_due = n_frames >= 0 && (m_time >= frame_time(next_frame) * (1.0 - 1e-12) || (last && next_frame <= std::max(n_frames, 1)));
+      const bool hist_due = m_step % hist_every == 0 || last || frame_due;
+      StepSums s = element_pass(frame_due, hist_due);
+      check_failure(s);
+      const double dt_est = tc.dt > 0.0 ? tc.dt : tc.safety * s.dt_min;
+      double dt_new = dt_est;
+      if (!last && m_time + dt_new > t_end) dt_new = std::max(t_end - m_time, 1e-3 * dt_est);
+      if (last) dt_new = m_dt;  // the final pass only evaluates the state
+      if (!last) {
+        node_pass(m_dt, dt_new, s);
+        m_e_visc += s.p_visc * m_dt;
+        m_e_hg += s.p_hg * m_dt;
+      } else {
+        double ke = 0.0;
+        for (std::size_t i = 0; i < n_nodes(); ++i)
+          ke += 0.5 * m_mass[i] * (m_vx[i] * m_vx[i] + m_vy[i] * m_vy[i] + m_vz[i] * m_vz[i]);
+        s.ke = ke;
+        std::fill(m_fx.begin(), m_fx.end(), 0.0);
+        std::fill(m_fy.begin(), m_fy.end(), 0.0);
+        std::fill(m_fz.begin(), m_fz.end(), 0.0);
+      }
+      // Outputs describe the state at m_time (positions x^n; velocities of the half step).
+      if (hist_due) {
+        record_history(s);
+        if (sink) sink->on_history(*this);
+      }
+      if (frame_due) {
+        if (sink) sink->on_frame(*this);
+        ++next_frame;
+      }
+      if (oc.progress_seconds > 0.0) {
+        const auto now = clock::now();
+        const double since = std::chrono::duration<double>(now - last_progress).count();
+        if (since >= oc.progress_seconds || last) {
+          last_progress = now;
+          const double wall = std::chrono::duration<double>(now - t0).count();
+          const double frac = std::min(1.0, m_time / t_end);
+          const double eta_s = frac > 0 ? wall * (1.0 - frac) / frac : 0.0;
+          std::string press;
+          for (std::size_t b = 0; b < m_spec.bcs.size(); ++b)
+            if (m_spec.bcs[b].press) {
+              press = fmt::format("  gap {:.4g} mm  force {:.4g} N", gap_of(b),
+                                  (m_spec.bcs[b].value >= 0 ? 1.0 : -1.0) * m_bc_reaction[b]);
+              break;
+            }
+          fmt::print(stderr, "step {:>9}  t {:.5g} s ({:5.1f} %)  dt {:.3g} s{}  KE/IE {:.2e}  ETA {:.0f} s\n",
+                     m_step, m_time, 100.0 * frac, m_dt, press,
+                     s.e_stored > 0 ? s.ke / s.e_stored : 0.0, eta_s);
+        }
+      }
+      if (last) break;
+      m_time += dt_new;
+      m_dt = dt_new;
+      ++m_step;
+      if (tc.mass_scaling == MassScaling::dynamic && tc.target_dt > 0.0 && m_step % 100 == 0)
+        apply_dynamic_mass_scaling();
+    }
+  } catch (const SimulationError& err) {
+    if (sink) sink->on_failure(*this, err);
+    throw;
+  }
+  sum.steps = m_step;
+  sum.time = m_time;
+  sum.wall_seconds = std::chrono::duration<double>(clock::now() - t0).count();
+  const auto& h = m_history;
+  sum.added_mass_ratio = h.at("added_mass_ratio").back();
+  const double w = std::abs(h.at("external_work").back());
+  sum.energy_balance_error = std::abs(h.at("energy_error").back()) / std::max(w, 1e-300);
+  sum.max_volume_error = m_max_volume_error;
+  sum.element_cycles_per_second = static_cast<double>(m_element_cycles - cycles0) / std::max(sum.wall_seconds, 1e-9);
+  if (sink) sink->on_finish(*this, sum);
+  return sum;
+}
+
+}  // namespace lamiflow

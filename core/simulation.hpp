@@ -1,0 +1,194 @@
+#pragma once
+/// \file simulation.hpp
+/// The explicit Lagrangian solver: one orchestrating loop over free-function kernels.
+///
+/// Time integration is central difference with lumped masses (velocities at half steps).
+/// One step of Simulation::run(), in this order:
+///  1. element pass (per colour of element chunks, OpenMP over chunks): kinematics at the
+///     mid-step configuration (L, D, W, seed A2.1), material update (stress, orientation),
+///     hourglass forces, nodal forces gathered into the node arrays, stable step per element;
+///  2. failure checks (inverted element, non-finite values): stop with a SimulationError
+///     naming step, element and position;
+///  3. node pass: accelerations, boundary conditions (prescribed velocities, reactions),
+///     velocity and position update, work increments with the mid-step velocity;
+///  4. next time step (from the element pass), dynamic mass scaling if enabled;
+///  5. outputs: history samples, frames and progress lines only at their intervals.
+#include <chrono>
+#include <cmath>
+#include <cstdint>
+#include <map>
+#include <span>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "core/model.hpp"
+
+namespace lamiflow {
+
+/// An unstable or invalid run: names the step, the element and where it is.
+class SimulationError : public std::runtime_error {
+ public:
+  SimulationError(const std::string& what, long step, long element, double time,
+                  std::array<double, 3> position)
+      : std::runtime_error(what), step(step), element(element), time(time), position(position) {}
+  long step;
+  long element;
+  double time;
+  std::array<double, 3> position;
+};
+
+struct RunSummary {
+  long steps = 0;
+  double time = 0.0;
+  double wall_seconds = 0.0;
+  double added_mass_ratio = 0.0;     ///< (scaled mass - physical mass) / physical mass
+  double energy_balance_error = 0.0; ///< |W_ext - (KE + IE + D_visc + E_hg)| / max(|W_ext|, tiny)
+  double max_volume_error = 0.0;     ///< max over elements and history samples of |J - 1|
+  double element_cycles_per_second = 0.0;
+};
+
+/// Stable-step limits of the initial mesh (documented in the README, "Time step").
+struct StableStepReport {
+  double wave = 0.0;      ///< L / c with c from the bulk (kappa) and elastic moduli, physical density
+  double viscous = 0.0;   ///< rho L^2 / (2 E_v) with E_v = 4/3 max(eta_S, eta_E / 3)
+  double combined = 0.0;  ///< exact limit of the damped central-difference scheme, physical density
+  double used = 0.0;      ///< the step the run starts with (safety factor, mass scaling)
+  long limiting_element = -1;
+};
+
+class Simulation;
+
+/// Receives results at their intervals; the app writes them to results.h5.
+class OutputSink {
+ public:
+  virtual ~OutputSink() = default;
+  virtual void on_start(const Simulation&) {}
+  virtual void on_frame(const Simulation&) {}
+  virtual void on_history(const Simulation&) {}
+  virtual void on_failure(const Simulation&, const SimulationError&) {}
+  virtual void on_finish(const Simulation&, const RunSummary&) {}
+};
+
+class Simulation {
+ public:
+  explicit Simulation(ModelSpec spec);
+
+  /// Runs to the end time. Throws SimulationError on instability (after telling the sink).
+  RunSummary run(OutputSink* sink = nullptr);
+
+  /// Set the velocity of node i (initial conditions, benchmarks), mm/s.
+  void set_node_velocity(std::size_t i, double vx, double vy, double vz) {
+    m_vx[i] = vx;
+    m_vy[i] = vy;
+    m_vz[i] = vz;
+  }
+
+  /// Advance a given number of steps (used by the kernel benchmark); no outputs.
+  void advance_steps(long n);
+
+  const ModelSpec& spec() const { return m_spec; }
+  const Mesh& mesh() const { return m_spec.mesh; }
+  std::size_t n_nodes() const { return m_x.size(); }
+  std::size_t n_elements() const { return m_V0.size(); }
+  double time() const { return m_time; }
+  long step() const { return m_step; }
+  double dt() const { return m_dt; }
+  const StableStepReport& stable_step_report() const { return m_dt_report; }
+
+  // Node fields (SoA, current configuration, mm and mm/s).
+  std::span<const double> x() const { return m_x; }
+  std::span<const double> y() const { return m_y; }
+  std::span<const double> z() const { return m_z; }
+  std::span<const double> vx() const { return m_vx; }
+  std::span<const double> vy() const { return m_vy; }
+  std::span<const double> vz() const { return m_vz; }
+  std::span<const double> nodal_mass() const { return m_mass; }
+
+  /// Element fields, valid at frame steps (they are only stored when asked for).
+  /// orientation(k) / stress(k): component k in the order 11,22,33,12,13,23.
+  std::span<const double> orientation(int k) const { return m_A[k]; }
+  std::span<const double> stress(int k) const { return m_sig[k]; }
+  std::span<const double> pressure() const { return m_p; }
+  std::span<const double> jacobian() const { return m_jac; }
+  std::span<const double> viscosity() const { return m_eta; }
+  std::span<const double> kappa() const { return m_kappa; }
+  std::int32_t element_material(std::size_t e) const { return m_spec.element_material[e]; }
+
+  /// History samples so far: time, dt, energies, added_mass_ratio, gap, press_force, ...
+  const std::map<std::string, std::vector<double>>& history() const { return m_history; }
+
+  /// Recompute all element fields for the current state without advancing (for outputs).
+  void refresh_fields();
+
+  /// Centroid of element e in the current configuration.
+  std::array<double, 3> element_centroid(std::size_t e) const;
+
+ private:
+  struct Chunk {
+    std::size_t begin, end;
+    int material;
+  };
+  struct StepSums;
+
+  void setup_elements();
+  void setup_chunks();
+  void setup_mass();
+  void setup_bcs();
+  StepSums element_pass(bool store, bool energy);
+  void node_pass(double dt_old, double dt_new, StepSums& sums);
+  void record_history(const StepSums& sums);
+  void check_failure(const StepSums& sums) const;
+  void apply_dynamic_mass_scaling();
+  double gap_of(std::size_t bc) const;
+
+  ModelSpec m_spec;
+  // Nodes (SoA).
+  std::vector<double> m_x, m_y, m_z, m_vx, m_vy, m_vz, m_fx, m_fy, m_fz, m_mass, m_inv_mass;
+  // Elements (SoA; all sized n_elements, material-specific arrays used by their elements only).
+  std::vector<std::int32_t> m_conn;      ///< 8 per element
+  std::vector<double> m_V0;              ///< reference volume, mm^3
+  std::vector<double> m_rho;             ///< density including mass scaling, tonne/mm^3
+  std::vector<double> m_rho_phys;        ///< physical density
+  std::vector<double> m_A[6];            ///< orientation tensor (suspension)
+  std::vector<double> m_kappa;           ///< penalty modulus per element (suspension), MPa
+  std::vector<double> m_J0inv[9];        ///< reference inverse Jacobian (orthotropic)
+  std::vector<double> m_c0[12];          ///< reference hourglass vectors c0^alpha (orthotropic)
+  std::vector<double> m_khg[12];         ///< hourglass stiffness per mode and local axis, N/mm
+  std::vector<double> m_dte;             ///< stable step per element of the last pass
+  // Element outputs (filled at store steps).
+  std::vector<double> m_sig[6], m_p, m_jac, m_eta;
+  std::vector<std::array<double, 36>> m_stiffness;  ///< per material (orthotropic)
+  // Execution plan.
+  std::vector<Chunk> m_chunks;
+  std::vector<std::vector<std::size_t>> m_colors;   ///< chunk ids per colour
+  // Boundary conditions: per bc, the node ids; per node and component, the bc index or -1.
+  std::vector<std::vector<std::int32_t>> m_bc_nodes;
+  std::vector<std::int32_t> m_dof_bc;               ///< 3 per node
+  // Time and energies.
+  double m_time = 0.0, m_dt = 0.0;
+  long m_step = 0;
+  double m_w_ext = 0.0, m_e_visc = 0.0, m_e_hg = 0.0, m_w_int = 0.0;
+  double m_mass_phys = 0.0;
+  double m_max_volume_error = 0.0;
+  std::vector<double> m_bc_reaction;                ///< summed reaction per bc (last step), N
+  StableStepReport m_dt_report;
+  std::map<std::string, std::vector<double>> m_history;
+  long m_element_cycles = 0;
+};
+
+/// The stable step of one element for the damped central-difference scheme:
+/// omega^2 dt^2 + 2 lambda dt <= 4 with omega^2 = 4 M / (rho L^2) (M: P-wave modulus) and
+/// lambda = 4 E_v / (rho L^2) (E_v: viscous modulus); see README "Time step".
+inline double element_stable_dt(double M, double Ev, double rho, double L) {
+  const double w2 = 4.0 * M / (rho * L * L);
+  const double lam = 4.0 * Ev / (rho * L * L);
+  return 4.0 / (lam + std::sqrt(lam * lam + 4.0 * w2));
+}
+
+/// Density for which element_stable_dt equals dt: rho = (M dt^2 + 2 E_v dt) / L^2.
+inline double density_for_stable_dt(double M, double Ev, double L, double dt) {
+  return (M * dt * dt + 2.0 * Ev * dt) / (L * L);
+}
+
+}  // namespace lamiflow

@@ -1,0 +1,105 @@
+#pragma once
+/// \file results_file.hpp
+/// results.h5: the contract scripts rely on (README "Results file").
+///
+///   /mesh/nodes       (N x 3) reference coordinates, mm
+///   /mesh/hexahedra   (M x 8) 0-based node ids, VTK/gmsh node order
+///   /mesh/material    (M) material id, /mesh/layer (M) layer id
+///   /history/<name>   1-D float64 arrays, one entry per history step
+///   /frames/<k>       k zero-padded to 6 digits, attribute `time` (s):
+///                     positions, velocities (N x 3), orientation (M x 6, order 11,22,33,12,13,23),
+///                     stress (M x 6 Cauchy, MPa), pressure, jacobian, viscosity (M)
+///   /failure          present only when the run stopped on an error: attributes
+///                     message, step, element, time, and dataset position (3)
+/// The file is flushed after every frame so that a run that stops keeps its last good frame.
+#include <cstdint>
+#include <map>
+#include <memory>
+#include <span>
+#include <string>
+#include <vector>
+
+namespace lamiflow::reports {
+
+struct MeshView {
+  std::span<const double> nodes;          ///< N*3, row-major
+  std::span<const std::int64_t> hexahedra;///< M*8
+  std::span<const std::int32_t> material; ///< M
+  std::span<const std::int32_t> layer;    ///< M
+  std::vector<std::string> material_names; ///< index = material id (attribute /mesh/material_names)
+};
+
+/// One frame; an empty span means "field not written in this frame".
+struct FrameView {
+  double time = 0.0;
+  std::span<const double> positions;   ///< N*3
+  std::span<const double> velocities;  ///< N*3
+  std::span<const double> orientation; ///< M*6
+  std::span<const double> stress;      ///< M*6
+  std::span<const double> pressure;    ///< M
+  std::span<const double> jacobian;    ///< M
+  std::span<const double> viscosity;   ///< M
+  /// Further per-node (3 components) or per-element (1 or 6 components) fields by name.
+  std::map<std::string, std::pair<std::span<const double>, int>> extra; ///< name -> (data, components)
+};
+
+struct FailureInfo {
+  std::string message;
+  std::int64_t step = -1;
+  std::int64_t element = -1;
+  double time = 0.0;
+  double position[3] = {0, 0, 0};
+};
+
+/// Writes results.h5. Creates (truncates) the file in the constructor.
+class ResultsWriter {
+ public:
+  explicit ResultsWriter(const std::string& path);
+  ~ResultsWriter();
+  ResultsWriter(const ResultsWriter&) = delete;
+  ResultsWriter& operator=(const ResultsWriter&) = delete;
+
+  void write_mesh(const MeshView& mesh);
+  /// Appends /frames/<k> with k = number of frames written so far; flushes the file.
+  void write_frame(const FrameView& frame);
+  /// (Re)writes every /history/<name> dataset from the full histories; flushes.
+  void write_history(const std::map<std::string, std::vector<double>>& history);
+  /// Root attributes (case title, version, resolved case text, ...).
+  void write_attribute(const std::string& name, const std::string& value);
+  void write_failure(const FailureInfo& failure);
+  int frames_written() const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> m_impl;
+};
+
+/// Read access for tests, reports and scripts.
+class ResultsReader {
+ public:
+  explicit ResultsReader(const std::string& path);
+  ~ResultsReader();
+  ResultsReader(const ResultsReader&) = delete;
+  ResultsReader& operator=(const ResultsReader&) = delete;
+
+  int frame_count() const;
+  double frame_time(int k) const;
+  bool has_frame_field(int k, const std::string& name) const;
+  /// Returns the data flattened row-major; rows/cols give its shape (cols = 1 for 1-D).
+  std::vector<double> frame_field(int k, const std::string& name, std::size_t* rows = nullptr,
+                                  std::size_t* cols = nullptr) const;
+  std::vector<std::string> history_names() const;
+  std::vector<double> history(const std::string& name) const;
+  std::vector<double> mesh_nodes() const;              ///< N*3
+  std::vector<std::int64_t> mesh_hexahedra() const;    ///< M*8
+  std::vector<std::int32_t> mesh_int(const std::string& name) const; ///< material / layer
+  bool has_failure() const;
+  FailureInfo failure() const;
+  std::string attribute(const std::string& name) const; ///< root string attribute, "" if absent
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> m_impl;
+};
+
+}  // namespace lamiflow::reports

@@ -1,0 +1,24 @@
+find_package(GTest REQUIRED)
+include(GoogleTest)
+set(LAMIFLOW_TEST_DEFS
+  LAMIFLOW_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+  LAMIFLOW_SHARED_DIR="${PROJECT_SOURCE_DIR}/../shared"
+  LAMIFLOW_BINARY="$<TARGET_FILE:lamiflow>")
+
+foreach(kind unit verification regression)
+  file(GLOB_RECURSE SRC CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${kind}/*.cpp)
+  if(SRC)
+    add_executable(lamiflow_${kind}_tests ${SRC})
+    target_link_libraries(lamiflow_${kind}_tests PRIVATE lamiflow_app GTest::gtest_main)
+    target_compile_definitions(lamiflow_${kind}_tests PRIVATE ${LAMIFLOW_TEST_DEFS})
+    add_dependencies(lamiflow_${kind}_tests lamiflow)
+    gtest_discover_tests(lamiflow_${kind}_tests PROPERTIES LABELS ${kind} DISCOVERY_TIMEOUT 60)
+  endif()
+endforeach()
+
+find_package(benchmark QUIET)
+file(GLOB BENCH_SRC CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/benchmarks/*.cpp)
+if(benchmark_FOUND AND BENCH_SRC)
+  add_executable(lamiflow_benchmarks ${BENCH_SRC})
+  target_link_libraries(lamiflow_benchmarks PRIVATE lamiflow_core benchmark::benchmark)
+endif()
