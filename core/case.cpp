@@ -105,6 +105,9 @@ void TimeSection::visit(Visitor& v) {
   v.value({"bulk_q1", "-", "Linear bulk viscosity coefficient.", 0.0, 10.0}, bulk_q1);
   v.value({"bulk_q2", "-", "Quadratic bulk viscosity coefficient.", 0.0, 100.0}, bulk_q2);
   v.value({"max_steps", "-", "Stop after this many steps.", 1, 1e12}, max_steps);
+  v.value({"dt_floor", "-", "Stop with an error when the stable step falls below this fraction of the initial step.", 0.0, 1.0}, dt_floor);
+  v.value({"energy_tolerance", "-", "Stop with an error when |energy balance error| exceeds this fraction of the work (instability).", 0.0, INF, true}, energy_tolerance);
+  v.value({"max_volume_change", "-", "Stop with an error when an element's |J - 1| exceeds this.", 0.0, INF, true}, max_volume_change);
   v.end_section();
 }
 
@@ -278,6 +281,9 @@ ModelSpec build_model(const Case& c) {
   s.time.bulk_q1 = c.time.bulk_q1;
   s.time.bulk_q2 = c.time.bulk_q2;
   s.time.max_steps = c.time.max_steps;
+  s.time.dt_floor = c.time.dt_floor;
+  s.time.energy_tolerance = c.time.energy_tolerance;
+  s.time.max_volume_change = c.time.max_volume_change;
   s.output.frames = static_cast<int>(c.output.frames);
   s.output.history_every = c.output.history_every;
   s.output.progress_seconds = c.output.progress_seconds;

@@ -52,6 +52,9 @@ struct TimeControl {
   double bulk_q1 = 0.06;             ///< linear bulk viscosity coefficient (-)
   double bulk_q2 = 1.5;              ///< quadratic bulk viscosity coefficient (-)
   long max_steps = 50'000'000;
+  double dt_floor = 1e-3;            ///< stop when the step falls below this fraction of the initial step
+  double energy_tolerance = 0.2;     ///< stop when |energy balance error| exceeds this fraction of the work
+  double max_volume_change = 0.5;    ///< stop when |J - 1| of a suspension element exceeds this
 };
 
 struct OutputControl {

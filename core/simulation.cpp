@@ -10,7 +10,8 @@
 #include <omp.h>
 
 #include "core/element/hex8.hpp"
-#include "core/materials/orientation/closure_inline.hpp"
+#include "core/materials/orthotropic_kernel.hpp"
+#include "core/materials/suspension_kernel.hpp"
 
 namespace lamiflow {
 
@@ -25,45 +26,11 @@ double TimeFunction::operator()(double time) const {
 }
 
 namespace {
-
-constexpr int NB = 16;               ///< elements per SIMD batch
 constexpr std::size_t CHUNK = 512;   ///< elements per scheduling chunk
-
-/// Per-batch scratch: nodal forces of the batch before the scatter-add.
-struct Batch {
-  alignas(64) double f[24][NB];
-  alignas(64) double bad[NB];
-};
-
-/// Gathers of the 8 nodes of element e.
-struct Gathered {
-  double x[8], y[8], z[8], vx[8], vy[8], vz[8];
-};
-
-/// Inputs common to all kernels of one step.
-struct StepIn {
-  const double *x, *y, *z, *vx, *vy, *vz;
-  const std::int32_t* conn;
-  double dt;
-  double q1, q2;
-  bool store, energy;
-};
-
-/// Scatter-add the batch forces into the node arrays. Serial within the chunk; chunks of one
-/// colour share no nodes, so this needs no atomics and the sum order is fixed (deterministic).
-inline void scatter(const std::int32_t* conn, std::size_t e0, int nb, const Batch& b, double* fx,
-                    double* fy, double* fz) {
-  for (int l = 0; l < nb; ++l) {
-    const std::int32_t* c = conn + 8 * (e0 + l);
-    for (int a = 0; a < 8; ++a) {
-      fx[c[a]] += b.f[3 * a][l];
-      fy[c[a]] += b.f[3 * a + 1][l];
-      fz[c[a]] += b.f[3 * a + 2][l];
-    }
-  }
-}
-
+constexpr std::size_t PARALLEL_MIN_ELEMENTS = 4096;
+using namespace kernel;
 }  // namespace
+
 
 struct Simulation::StepSums {
   double p_int = 0.0;     ///< internal power -sum f.v (element rates), W
@@ -78,386 +45,6 @@ struct Simulation::StepSums {
   double ke = 0.0;
 };
 
-namespace {
-
-// ---------------------------------------------------------------------------------------------
-// Suspension kernel (LFT). Seed Eqs. (9), (11)-(14), (16), (17), (19); A2.1 for the kinematics.
-// ---------------------------------------------------------------------------------------------
-struct SuspensionData {
-  double* A[6];
-  double* kappa;
-  double* dte;
-  const double* V0;
-  const double* rho;
-  double* sig[6];
-  double* p;
-  double* jac;
-  double* eta;
-};
-
-template <bool TENSOR, bool ADAPTIVE, bool FAST>
-void suspension_chunk(const StepIn& in, const SuspensionParams& mp, const SuspensionData& d,
-                      std::size_t e_begin, std::size_t e_end, double* fx, double* fy, double* fz,
-                      double& p_int, double& p_visc, double& p_hg, double& e_stored,
-                      double& max_vol_err, long& bad_elem) {
-  const double eta_E = mp.eta_E, eta_S = mp.eta_S, xi = mp.orientation.xi;
-  const double vmod = viscous_modulus_bound(mp);
-  const double chg = mp.hourglass * (8.0 / 3.0);
-  const double dt = in.dt;
-  Batch b;
-  for (std::size_t e0 = e_begin; e0 < e_end; e0 += NB) {
-    const int nb = static_cast<int>(std::min<std::size_t>(NB, e_end - e0));
-    double s_int = 0.0, s_visc = 0.0, s_hg = 0.0, s_store = 0.0, s_vol = 0.0;
-#pragma omp simd reduction(+ : s_int, s_visc, s_hg, s_store) reduction(max : s_vol)
-    for (int l = 0; l < nb; ++l) {
-      const std::size_t e = e0 + l;
-      const std::int32_t* c = in.conn + 8 * e;
-      double x[8], y[8], z[8], vx[8], vy[8], vz[8], xm[8], ym[8], zm[8];
-      for (int a = 0; a < 8; ++a) {
-        x[a] = in.x[c[a]];
-        y[a] = in.y[c[a]];
-        z[a] = in.z[c[a]];
-        vx[a] = in.vx[c[a]];
-        vy[a] = in.vy[c[a]];
-        vz[a] = in.vz[c[a]];
-        xm[a] = x[a] - 0.5 * dt * vx[a];
-        ym[a] = y[a] - 0.5 * dt * vy[a];
-        zm[a] = z[a] - 0.5 * dt * vz[a];
-      }
-      // Velocity gradient at the mid-step configuration, L = (dv/dxi)(dx/dxi)^-1 (A2.1).
-      const Mat3<double> gv = hex8::parametric_gradient(vx, vy, vz);
-      const Mat3<double> jm = hex8::parametric_gradient(xm, ym, zm);
-      const double detm = det(jm);
-      const Mat3<double> lgrad = hex8::matmul(gv, hex8::inverse(jm, detm));
-      Sym3<double> dfull;
-      Spin<double> w;
-      split_velocity_gradient(lgrad, dfull, w);
-      const double trd = trace(dfull);
-      const Sym3<double> dd = dev(dfull);
-      // End-of-step configuration: volume, J = V / V0, gradients for the nodal forces.
-      const Mat3<double> je = hex8::parametric_gradient(x, y, z);
-      const double dete = det(je);
-      const double vol = 8.0 * dete;
-      const double jac = vol / d.V0[e];
-      const Mat3<double> jinv = hex8::inverse(je, dete);
-      const double amax = std::sqrt(hex8::max_face_area_sq(x, y, z));
-      const double lc = vol / amax;
-      // Orientation and viscosity.
-      Sym3<double> A{d.A[0][e], d.A[1][e], d.A[2][e], d.A[3][e], d.A[4][e], d.A[5][e]};
-      const double ad = ddot(A, dd);
-      const double dsq = ddot(dd, dd);
-      Sym3<double> tau;
-      double eta;
-      Sym3<double> a4d;
-      if constexpr (FAST) {
-        a4d = ad * A;  // quadratic closure: A4:D = (A:D) A
-      } else {
-        a4d = orientation::contract_closure(mp.orientation.closure, A, dd);
-      }
-      if constexpr (TENSOR) {
-        // Eq. (11) applied to the trace-free D.
-        tau = tensor_viscous_stress(eta_E, eta_S, a4d, ad, dd);
-        eta = ddot(tau, dd) / (2.0 * (dsq > 1e-300 ? dsq : 1e-300));
-        eta = dsq > 1e-300 ? eta : eta_S;
-      } else {
-        // Eq. (14): eta = eta_S + (eta_E - 3 eta_S) D:A4:D / (2 D:D).
-        eta = iiso_viscosity(eta_E, eta_S, ddot(a4d, dd), dsq);
-        tau = (2.0 * eta) * dd;  // Eq. (12)
-      }
-      // Orientation update, Eq. (9), explicit as in A2.1, then trace renormalisation.
-      Sym3<double> an;
-      if constexpr (FAST) {
-        const Sym3<double> adot = orientation::jeffery_rate_quadratic(A, dd, w, xi);
-        an = A + dt * adot;
-        an = (1.0 / trace(an)) * an;
-      } else {
-        an = orientation::advance(mp.orientation, A, dd, w, dt, mp.scheme, 1);
-      }
-      // Penalty pressure, Eq. (17), and bulk viscosity (compression only).
-      double kap = d.kappa[e];
-      const double rho = d.rho[e];
-      const double cw = std::sqrt(kap / rho);
-      const double q = trd < 0.0 ? rho * lc * (in.q2 * lc * trd * trd - in.q1 * cw * trd) : 0.0;
-      const double ppen = -kap * (jac - 1.0);
-      if constexpr (ADAPTIVE) {
-        // Eq. (19), lagged by one increment: kappa from this step's tau and J for the next.
-        const double jm1 = jac - 1.0;
-        const double knew = -0.5 * (tau.xx + tau.zz) / (jm1 < -1e-12 ? jm1 : -1e-12);
-        kap = (jm1 < -1e-12 && knew > 0.0) ? knew : kap;
-        d.kappa[e] = kap;
-      }
-      const double ptot = ppen + q;
-      const Sym3<double> sig{tau.xx - ptot, tau.yy - ptot, tau.zz - ptot, tau.xy, tau.xz, tau.yz};
-      // Nodal forces: P = V sigma J^-T, viscous hourglass with the current gamma vectors.
-      Mat3<double> pm = hex8::sym_matmul_bt(sig, jinv);
-      for (int i = 0; i < 3; ++i)
-        for (int j = 0; j < 3; ++j) pm.m[i][j] *= vol;
-      double hx[4][3], hv[4][3], cc[4][3], r[4][3];
-      hex8::hourglass_moments(x, y, z, hx);
-      hex8::hourglass_moments(vx, vy, vz, hv);
-      hex8::hourglass_c(jinv, hx, cc);
-      const double nu = chg * eta * std::sqrt(amax);
-      double hg_pow = 0.0;
-      for (int al = 0; al < 4; ++al) {
-        for (int i = 0; i < 3; ++i) {
-          const double qa = 0.125 * (hv[al][i] - (gv.m[i][0] * cc[al][0] + gv.m[i][1] * cc[al][1] + gv.m[i][2] * cc[al][2]));
-          hg_pow += nu * qa * qa;
-          r[al][i] = 0.125 * nu * qa;
-        }
-      }
-      for (int i = 0; i < 3; ++i)
-        for (int k = 0; k < 3; ++k)
-          pm.m[i][k] -= r[0][i] * cc[0][k] + r[1][i] * cc[1][k] + r[2][i] * cc[2][k] + r[3][i] * cc[3][k];
-      double fxl[8], fyl[8], fzl[8];
-      hex8::assemble_forces(pm, r, fxl, fyl, fzl);
-      double pw = 0.0;
-      for (int a = 0; a < 8; ++a) {
-        b.f[3 * a][l] = fxl[a];
-        b.f[3 * a + 1][l] = fyl[a];
-        b.f[3 * a + 2][l] = fzl[a];
-        pw -= fxl[a] * vx[a] + fyl[a] * vy[a] + fzl[a] * vz[a];
-      }
-      s_int += pw;
-      s_visc += (ddot(tau, dd) - q * trd) * vol;
-      s_hg += hg_pow;
-      // Stable step (README "Time step"): P-wave modulus kappa, viscous modulus E_v.
-      const double ev = vmod + (trd < 0.0 ? rho * lc * (in.q1 * cw - 2.0 * in.q2 * lc * trd) : 0.0);
-      const double lc2 = lc * lc;
-      const double w2 = 4.0 * kap / (rho * lc2);
-      const double lam = 4.0 * ev / (rho * lc2);
-      d.dte[e] = 4.0 / (lam + std::sqrt(lam * lam + 4.0 * w2));
-      // Admissibility of A: symmetric by storage, unit trace above; PSD via principal minors.
-      const double m2 = std::min({an.xx * an.yy - an.xy * an.xy, an.xx * an.zz - an.xz * an.xz,
-                                  an.yy * an.zz - an.yz * an.yz});
-      const double m1 = std::min({an.xx, an.yy, an.zz});
-      const double m3 = det(an);
-      const bool psd = m1 >= -1e-14 && m2 >= -1e-14 && m3 >= -1e-16;
-      b.bad[l] = (dete > 0.0 && detm > 0.0 && std::isfinite(pw)) ? (psd ? 0.0 : 2.0) : 1.0;
-      d.A[0][e] = an.xx;
-      d.A[1][e] = an.yy;
-      d.A[2][e] = an.zz;
-      d.A[3][e] = an.xy;
-      d.A[4][e] = an.xz;
-      d.A[5][e] = an.yz;
-      const double ve = std::abs(jac - 1.0);
-      s_vol = ve > s_vol ? ve : s_vol;
-      if (in.energy) s_store += 0.5 * kap * (jac - 1.0) * (jac - 1.0) * d.V0[e];
-      if (in.store) {
-        d.sig[0][e] = sig.xx;
-        d.sig[1][e] = sig.yy;
-        d.sig[2][e] = sig.zz;
-        d.sig[3][e] = sig.xy;
-        d.sig[4][e] = sig.xz;
-        d.sig[5][e] = sig.yz;
-        d.p[e] = ptot;
-        d.jac[e] = jac;
-        d.eta[e] = eta;
-      }
-    }
-    for (int l = 0; l < nb; ++l) {
-      if (b.bad[l] == 1.0 && bad_elem < 0) bad_elem = static_cast<long>(e0 + l);
-      if (b.bad[l] == 2.0) {
-        const std::size_t e = e0 + l;
-        const Sym3<double> a{d.A[0][e], d.A[1][e], d.A[2][e], d.A[3][e], d.A[4][e], d.A[5][e]};
-        const Sym3<double> pa = orientation::project_admissible(a);
-        d.A[0][e] = pa.xx;
-        d.A[1][e] = pa.yy;
-        d.A[2][e] = pa.zz;
-        d.A[3][e] = pa.xy;
-        d.A[4][e] = pa.xz;
-        d.A[5][e] = pa.yz;
-      }
-    }
-    scatter(in.conn, e0, nb, b, fx, fy, fz);
-    p_int += s_int;
-    p_visc += s_visc;
-    p_hg += s_hg;
-    e_stored += s_store;
-    max_vol_err = std::max(max_vol_err, s_vol);
-  }
-}
-
-}  // namespace
-
-namespace {
-
-// ---------------------------------------------------------------------------------------------
-// Orthotropic kernel (WFT): St. Venant-Kirchhoff in material axes, total Lagrangian, with a
-// physically scaled hourglass stiffness in the element's co-rotated parametric frame.
-// ---------------------------------------------------------------------------------------------
-struct OrthotropicData {
-  const double* J0inv[9];
-  const double* c0[12];
-  const double* khg[12];
-  double* dte;
-  const double* V0;
-  const double* rho;
-  double* sig[6];
-  double* p;
-  double* jac;
-  double* eta;
-};
-
-/// Columns of m orthonormalised (Gram-Schmidt): the element's current parametric frame.
-inline Mat3<double> gram_schmidt(const Mat3<double>& m) {
-  double e1[3] = {m.m[0][0], m.m[1][0], m.m[2][0]};
-  const double n1 = 1.0 / std::sqrt(e1[0] * e1[0] + e1[1] * e1[1] + e1[2] * e1[2]);
-  for (double& v : e1) v *= n1;
-  double e2[3] = {m.m[0][1], m.m[1][1], m.m[2][1]};
-  const double p = e1[0] * e2[0] + e1[1] * e2[1] + e1[2] * e2[2];
-  for (int i = 0; i < 3; ++i) e2[i] -= p * e1[i];
-  const double n2 = 1.0 / std::sqrt(e2[0] * e2[0] + e2[1] * e2[1] + e2[2] * e2[2]);
-  for (double& v : e2) v *= n2;
-  const double e3[3] = {e1[1] * e2[2] - e1[2] * e2[1], e1[2] * e2[0] - e1[0] * e2[2], e1[0] * e2[1] - e1[1] * e2[0]};
-  Mat3<double> r;
-  for (int i = 0; i < 3; ++i) {
-    r.m[i][0] = e1[i];
-    r.m[i][1] = e2[i];
-    r.m[i][2] = e3[i];
-  }
-  return r;
-}
-
-void orthotropic_chunk(const StepIn& in, const std::array<double, 36>& C, double mwave,
-                       const OrthotropicData& d, std::size_t e_begin, std::size_t e_end, double* fx,
-                       double* fy, double* fz, double& p_int, double& p_visc, double& e_hg_stored,
-                       double& e_stored, double& max_vol_err, long& bad_elem) {
-  Batch b;
-  for (std::size_t e0 = e_begin; e0 < e_end; e0 += NB) {
-    const int nb = static_cast<int>(std::min<std::size_t>(NB, e_end - e0));
-    double s_int = 0.0, s_visc = 0.0, s_hg = 0.0, s_store = 0.0, s_vol = 0.0;
-#pragma omp simd reduction(+ : s_int, s_visc, s_hg, s_store) reduction(max : s_vol)
-    for (int l = 0; l < nb; ++l) {
-      const std::size_t e = e0 + l;
-      const std::int32_t* c = in.conn + 8 * e;
-      double x[8], y[8], z[8], vx[8], vy[8], vz[8];
-      for (int a = 0; a < 8; ++a) {
-        x[a] = in.x[c[a]];
-        y[a] = in.y[c[a]];
-        z[a] = in.z[c[a]];
-        vx[a] = in.vx[c[a]];
-        vy[a] = in.vy[c[a]];
-        vz[a] = in.vz[c[a]];
-      }
-      const Mat3<double> je = hex8::parametric_gradient(x, y, z);
-      const Mat3<double> gv = hex8::parametric_gradient(vx, vy, vz);
-      const double dete = det(je);
-      const double vol = 8.0 * dete;
-      const double v0 = d.V0[e];
-      const double jac = vol / v0;
-      Mat3<double> j0i;
-      for (int i = 0; i < 3; ++i)
-        for (int j = 0; j < 3; ++j) j0i.m[i][j] = d.J0inv[3 * i + j][e];
-      const Mat3<double> F = hex8::matmul(je, j0i);
-      // Green-Lagrange strain and second Piola-Kirchhoff stress S = C : E.
-      Sym3<double> E;
-      E.xx = 0.5 * (F.m[0][0] * F.m[0][0] + F.m[1][0] * F.m[1][0] + F.m[2][0] * F.m[2][0] - 1.0);
-      E.yy = 0.5 * (F.m[0][1] * F.m[0][1] + F.m[1][1] * F.m[1][1] + F.m[2][1] * F.m[2][1] - 1.0);
-      E.zz = 0.5 * (F.m[0][2] * F.m[0][2] + F.m[1][2] * F.m[1][2] + F.m[2][2] * F.m[2][2] - 1.0);
-      E.xy = 0.5 * (F.m[0][0] * F.m[0][1] + F.m[1][0] * F.m[1][1] + F.m[2][0] * F.m[2][1]);
-      E.xz = 0.5 * (F.m[0][0] * F.m[0][2] + F.m[1][0] * F.m[1][2] + F.m[2][0] * F.m[2][2]);
-      E.yz = 0.5 * (F.m[0][1] * F.m[0][2] + F.m[1][1] * F.m[1][2] + F.m[2][1] * F.m[2][2]);
-      const double ev[6] = {E.xx, E.yy, E.zz, 2.0 * E.xy, 2.0 * E.xz, 2.0 * E.yz};
-      double sv[6];
-      for (int i = 0; i < 6; ++i)
-        sv[i] = C[6 * i] * ev[0] + C[6 * i + 1] * ev[1] + C[6 * i + 2] * ev[2] + C[6 * i + 3] * ev[3] +
-                C[6 * i + 4] * ev[4] + C[6 * i + 5] * ev[5];
-      const Sym3<double> S{sv[0], sv[1], sv[2], sv[3], sv[4], sv[5]};
-      // Bulk viscosity from the volumetric rate tr(D) = tr(L), L = (dv/dxi) J^-1.
-      const Mat3<double> jinv = hex8::inverse(je, dete);
-      double trd = 0.0;
-      for (int i = 0; i < 3; ++i)
-        for (int k = 0; k < 3; ++k) trd += gv.m[i][k] * jinv.m[k][i];
-      const double amax = std::sqrt(hex8::max_face_area_sq(x, y, z));
-      const double lc = vol / amax;
-      const double rho = d.rho[e];
-      const double cw = std::sqrt(mwave / rho);
-      const double q = trd < 0.0 ? rho * lc * (in.q2 * lc * trd * trd - in.q1 * cw * trd) : 0.0;
-      // P = V0 F S J0^-T - q V J^-T.
-      Mat3<double> fs;
-      {
-        const double s[3][3] = {{S.xx, S.xy, S.xz}, {S.xy, S.yy, S.yz}, {S.xz, S.yz, S.zz}};
-        for (int i = 0; i < 3; ++i)
-          for (int j = 0; j < 3; ++j) fs.m[i][j] = F.m[i][0] * s[0][j] + F.m[i][1] * s[1][j] + F.m[i][2] * s[2][j];
-      }
-      Mat3<double> pm = hex8::matmul_bt(fs, j0i);
-      for (int i = 0; i < 3; ++i)
-        for (int j = 0; j < 3; ++j) pm.m[i][j] = v0 * pm.m[i][j] - q * vol * jinv.m[j][i];
-      // Hourglass: total-Lagrangian modes Q^alpha = (h^alpha . x - J c0^alpha) / 8, stiffness per
-      // mode and element axis in the co-rotated frame R (objective under rigid rotation).
-      double hx[4][3], r[4][3];
-      hex8::hourglass_moments(x, y, z, hx);
-      const Mat3<double> R = gram_schmidt(je);
-      double hg_energy = 0.0;
-      for (int al = 0; al < 4; ++al) {
-        const double c0a[3] = {d.c0[3 * al][e], d.c0[3 * al + 1][e], d.c0[3 * al + 2][e]};
-        double Q[3];
-        for (int i = 0; i < 3; ++i)
-          Q[i] = 0.125 * (hx[al][i] - (je.m[i][0] * c0a[0] + je.m[i][1] * c0a[1] + je.m[i][2] * c0a[2]));
-        double floc[3];
-        for (int k = 0; k < 3; ++k) {
-          const double ql = R.m[0][k] * Q[0] + R.m[1][k] * Q[1] + R.m[2][k] * Q[2];
-          const double kk = d.khg[3 * al + k][e];
-          floc[k] = kk * ql;
-          hg_energy += 0.5 * kk * ql * ql;
-        }
-        for (int i = 0; i < 3; ++i) {
-          const double fa = R.m[i][0] * floc[0] + R.m[i][1] * floc[1] + R.m[i][2] * floc[2];
-          r[al][i] = 0.125 * fa;
-        }
-        for (int i = 0; i < 3; ++i)
-          for (int k = 0; k < 3; ++k) pm.m[i][k] -= r[al][i] * c0a[k];
-      }
-      double fxl[8], fyl[8], fzl[8];
-      hex8::assemble_forces(pm, r, fxl, fyl, fzl);
-      double pw = 0.0;
-      for (int a = 0; a < 8; ++a) {
-        b.f[3 * a][l] = fxl[a];
-        b.f[3 * a + 1][l] = fyl[a];
-        b.f[3 * a + 2][l] = fzl[a];
-        pw -= fxl[a] * vx[a] + fyl[a] * vy[a] + fzl[a] * vz[a];
-      }
-      s_int += pw;
-      s_visc += -q * trd * vol;
-      const double evm = trd < 0.0 ? rho * lc * (in.q1 * cw - 2.0 * in.q2 * lc * trd) : 0.0;
-      const double lc2 = lc * lc;
-      const double w2 = 4.0 * mwave / (rho * lc2);
-      const double lam = 4.0 * evm / (rho * lc2);
-      d.dte[e] = 4.0 / (lam + std::sqrt(lam * lam + 4.0 * w2));
-      b.bad[l] = (dete > 0.0 && std::isfinite(pw)) ? 0.0 : 1.0;
-      const double ve = std::abs(jac - 1.0);
-      s_vol = ve > s_vol ? ve : s_vol;
-      if (in.energy) {
-        s_store += 0.5 * ddot(S, E) * v0;
-        s_hg += hg_energy;
-      }
-      if (in.store) {
-        // Cauchy stress sigma = F S F^T / J - q I.
-        const Mat3<double> sg = hex8::matmul_bt(fs, F);
-        const double ij = 1.0 / jac;
-        d.sig[0][e] = sg.m[0][0] * ij - q;
-        d.sig[1][e] = sg.m[1][1] * ij - q;
-        d.sig[2][e] = sg.m[2][2] * ij - q;
-        d.sig[3][e] = 0.5 * (sg.m[0][1] + sg.m[1][0]) * ij;
-        d.sig[4][e] = 0.5 * (sg.m[0][2] + sg.m[2][0]) * ij;
-        d.sig[5][e] = 0.5 * (sg.m[1][2] + sg.m[2][1]) * ij;
-        d.p[e] = -(d.sig[0][e] + d.sig[1][e] + d.sig[2][e]) / 3.0;
-        d.jac[e] = jac;
-        d.eta[e] = 0.0;
-      }
-    }
-    for (int l = 0; l < nb; ++l)
-      if (b.bad[l] != 0.0 && bad_elem < 0) bad_elem = static_cast<long>(e0 + l);
-    scatter(in.conn, e0, nb, b, fx, fy, fz);
-    p_int += s_int;
-    p_visc += s_visc;
-    e_hg_stored += s_hg;
-    e_stored += s_store;
-    max_vol_err = std::max(max_vol_err, s_vol);
-  }
-}
-
-}  // namespace
 
 // ---------------------------------------------------------------------------------------------
 // Setup
@@ -530,6 +117,9 @@ Simulation::Simulation(ModelSpec spec) : m_spec(std::move(spec)) {
   m_z = mesh.z;
   const std::size_t nn = mesh.n_nodes();
   for (auto* v : {&m_vx, &m_vy, &m_vz, &m_fx, &m_fy, &m_fz, &m_mass, &m_inv_mass}) v->assign(nn, 0.0);
+  // Below a few thousand elements a step takes tens of microseconds: thread start-up and
+  // barriers would cost more than they save (and far more on a loaded machine).
+  m_parallel = ne >= PARALLEL_MIN_ELEMENTS;
   setup_elements();
   setup_chunks();
   setup_bcs();
@@ -837,7 +427,7 @@ Simulation::StepSums Simulation::element_pass(bool store, bool energy) {
   double* fx = m_fx.data();
   double* fy = m_fy.data();
   double* fz = m_fz.data();
-#pragma omp parallel
+#pragma omp parallel if (m_parallel)
   {
     StepSums loc;
     for (const auto& color : m_colors) {
@@ -937,7 +527,7 @@ void Simulation::node_pass(double dt_old, double dt_new, StepSums& sums) {
   double* X[3] = {m_x.data(), m_y.data(), m_z.data()};
   double* V[3] = {m_vx.data(), m_vy.data(), m_vz.data()};
   double* F[3] = {m_fx.data(), m_fy.data(), m_fz.data()};
-#pragma omp parallel reduction(+ : w_int, w_ext, ke) reduction(&& : finite)
+#pragma omp parallel if (m_parallel) reduction(+ : w_int, w_ext, ke) reduction(&& : finite)
   {
     std::vector<double> react(nbc, 0.0);
 #pragma omp for schedule(static)
@@ -1037,6 +627,50 @@ void Simulation::record_history(const StepSums& s) {
   m_max_volume_error = std::max(m_max_volume_error, s.max_vol_err);
 }
 
+void Simulation::check_energy(const StepSums& s) const {
+  // An unstable explicit run creates energy: the balance W_ext = KE + IE + D + E_hg, which
+  // holds to a fraction of a percent in a stable run (V8), is off by orders of magnitude.
+  const auto& h = m_history;
+  const double w = std::abs(h.at("external_work").back());
+  const double err = std::abs(h.at("energy_error").back());
+  const double scale = std::max({w, s.ke + s.e_stored + m_e_visc, 1e-30});
+  if (m_step > 10 && err > m_spec.time.energy_tolerance * scale) {
+    const long e = s.dt_elem >= 0 ? s.dt_elem : 0;
+    const auto p = element_centroid(static_cast<std::size_t>(e));
+    throw SimulationError(
+        fmt::format("step {}, t = {:.6g} s: energy balance error {:.3g} % exceeds time.energy_tolerance = {:g} "
+                    "(the run is unstable or the step too large); smallest stable step at element {} ({:.4g}, "
+                    "{:.4g}, {:.4g}) mm",
+                    m_step, m_time, 100.0 * err / scale, m_spec.time.energy_tolerance, e, p[0], p[1], p[2]),
+        m_step, e, m_time, p);
+  }
+  if (s.max_vol_err > m_spec.time.max_volume_change) {
+    // Find the element (rare path): J = V / V0 from the current positions.
+    long worst = 0;
+    double wv = -1.0;
+    for (std::size_t e = 0; e < n_elements(); ++e) {
+      double x[8], y[8], z[8];
+      for (int a = 0; a < 8; ++a) {
+        x[a] = m_x[m_conn[8 * e + a]];
+        y[a] = m_y[m_conn[8 * e + a]];
+        z[a] = m_z[m_conn[8 * e + a]];
+      }
+      const double j = 8.0 * det(hex8::parametric_gradient(x, y, z)) / m_V0[e];
+      if (std::abs(j - 1.0) > wv) {
+        wv = std::abs(j - 1.0);
+        worst = static_cast<long>(e);
+      }
+    }
+    const auto p = element_centroid(static_cast<std::size_t>(worst));
+    throw SimulationError(
+        fmt::format("step {}, t = {:.6g} s: element {} (layer {}) at ({:.4g}, {:.4g}, {:.4g}) mm changed its volume "
+                    "by {:.3g} % (time.max_volume_change = {:g}): unstable, or kappa far too small",
+                    m_step, m_time, worst, m_spec.mesh.layer[worst], p[0], p[1], p[2], 100.0 * wv,
+                    m_spec.time.max_volume_change),
+        m_step, worst, m_time, p);
+  }
+}
+
 void Simulation::refresh_fields() {
   // Re-evaluate the element fields for the current state with a zero step: no orientation
   // change and no forces kept.
@@ -1091,7 +725,16 @@ RunSummary Simulation::run(OutputSink* sink) {
       const bool hist_due = m_step % hist_every == 0 || last || frame_due;
       StepSums s = element_pass(frame_due, hist_due);
       check_failure(s);
-      const double dt_est = tc.dt > 0.0 ? tc.dt : tc.safety * s.dt_min;
+      const double dt_est = tc.dt > 0.0 ? tc.dt : std::min(tc.safety * s.dt_min, 1.1 * m_dt);
+      if (dt_est < tc.dt_floor * m_dt_report.used) {
+        const auto p = element_centroid(static_cast<std::size_t>(s.dt_elem));
+        throw SimulationError(
+            fmt::format("step {}, t = {:.6g} s: the stable step {:.3g} s fell below time.dt_floor = {:g} "
+                        "of the initial step, limited by element {} (layer {}) at ({:.4g}, {:.4g}, {:.4g}) mm "
+                        "(excessive distortion or an instability)",
+                        m_step, m_time, dt_est, tc.dt_floor, s.dt_elem, m_spec.mesh.layer[s.dt_elem], p[0], p[1], p[2]),
+            m_step, s.dt_elem, m_time, p);
+      }
       double dt_new = dt_est;
       if (!last && m_time + dt_new > t_end) dt_new = std::max(t_end - m_time, 1e-3 * dt_est);
       if (last) dt_new = m_dt;  // the final pass only evaluates the state
@@ -1111,6 +754,7 @@ RunSummary Simulation::run(OutputSink* sink) {
       // Outputs describe the state at m_time (positions x^n; velocities of the half step).
       if (hist_due) {
         record_history(s);
+        check_energy(s);
         if (sink) sink->on_history(*this);
       }
       if (frame_due) {

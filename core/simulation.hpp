@@ -139,6 +139,7 @@ class Simulation {
   void node_pass(double dt_old, double dt_new, StepSums& sums);
   void record_history(const StepSums& sums);
   void check_failure(const StepSums& sums) const;
+  void check_energy(const StepSums& sums) const;
   void apply_dynamic_mass_scaling();
   double gap_of(std::size_t bc) const;
 
@@ -175,6 +176,7 @@ class Simulation {
   StableStepReport m_dt_report;
   std::map<std::string, std::vector<double>> m_history;
   long m_element_cycles = 0;
+  bool m_parallel = true;  ///< OpenMP only when the mesh is large enough to pay for the fork/join
 };
 
 /// The stable step of one element for the damped central-difference scheme:
