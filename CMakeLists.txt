@@ -9,12 +9,17 @@ if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
 endif()
 
-option(LAMIFLOW_NATIVE "Optimise for the build machine's CPU (-march=native)" ON)
+# Target ISA. Not -march=native: Debian 12's g++ 12.2 miscompiles with AVX-512 enabled
+# (-mavx512f, -march=x86-64-v4 or native on AVX-512 CPUs), even at -O1: the aggregate
+# `std::vector<double> v{0.5, 0.5, 0, 0, 0, 0}` inside a struct is stored as four 0.5s (a
+# vpbroadcastq of the first element; README "Known limitations"). x86-64-v3 (AVX2 + FMA) is
+# the widest level that compiles correctly here.
+set(LAMIFLOW_ARCH "x86-64-v3" CACHE STRING "Value of -march (empty: compiler default)")
 option(LAMIFLOW_BUILD_TESTS "Build the GoogleTest suites and benchmarks" ON)
 
 add_compile_options(-Wall -Wextra -Wno-unused-parameter)
-if(LAMIFLOW_NATIVE)
-  add_compile_options($<$<COMPILE_LANGUAGE:CXX>:-march=native>)
+if(LAMIFLOW_ARCH)
+  add_compile_options(-march=${LAMIFLOW_ARCH})
 endif()
 # No -ffast-math: the solver relies on IEEE NaN/Inf checks to stop unstable runs.
 add_compile_options($<$<CONFIG:Release>:-fno-math-errno>)

@@ -36,7 +36,7 @@ bool in_range(const Key& k, double v) {
 // ------------------------------------------------------------------------------------------
 class Reader final : public Visitor {
  public:
-  Reader(toml::table& root, std::string file) : m_file(std::move(file)) { m_stack.push_back({&root, ""}); }
+  Reader(toml::table& root, std::string file) : m_file(std::move(file)) { m_stack.push_back({&root, "", {}}); }
 
   void value(const Key& k, double& v) override {
     if (auto* n = find(k)) {
@@ -126,12 +126,13 @@ class Reader final : public Visitor {
       return 0;
     }
     m_array = n->as_array();
+    if (m_array && m_array->empty()) return 0;
     if (!m_array || !m_array->is_array_of_tables())
       error(*n, fmt::format("{} must be an array of tables ([[{}]] entries)", prefix() + name, name));
     return m_array->size();
   }
   void begin_item(std::size_t i) override {
-    m_stack.push_back({m_array->get(i)->as_table(), prefix() + fmt::format("{}[{}].", m_array_name, i)});
+    m_stack.push_back({m_array->get(i)->as_table(), prefix() + fmt::format("{}[{}].", m_array_name, i), {}});
   }
   void end_item() override { pop_table(); }
   void end_array() override {}
@@ -180,7 +181,7 @@ class Reader final : public Visitor {
       t->insert(name, toml::table{});
       n = t->get(name);
     }
-    m_stack.push_back({n->as_table(), prefix() + name + "."});
+    m_stack.push_back({n->as_table(), prefix() + name + ".", {}});
   }
   void pop_table() {
     check_unknown(m_stack.back());

@@ -68,12 +68,21 @@ void validate(const OrthotropicParams& p, const std::string& where) {
   nu_bound("nu12", p.nu12, p.E1, p.E2, "E1/E2");
   nu_bound("nu13", p.nu13, p.E1, p.E3, "E1/E3");
   nu_bound("nu23", p.nu23, p.E2, p.E3, "E2/E3");
+  // With every |nu_ij| inside its bound the 1x1 and 2x2 minors of the normal block are
+  // positive, so the compliance is positive definite exactly when its determinant is, i.e.
+  // when delta = E1 E2 E3 det(S_normal) > 0 (the shear block is diagonal and positive).
+  const double nu21 = p.nu12 * p.E2 / p.E1, nu31 = p.nu13 * p.E3 / p.E1, nu32 = p.nu23 * p.E3 / p.E2;
+  const double delta = 1.0 - p.nu12 * nu21 - p.nu23 * nu32 - p.nu13 * nu31 - 2.0 * nu21 * nu32 * p.nu13;
   Eigen::SelfAdjointEigenSolver<Eigen::Matrix<double, 6, 6>> es(local_compliance(p));
-  if (es.eigenvalues().minCoeff() <= 0.0)
+  if (!(delta > 0.0) || es.eigenvalues().minCoeff() <= 0.0)
     throw std::invalid_argument(fmt::format(
-        "{}: the compliance built from E1, E2, E3, nu12, nu13, nu23 is not positive definite "
-        "(1 - nu12 nu21 - nu23 nu32 - nu13 nu31 - 2 nu21 nu32 nu13 <= 0); reduce the Poisson ratios",
-        where));
+        "{}: the compliance built from E1, E2, E3, nu12, nu13, nu23 is not positive definite: "
+        "delta = 1 - nu12 nu21 - nu23 nu32 - nu13 nu31 - 2 nu21 nu32 nu13 = {:.6g} violates "
+        "delta > 0 (nu_ji = nu_ij E_j / E_i); reduce the Poisson ratios",
+        where, delta));
+  if (!std::isfinite(p.angle_deg))
+    throw std::invalid_argument(
+        fmt::format("{}: angle_deg = {} is not admissible: it must be a finite angle in degrees", where, p.angle_deg));
   if (!(p.hourglass >= 0.0 && p.hourglass <= 10.0))
     throw std::invalid_argument(
         fmt::format("{}: hourglass = {} is not admissible: range [0, 10]", where, p.hourglass));

@@ -18,8 +18,8 @@
 #include <array>
 #include <cmath>
 #include <cstdio>
+#include <span>
 #include <string>
-#include <tuple>
 #include <vector>
 
 #include <fmt/format.h>
@@ -173,8 +173,33 @@ std::array<double, 4> svk_uniaxial(const std::array<double, 36>& C, double exx) 
 }
 
 // ---------------------------------------------------------------------------------------------
-// 1. Uniaxial tension, material axes at 0, 30 and 45 degrees
+// 1. Uniaxial tension, material axes at 0, 30 and 45 degrees (and V8 for these runs)
 // ---------------------------------------------------------------------------------------------
+
+/// Applied strain: small, so SVK and linear orthotropic elasticity differ by O(strain).
+constexpr double TENSION_STRAIN = 1e-3;
+/// Loading time. The lowest natural period of the supported unit cube is below 1e-5 s (the
+/// in-plane shear mode with G12 = 300 MPa: 4 L / sqrt(G12 / rho) = 9.6e-6 s; the extension
+/// mode with E_x(45 deg) = 1053 MPa: 5.1e-6 s), so the sin^2 velocity ramp lasts >= 100
+/// periods and its residual vibration is below (T1 / T)^2 = 1e-4 of the static answer.
+constexpr double TENSION_TIME = 1e-3;
+/// Linear elasticity vs the large-strain SVK Cauchy stress: sigma = F S F^T / J with
+/// S = C : (eps + grad u^T grad u / 2) departs from C : eps by terms first order in the
+/// displacement gradient (one each from F, F^T and 1/J, the quadratic strain term and the
+/// rotation of the axes by gamma_xy / 2 all included), so the relative stress deviation is
+/// below 3 |grad u| (|.| Frobenius, from the linear prediction: 1.05e-3 at 0 deg, 1.45e-3 at
+/// 30 deg; measured deviations 1.9e-3 and 3.2e-3), and the strain deviation below
+/// 3 |grad u| exx.
+constexpr double LINEAR_TOL = 3.0;  // times |grad u|
+/// FE against the exact SVK uniaxial state of the same supports: only the dynamic residual of
+/// the ramp remains, bounded by (T1 / T)^2 = 1e-4 above (measured <= 1.6e-6). It is 20 times
+/// below the SVK-linear difference, so the check tells SVK from linear elasticity.
+constexpr double DYNAMIC_TOL = 1e-4;
+/// Kinetic over internal energy at the end of the ramp for a quasi-static state (sin^2 ramp
+/// ends at zero velocity; residual vibration energy ~ (T1 / T)^4 ~ 1e-8; measured <= 2e-12).
+constexpr double QUASI_STATIC_KE_IE = 1e-6;
+/// V8: the energy balance must close to 1 % of the external work in every run.
+constexpr double ENERGY_BALANCE_TOL = 0.01;
 
 class V6Tension : public ::testing::TestWithParam<double> {};
 
@@ -184,15 +209,15 @@ TEST_P(V6Tension, StressesAndLateralStrainsMatchRotatedCompliance) {
   lf::Mesh mesh = lf::make_block({0, 0, 0}, {1, 1, 1}, {1, 1, 1}, 2, {});
   mesh.node_sets["origin"] = {0};
   lf::ModelSpec s = make_spec(std::move(mesh), p);
-  const double strain = 1e-3, T = 1e-3;
   // xmin: u_x = 0 and zmin: u_z = 0 (symmetry planes); u_y is held at one node only, so the
   // extension-shear coupling of the rotated axes (gamma_xy = S16 sigma_xx) is free: a
-  // symmetry plane ymin would force gamma_xy = 0 together with xmin and make the stress
-  // state biaxial-with-shear instead of uniaxial.
+  // symmetry plane ymin together with xmin would force gamma_xy = 0 and turn the uniaxial
+  // stress state into a biaxial one with shear stress. (No 13/23 coupling exists for axes
+  // rotated about z, so zmin costs nothing.)
   s.bcs = {fixed("xmin", true, false, false), fixed("zmin", false, false, true),
            fixed("origin", false, true, false),
-           velocity("xmax", 0, 2.0 * strain / T, sin2_bump(T))};
-  s.time.end_time = T;
+           velocity("xmax", 0, 2.0 * TENSION_STRAIN / TENSION_TIME, sin2_bump(TENSION_TIME))};
+  s.time.end_time = TENSION_TIME;
   lf::Simulation sim(s);
   sim.run();
   const auto& ns = sim.mesh().node_sets;
@@ -200,29 +225,55 @@ TEST_P(V6Tension, StressesAndLateralStrainsMatchRotatedCompliance) {
   const double eyy = mean_of(sim.y(), ns.at("ymax")) - mean_of(sim.y(), ns.at("ymin")) - 1.0;
   const double ezz = mean_of(sim.z(), ns.at("zmax")) - mean_of(sim.z(), ns.at("zmin")) - 1.0;
   const double gxy = mean_of(sim.y(), ns.at("xmax")) - mean_of(sim.y(), ns.at("xmin"));
+  std::array<double, 6> sig;
+  for (int k = 0; k < 6; ++k) sig[k] = sim.stress(k)[0];
+  ASSERT_NEAR(exx, TENSION_STRAIN, 1e-3 * TENSION_STRAIN) << "the prescribed stretch was not reached";
+
+  // (a) Small-strain linear orthotropic elasticity: the rotated compliance of orthotropic.cpp
+  // (itself checked against the laminate transformation formulas in tests/unit).
   const std::array<double, 36> S = lf::compliance_global(p);
-  const double sxx = exx / S[0];
-  std::printf("angle %g: exx %.6e eyy %.6e (lin %.6e) ezz %.6e (lin %.6e) gxy %.6e (lin %.6e)\n", angle,
-              exx, eyy, S[6] / S[0] * exx, ezz, S[12] / S[0] * exx, gxy, S[18] / S[0] * exx);
-  std::printf("  sigma:");
-  for (int k = 0; k < 6; ++k) std::printf(" %.6e", sim.stress(k)[0]);
-  std::printf("  lin sxx %.6e\n", sxx);
+  const double sxx_lin = exx / S[0];
+  const double lin[3] = {S[6] / S[0] * exx, S[12] / S[0] * exx, S[18] / S[0] * exx};  // eyy, ezz, gxy
+  const double got[3] = {eyy, ezz, gxy};
+  const double grad_u = std::sqrt(exx * exx + lin[0] * lin[0] + lin[1] * lin[1] + lin[2] * lin[2]);
+  EXPECT_LE(std::abs(sig[0] / sxx_lin - 1.0), LINEAR_TOL * grad_u) << "sigma_xx " << sig[0] << " vs " << sxx_lin;
+  const char* names[3] = {"eps_yy", "eps_zz", "gamma_xy"};
+  for (int k = 0; k < 3; ++k)
+    EXPECT_LE(std::abs(got[k] - lin[k]), LINEAR_TOL * grad_u * exx)
+        << names[k] << " " << got[k] << " vs " << lin[k];
+
+  // (b) The exact SVK uniaxial state: all six stresses and the lateral strains.
   const auto ex = svk_uniaxial(lf::stiffness_global(p), exx);
-  std::printf("  svk: eyy %.9e ezz %.9e gxy %.9e sxx %.9e | fe eyy %.9e ezz %.9e gxy %.9e sxx %.9e\n", ex[0], ex[1], ex[2], ex[3], eyy, ezz, gxy, sim.stress(0)[0]);
+  const double svk[3] = {ex[0], ex[1], ex[2]};
+  EXPECT_LE(std::abs(sig[0] / ex[3] - 1.0), DYNAMIC_TOL) << "sigma_xx " << sig[0] << " vs SVK " << ex[3];
+  for (int k = 1; k < 6; ++k) EXPECT_LE(std::abs(sig[k]), DYNAMIC_TOL * sig[0]) << "stress component " << k;
+  for (int k = 0; k < 3; ++k)
+    EXPECT_LE(std::abs(got[k] - svk[k]), DYNAMIC_TOL * exx) << names[k] << " " << got[k] << " vs SVK " << svk[k];
+
+  // Quasi-static and V8.
   const auto& h = sim.history();
-  std::printf("  KE/IE %.3e  Eerr/W %.3e  W %.6e IE %.6e HG %.3e\n",
-              h.at("kinetic_energy").back() / h.at("internal_energy").back(), max_energy_error(sim),
-              h.at("external_work").back(), h.at("internal_energy").back(), h.at("hourglass_energy").back());
+  const double ke_ie = h.at("kinetic_energy").back() / h.at("internal_energy").back();
+  EXPECT_LE(ke_ie, QUASI_STATIC_KE_IE);
+  const double ebal = max_energy_error(sim);
+  EXPECT_LE(ebal, ENERGY_BALANCE_TOL);
+  double lat = 0.0;
+  for (int k = 1; k < 6; ++k) lat = std::max(lat, std::abs(sig[k]) / sig[0]);
+  std::printf(
+      "[V6 tension %4.1f deg] |grad u| %.3e sxx %.6e (lin %.6e: %.2e, SVK %.6e: %.2e) max|s_ij|/sxx %.2e  "
+      "eyy %.5e (lin %.5e, SVK dev %.2e)  ezz %.5e (lin %.5e, SVK dev %.2e)  gxy %.5e (lin %.5e, SVK dev %.2e)  "
+      "KE/IE %.1e  Ebal %.2e\n",
+      angle, grad_u, sig[0], sxx_lin, sig[0] / sxx_lin - 1, ex[3], sig[0] / ex[3] - 1, lat, eyy, lin[0],
+      std::abs(eyy - svk[0]) / exx, ezz, lin[1], std::abs(ezz - svk[1]) / exx, gxy, lin[2],
+      std::abs(gxy - svk[2]) / exx, ke_ie, ebal);
 }
 
-INSTANTIATE_TEST_SUITE_P(Angles, V6Tension, ::testing::Values(0.0, 30.0, 45.0));
-
-}  // namespace
-
-namespace {
+INSTANTIATE_TEST_SUITE_P(MaterialAngles, V6Tension, ::testing::Values(0.0, 30.0, 45.0),
+                         [](const ::testing::TestParamInfo<double>& i) {
+                           return fmt::format("deg{}", static_cast<int>(i.param));
+                         });
 
 // ---------------------------------------------------------------------------------------------
-// 2. Objectivity: pre-deformed element rotated rigidly
+// 2. Objectivity: a pre-deformed element rotated rigidly
 // ---------------------------------------------------------------------------------------------
 
 /// Rotation by theta about the unit axis n (Rodrigues).
@@ -236,6 +287,7 @@ Mat rotation(const std::array<double, 3>& n, double theta) {
 struct ObjectivityResult {
   std::array<double, 6> sigma;
   double internal_energy, hourglass_energy;
+  double position_error;  ///< max |x - x_exact| over the nodes at the end, mm
 };
 
 /// One unit-cube element, every DOF driven: first to the pre-deformation x0(X) = X + u(X)
@@ -306,7 +358,7 @@ ObjectivityResult run_rigid_rotation(const std::array<double, 3>& axis, double t
     const auto x = position(i, n_steps);
     pos_err = std::max({pos_err, std::abs(sim.x()[i] - x[0]), std::abs(sim.y()[i] - x[1]), std::abs(sim.z()[i] - x[2])});
   }
-  std::printf("rotation %.1f deg: position error %.3e mm\n", theta_end * 180 / PI, pos_err);
+  res.position_error = pos_err;
   return res;
 }
 
@@ -324,6 +376,15 @@ std::array<double, 3> invariants(const std::array<double, 6>& s) {
   return {i1, i2, i3};
 }
 
+/// Round-off bound for objectivity. The driven positions are exact to 3e-14 mm after 770
+/// increments (asserted below, <= POSITION_ROUND_OFF), the strain is ~1e-2, so stresses and
+/// energies are reproduced to ~1e-12 relative (measured <= 9e-12). 1e-9 leaves a margin of
+/// 100 and is still many orders below what a non-objective law shows (a small-strain law
+/// sigma = C : (sym F - I) changes by O(1) under a 90 degree rotation; an hourglass
+/// stiffness applied in fixed instead of co-rotated axes changes the hourglass energy by O(1)).
+constexpr double OBJECTIVITY_TOL = 1e-9;
+constexpr double POSITION_ROUND_OFF = 1e-12;  // mm
+
 struct RotationCase {
   const char* name;
   std::array<double, 3> axis;
@@ -340,6 +401,10 @@ TEST_P(V6Objectivity, StressRotatesWithTheBody) {
   const double theta = rc.degrees * PI / 180.0;
   const ObjectivityResult ref = run_rigid_rotation(n, 0.0);
   const ObjectivityResult rot = run_rigid_rotation(n, theta);
+  EXPECT_LE(ref.position_error, POSITION_ROUND_OFF);
+  EXPECT_LE(rot.position_error, POSITION_ROUND_OFF);
+  // The pre-deformation must load the hourglass springs, or their objectivity is not tested.
+  EXPECT_GE(ref.hourglass_energy, 0.01 * ref.internal_energy);
   const Mat R = rotation(n, theta);
   const Mat s0 = to_mat(ref.sigma);
   Mat expect{};
@@ -354,12 +419,20 @@ TEST_P(V6Objectivity, StressRotatesWithTheBody) {
       smax = std::max(smax, std::abs(s0[i][j]));
       err = std::max(err, std::abs(got[i][j] - expect[i][j]));
     }
+  EXPECT_LE(err, OBJECTIVITY_TOL * smax) << "sigma' = R sigma R^T violated";
   const auto i0 = invariants(ref.sigma), i1 = invariants(rot.sigma);
-  std::printf("%s: |sigma| %.4e  err %.3e  inv %.6e %.6e %.6e -> %.3e %.3e %.3e  IE %.9e -> %.3e  HG %.9e -> %.3e\n",
-              rc.name, smax, err / smax, i0[0], i0[1], i0[2], std::abs(i1[0] - i0[0]) / smax,
-              std::abs(i1[1] - i0[1]) / (smax * smax), std::abs(i1[2] - i0[2]) / (smax * smax * smax),
-              ref.internal_energy, std::abs(rot.internal_energy / ref.internal_energy - 1), ref.hourglass_energy,
-              std::abs(rot.hourglass_energy / ref.hourglass_energy - 1));
+  const double dinv[3] = {std::abs(i1[0] - i0[0]) / smax, std::abs(i1[1] - i0[1]) / (smax * smax),
+                          std::abs(i1[2] - i0[2]) / (smax * smax * smax)};
+  for (int k = 0; k < 3; ++k) EXPECT_LE(dinv[k], OBJECTIVITY_TOL) << "invariant I" << k + 1;
+  const double die = std::abs(rot.internal_energy / ref.internal_energy - 1.0);
+  const double dhg = std::abs(rot.hourglass_energy / ref.hourglass_energy - 1.0);
+  EXPECT_LE(die, OBJECTIVITY_TOL) << "internal (elastic) energy";
+  EXPECT_LE(dhg, OBJECTIVITY_TOL) << "hourglass energy";
+  std::printf(
+      "[V6 objectivity %s] |sigma|max %.4g MPa  R sigma R^T err %.2e  dI1 %.2e dI2 %.2e dI3 %.2e  "
+      "IE %.6e (d %.2e)  HG %.6e (d %.2e)  pos err %.1e mm\n",
+      rc.name, smax, err / smax, dinv[0], dinv[1], dinv[2], ref.internal_energy, die, ref.hourglass_energy, dhg,
+      rot.position_error);
 }
 
 INSTANTIATE_TEST_SUITE_P(
@@ -368,130 +441,202 @@ INSTANTIATE_TEST_SUITE_P(
                       RotationCase{"oblique90", {1, 2, 3}, 90.0}),
     [](const ::testing::TestParamInfo<RotationCase>& i) { return std::string(i.param.name); });
 
-}  // namespace
-
-namespace {
-
 // ---------------------------------------------------------------------------------------------
-// 3. Cantilever, 2 elements through the thickness
+// 3. Cantilever plate, 2 elements through the thickness (and V8 for this run)
 // ---------------------------------------------------------------------------------------------
 
-struct CantileverResult {
-  double tip_w, force, ke_ie, energy_error, w_ext, hg_share;
-};
+/// Geometry: L / t = 20, width b = t (a beam: E11, not the plate modulus E11 / (1 - nu12 nu21),
+/// which would differ by 0.45 % anyway). 20 x 1 x 2 elements of 1 x 1 x 0.5 mm.
+constexpr double CANT_L = 20.0, CANT_B = 1.0, CANT_T = 1.0;
+/// Tip deflection: delta / L = 5e-4, so geometric stiffening is negligible (~(delta / t)^2).
+constexpr double CANT_W = 0.01;
+/// Loading time 5 ms: the first mode with the tip held (clamped-pinned beam,
+/// omega = 15.42 sqrt(E I / (rho A)) / L^2 = 1.69e4 rad/s) has a period of 0.37 ms, so the
+/// sin^2 ramp spans 13.5 periods; the force is then averaged over a 0.4 ms hold (> 1 period).
+/// Doubling the loading time changes the force by 3e-6 (measured).
+constexpr double CANT_T_LOAD = 5e-3, CANT_T_HOLD = 0.4e-3;
+/// Against Euler-Bernoulli with E11: the expected excess is the shear deflection
+/// w_S / w_EB = 3 E I / (k G13 A L^2) = 1.0 % (k = 5/6) plus the discretisation and root
+/// (Poisson restraint) effects, measured 0.3 % under mesh refinement (1.0060 at 20 x 2,
+/// 1.0084 at 40 x 4). 2 % covers these; the test fails for an hourglass stiffness off by
+/// 10 % or more: the within-element bending energy is a quarter of the total, so a
+/// factor (1 + f) on it changes the deflection by about -f / 4 (measured: -19 % for f = 1,
+/// +15 % for f = -0.5).
+constexpr double BEAM_EB_TOL = 0.02;
+/// Against Timoshenko (EB + shear with k = 5/6): 1 % (measured -0.4 %).
+constexpr double BEAM_TIMOSHENKO_TOL = 0.01;
+/// With 2 elements through the thickness the constant strain of each element carries
+/// (t/4)^2 (t/2) 2 / (t^3/12) = 3/4 of the bending energy and the hourglass (bending) modes
+/// the remaining 1/4, exactly for pure bending (measured 0.249; shear and the root take the rest).
+constexpr double HOURGLASS_SHARE = 0.25, HOURGLASS_SHARE_TOL = 0.01;
 
-CantileverResult run_cantilever(int nx, int nz, double hourglass, double T_load, double T_hold) {
-  lf::OrthotropicParams p = wft(0.0);
-  p.hourglass = hourglass;
-  const double L = 20.0, b = 1.0, t = 1.0, w_tip = 0.01;
-  lf::Mesh mesh = lf::make_block({0, 0, 0}, {L, b, t}, {nx, 1, nz}, 2, {});
+TEST(V6Cantilever, TipDeflectionMatchesBeamTheory) {
+  const lf::OrthotropicParams p = wft(0.0);
+  lf::Mesh mesh = lf::make_block({0, 0, 0}, {CANT_L, CANT_B, CANT_T}, {20, 1, 2}, 2, {});
   lf::ModelSpec s = make_spec(std::move(mesh), p);
-  lf::BoundaryCondition tip = velocity("xmax", 2, 2.0 * w_tip / T_load, sin2_bump(T_load));
+  // Clamped root (all DOFs of xmin); the tip face moves along z as a whole and is free in x
+  // and y, i.e. a tip shear load through a cross-section that may rotate. Its reaction is
+  // the tip load (press = true records it as /history/press_force).
+  lf::BoundaryCondition tip = velocity("xmax", 2, 2.0 * CANT_W / CANT_T_LOAD, sin2_bump(CANT_T_LOAD));
   tip.press = true;
   s.bcs = {fixed("xmin", true, true, true), tip};
-  s.time.end_time = T_load + T_hold;
+  s.time.end_time = CANT_T_LOAD + CANT_T_HOLD;
   s.output.history_every = 20;
   lf::Simulation sim(s);
   sim.run();
   const auto& h = sim.history();
   const auto& tt = h.at("time");
   const auto& f = h.at("press_force");
-  double fs = 0.0;
+  double force = 0.0;
   int nf = 0;
   for (std::size_t k = 0; k < tt.size(); ++k)
-    if (tt[k] >= T_load) {
-      fs += f[k];
+    if (tt[k] >= CANT_T_LOAD) {
+      force += f[k];
       ++nf;
     }
-  CantileverResult r;
-  const auto& ns = sim.mesh().node_sets.at("xmax");
+  ASSERT_GT(nf, 10);
+  force /= nf;
+  const auto& tipn = sim.mesh().node_sets.at("xmax");
   double w = 0.0;
-  for (std::int32_t i : ns) w += sim.z()[i] - sim.mesh().z[i];
-  r.tip_w = w / ns.size();
-  r.force = fs / nf;
-  r.ke_ie = h.at("kinetic_energy").back() / (h.at("internal_energy").back() + h.at("hourglass_energy").back());
-  r.energy_error = max_energy_error(sim);
-  r.w_ext = h.at("external_work").back();
-  r.hg_share = h.at("hourglass_energy").back() / (h.at("internal_energy").back() + h.at("hourglass_energy").back());
-  std::printf("cantilever nx %d nz %d hg %.2f T %.3g+%.3g: steps %ld dt %.3e w %.6e F %.6e (last %.6e, n %d) KE/IE %.2e Eerr %.2e HGshare %.3f\n",
-              nx, nz, hourglass, T_load, T_hold, sim.step(), sim.dt(), r.tip_w, r.force, f.back(), nf, r.ke_ie,
-              r.energy_error, r.hg_share);
-  return r;
+  for (std::int32_t i : tipn) w += sim.z()[i] - sim.mesh().z[i];
+  w /= static_cast<double>(tipn.size());
+  ASSERT_NEAR(w, CANT_W, 1e-3 * CANT_W);
+  const double I = CANT_B * CANT_T * CANT_T * CANT_T / 12.0;
+  const double w_eb = force * CANT_L * CANT_L * CANT_L / (3.0 * p.E1 * I);
+  const double w_s = force * CANT_L / (5.0 / 6.0 * p.G13 * CANT_B * CANT_T);
+  EXPECT_LE(std::abs(w / w_eb - 1.0), BEAM_EB_TOL) << "w / w_EB = " << w / w_eb;
+  EXPECT_LE(std::abs(w / (w_eb + w_s) - 1.0), BEAM_TIMOSHENKO_TOL) << "w / w_Timoshenko = " << w / (w_eb + w_s);
+  const double ie = h.at("internal_energy").back(), hg = h.at("hourglass_energy").back();
+  EXPECT_NEAR(hg / (ie + hg), HOURGLASS_SHARE, HOURGLASS_SHARE_TOL);
+  const double ke_ie = h.at("kinetic_energy").back() / (ie + hg);
+  EXPECT_LE(ke_ie, QUASI_STATIC_KE_IE);
+  const double ebal = max_energy_error(sim);
+  EXPECT_LE(ebal, ENERGY_BALANCE_TOL);
+  // The stored energy is the work of the tip load (a second, independent V8 check).
+  EXPECT_NEAR((ie + hg) / (0.5 * force * w), 1.0, 0.01);
+  std::printf(
+      "[V6 cantilever] steps %ld  P %.6e N  w %.4e mm  w/w_EB %.5f  w/w_Timoshenko %.5f  "
+      "HG share %.4f  KE/E %.1e  Ebal %.2e  E/(P w / 2) %.5f\n",
+      sim.step(), force, w, w / w_eb, w / (w_eb + w_s), hg / (ie + hg), ke_ie, ebal, (ie + hg) / (0.5 * force * w));
 }
-
-TEST(V6Cantilever, TipDeflectionMatchesBeamTheory) {
-  const double L = 20.0, b = 1.0, t = 1.0;
-  const lf::OrthotropicParams p = wft(0.0);
-  const double I = b * t * t * t / 12.0;
-  for (auto [nx, nz, hg] : {std::tuple{20, 2, 1.0}, {40, 2, 1.0}, {20, 4, 1.0}, {40,4,1.0}, {20, 2, 0.5}, {20, 2, 2.0}, {20,1,1.0}}) {
-    const CantileverResult r = run_cantilever(nx, nz, hg, 5e-3, 0.4e-3);
-    const double w_eb = r.force * L * L * L / (3.0 * p.E1 * I);
-    const double w_sh = r.force * L / (5.0 / 6.0 * p.G13 * b * t);
-    std::printf("   w/w_EB %.5f  w/(w_EB+w_S) %.5f\n", r.tip_w / w_eb, r.tip_w / (w_eb + w_sh));
-  }
-}
-
-}  // namespace
-
-namespace {
 
 // ---------------------------------------------------------------------------------------------
 // 4. Wave speed
 // ---------------------------------------------------------------------------------------------
 
+/// Pulse length 40 mm = 40 elements (bar 100 mm). Numerical dispersion of lumped-mass central
+/// difference, 1 - c_h / c ~ (k h)^2 (1 - C^2) / 24 = 2.9e-4 for the dominant wavelength
+/// 40 h at the Courant number C = 0.85 of the run (0.9 safety; the linear bulk viscosity
+/// term of the step estimate takes another 6 %); the lateral inertia of the free 1 x 1 mm
+/// bar (Rayleigh-Love) slows it by nu13^2 (k r_p)^2 / 2 = 1.9e-4. 0.5 % covers both with a
+/// margin and is three times below the difference between the bar speed sqrt(E11 / rho)
+/// and the P-wave speed sqrt(C11 / rho) (1.57 %), so each case tells the two apart
+/// (measured: 0.02 % free, 0.07 % constrained).
+constexpr double WAVE_PULSE_LENGTH = 40.0;
+constexpr double WAVE_TOL = 0.005;
+/// The free end doubles the incident velocity; dispersion lowers the peak of the sampled
+/// sin^2 pulse by ~1 % (measured 0.8 % free, 1.5 % constrained).
+constexpr double WAVE_PEAK_TOL = 0.03;
+
 struct WaveResult {
-  double t_arrival, dt, courant;
+  double c_measured, c_ref, peak_ratio;
+  long steps;
 };
 
-/// Bar of n x 1 x 1 unit elements along x; a tensile velocity pulse -v sin^2(pi t / tau) on
+/// Bar of n x 1 x 1 unit elements along x; a tensile velocity pulse -v0 sin^2(pi t / tau) on
 /// xmin (tension, so the bulk viscosity, which acts on compression only, stays off); the
-/// arrival at the free far end is the half-maximum crossing of its mean x velocity (which is
-/// twice the incident one at a free end), less the input's own half-maximum time tau / 4.
-WaveResult run_wave(bool constrained, double pulse_len, int n = 100) {
+/// arrival at the free far end is the half-maximum crossing of its mean x velocity less the
+/// input's own half-maximum time tau / 4. Lateral faces free (uniaxial stress, bar speed
+/// sqrt(E1 / rho)) or all nodes held in y and z (uniaxial strain, sqrt(C11 / rho)).
+WaveResult run_wave(bool constrained, int n = 100) {
   const lf::OrthotropicParams p = wft(0.0);
   lf::Mesh mesh = lf::make_block({0, 0, 0}, {double(n), 1, 1}, {n, 1, 1}, 2, {});
   lf::ModelSpec s = make_spec(std::move(mesh), p);
   const double c_ref = std::sqrt((constrained ? lf::stiffness_global(p)[0] : p.E1) / p.density);
-  const double tau = pulse_len / c_ref, v0 = 1.0;
+  const double tau = WAVE_PULSE_LENGTH / c_ref, v0 = 1.0;
   s.bcs = {velocity("xmin", 0, -v0, sin2_bump(tau, 32))};
   if (constrained) s.bcs.push_back(fixed("all", false, true, true));
   s.time.end_time = 1.0;
   s.output.frames_enabled = false;
   lf::Simulation sim(s);
   const auto& tip = sim.mesh().node_sets.at("xmax");
-  double prev_t = 0.0, prev_v = 0.0, peak = 0.0;
   std::vector<double> ts, vs;
+  double peak = 0.0;
   const double t_end = n / c_ref + 2 * tau;
   while (sim.time() < t_end) {
     sim.advance_steps(1);
-    ts.push_back(sim.time() - 0.5 * sim.dt());  // velocities live at half steps
+    ts.push_back(sim.time() - 0.5 * sim.dt());  // velocities live at the half steps
     vs.push_back(-mean_of(sim.vx(), tip));
     peak = std::max(peak, vs.back());
   }
   double t_half = -1.0;
-  for (std::size_t k = 0; k < ts.size(); ++k) {
+  for (std::size_t k = 1; k < ts.size(); ++k)
     if (vs[k] >= 0.5 * peak) {
-      t_half = prev_t + (0.5 * peak - prev_v) / (vs[k] - prev_v) * (ts[k] - prev_t);
+      t_half = ts[k - 1] + (0.5 * peak - vs[k - 1]) / (vs[k] - vs[k - 1]) * (ts[k] - ts[k - 1]);
       break;
     }
-    prev_t = ts[k];
-    prev_v = vs[k];
-  }
-  WaveResult r;
-  r.t_arrival = t_half - 0.25 * tau;
-  r.dt = sim.dt();
-  r.courant = c_ref * sim.dt() / 1.0;
-  std::printf("wave %s len %g: peak %.4f (2 v0 = %.1f) t_arr %.6e  L/c %.6e  ratio c_fe/c %.5f  courant %.3f steps %ld\n",
-              constrained ? "constrained" : "free", pulse_len, peak, 2 * v0, r.t_arrival, n / c_ref,
-              (n / c_ref) / r.t_arrival, r.courant, sim.step());
-  return r;
+  return {n / (t_half - 0.25 * tau), c_ref, peak / (2.0 * v0), sim.step()};
 }
 
-TEST(V6Wave, PulseTravelsAtBarSpeed) {
-  for (double len : {10.0, 20.0, 40.0}) {
-    run_wave(false, len);
-    run_wave(true, len);
+class V6Wave : public ::testing::TestWithParam<bool> {};
+
+TEST_P(V6Wave, PulseTravelsAtTheElasticWaveSpeed) {
+  const bool constrained = GetParam();
+  const WaveResult r = run_wave(constrained);
+  EXPECT_LE(std::abs(r.c_measured / r.c_ref - 1.0), WAVE_TOL)
+      << "measured " << r.c_measured << " mm/s vs " << r.c_ref << " mm/s";
+  EXPECT_NEAR(r.peak_ratio, 1.0, WAVE_PEAK_TOL);
+  std::printf("[V6 wave %s] c %.6e mm/s  ref %.6e mm/s  ratio %.5f  peak/2v0 %.4f  steps %ld\n",
+              constrained ? "constrained" : "free", r.c_measured, r.c_ref, r.c_measured / r.c_ref, r.peak_ratio,
+              r.steps);
+}
+
+INSTANTIATE_TEST_SUITE_P(LateralFaces, V6Wave, ::testing::Values(false, true),
+                         [](const ::testing::TestParamInfo<bool>& i) {
+                           return std::string(i.param ? "constrained_C11" : "free_E11");
+                         });
+
+// ---------------------------------------------------------------------------------------------
+// V9 for the elastic layer: the step estimate is the true limit of a uniaxial-strain bar
+// ---------------------------------------------------------------------------------------------
+
+/// The laterally held bar is a 1-D chain of lumped masses whose highest frequency is
+/// 2 c_P / h (1 - O(1/n^2)), so central difference is stable below h / c_P and unstable above:
+/// at 1.05 h / c_P the highest mode grows by a factor 1.9 per step and overflows within
+/// ~1200 steps. The bulk viscosity is off (it would damp and lower the limit).
+long run_bar_at(double dt_factor, long n_steps, double* estimate) {
+  const lf::OrthotropicParams p = wft(0.0);
+  const int n = 50;
+  lf::Mesh mesh = lf::make_block({0, 0, 0}, {double(n), 1, 1}, {n, 1, 1}, 2, {});
+  lf::ModelSpec s = make_spec(std::move(mesh), p);
+  const double c_p = std::sqrt(lf::stiffness_global(p)[0] / p.density);
+  s.bcs = {velocity("xmin", 0, -1.0, sin2_bump(10.0 / c_p, 16)), fixed("all", false, true, true)};
+  s.time.dt = dt_factor / c_p;
+  s.time.end_time = 1.0;
+  s.time.bulk_q1 = s.time.bulk_q2 = 0.0;
+  s.output.frames_enabled = false;
+  lf::Simulation sim(s);
+  *estimate = sim.stable_step_report().wave * c_p;
+  sim.advance_steps(n_steps);
+  return sim.step();
+}
+
+TEST(V9Orthotropic, StableBelowAndFailsCleanlyAboveTheCriticalStep) {
+  double est = 0.0;
+  // The estimate L / c_P equals the exact limit h / c_P of this mesh.
+  EXPECT_NEAR(run_bar_at(0.98, 3000, &est), 3000, 0);
+  EXPECT_NEAR(est, 1.0, 1e-12);
+  bool threw = false;
+  try {
+    run_bar_at(1.05, 3000, &est);
+  } catch (const lf::SimulationError& e) {
+    threw = true;
+    const std::string m = e.what();
+    EXPECT_NE(m.find("step"), std::string::npos) << m;
+    EXPECT_GT(e.step, 0);
+    std::printf("[V9 orthotropic] dt = 1.05 h/c_P stopped at step %ld: %s\n", e.step, m.c_str());
   }
+  EXPECT_TRUE(threw) << "a step 5 % above the critical one ran on without an error";
 }
 
 }  // namespace

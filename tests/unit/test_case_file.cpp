@@ -1,0 +1,128 @@
+/// Case files: every kind of bad input gets an error naming file, line, key, value and range;
+/// --set reaches every key; the resolved case reads back to the same case.
+#include <gtest/gtest.h>
+
+#include <string>
+
+#include "app/case_file.hpp"
+#include "core/case.hpp"
+#include "core/simulation.hpp"
+
+namespace lamiflow::app {
+namespace {
+
+const char* MINIMAL = R"(
+[mesh]
+type = "block"
+[materials.lft]
+type = "suspension"
+[time]
+end_time = 0.1
+)";
+
+std::string error_of(const std::string& text, const std::vector<std::string>& sets = {}) {
+  try {
+    Case c = parse_case(text, "case.toml", sets);
+    (void)build_model(c);
+  } catch (const std::exception& e) {
+    return e.what();
+  }
+  return "";
+}
+
+void expect_contains(const std::string& msg, const std::vector<std::string>& parts) {
+  ASSERT_FALSE(msg.empty()) << "expected an error";
+  for (const auto& p : parts) EXPECT_NE(msg.find(p), std::string::npos) << "'" << p << "' not in: " << msg;
+}
+
+TEST(CaseFile, MinimalCaseGetsDefaults) {
+  const Case c = parse_case(MINIMAL, "case.toml");
+  EXPECT_EQ(c.materials.at("lft").eta_E, 4.7);
+  EXPECT_EQ(c.time.safety, 0.9);
+  EXPECT_NO_THROW(build_model(c));
+}
+
+TEST(CaseFile, MalformedTomlNamesFileAndLine) {
+  expect_contains(error_of("[mesh\ntype = 1\n"), {"case.toml:1", "malformed TOML"});
+}
+
+TEST(CaseFile, UnknownKeyNamesKeyAndLine) {
+  expect_contains(error_of(std::string(MINIMAL) + "[output]\nframez = 3\n"), {"case.toml:9", "unknown key output.framez", "frames"});
+}
+
+TEST(CaseFile, OutOfRangeValueNamesKeyValueAndRange) {
+  std::string t = MINIMAL;
+  t.replace(t.find("type = \"suspension\""), 19, "type = \"suspension\"\neta_E = -1.0");
+  expect_contains(error_of(t), {"case.toml:6", "materials.lft.eta_E = -1", "MPa*s", "(0, inf]"});
+}
+
+TEST(CaseFile, WrongTypeAndBadChoice) {
+  expect_contains(error_of(std::string(MINIMAL) + "[output]\nframes = \"ten\"\n"), {"output.frames", "integer"});
+  std::string t = MINIMAL;
+  t.replace(t.find("type = \"block\""), 14, "type = \"sphere\"");
+  expect_contains(error_of(t), {"mesh.type = \"sphere\"", "\"block\", \"cylinder\""});
+}
+
+TEST(CaseFile, MissingRequiredKey) {
+  expect_contains(error_of("[materials.lft]\ntype = \"suspension\"\n[time]\nsafety = 0.5\n"), {"time.end_time", "required"});
+}
+
+TEST(CaseFile, InvalidOrientationTensor) {
+  expect_contains(error_of(MINIMAL, {"materials.lft.A0=[0.6, 0.6, 0.0, 0.0, 0.0, 0.0]"}), {"A0", "trace 1"});
+  expect_contains(error_of(MINIMAL, {"materials.lft.A0=[0.6, 0.6, -0.2, 0.0, 0.0, 0.0]"}), {"A0", "negative eigenvalue"});
+}
+
+TEST(CaseFile, InconsistentMaterialsAndLayers) {
+  expect_contains(error_of(std::string(MINIMAL) + "[[layers]]\nmaterial = \"wft\"\nthickness = 1.0\n"),
+                  {"layers[0].material = \"wft\""});
+  expect_contains(error_of(MINIMAL, {"materials.lft.type=\"orthotropic\"", "materials.lft.nu12=1.5"}), {"nu12 = 1.5", "sqrt(E1/E2)"});
+  // A suspension key on an orthotropic material is unknown there.
+  expect_contains(error_of(MINIMAL, {"materials.lft.type=\"orthotropic\"", "materials.lft.eta_E=3"}), {"unknown key materials.lft.eta_E"});
+}
+
+TEST(CaseFile, SetReachesNestedAndArrayKeys) {
+  const std::string t = std::string(MINIMAL) + "[[bc]]\nnodes = \"ymin\"\ncomponents = [\"y\"]\n";
+  const Case c = parse_case(t, "case.toml", {"materials.lft.eta_E=9.5", "bc[0].type=velocity", "bc[0].velocity=-0.25",
+                                            "mesh.block.divisions=[2, 3, 4]", "case.title=my run"});
+  EXPECT_EQ(c.materials.at("lft").eta_E, 9.5);
+  EXPECT_EQ(c.bcs[0].type, "velocity");
+  EXPECT_EQ(c.bcs[0].velocity, -0.25);
+  EXPECT_EQ(c.mesh.block.divisions[2], 4);
+  EXPECT_EQ(c.info.title, "my run");
+  expect_contains(error_of(t, {"bc[3].velocity=1"}), {"bc has no entry [3]"});
+  expect_contains(error_of(MINIMAL, {"time.safty=0.5"}), {"from --set", "unknown key time.safty"});
+  expect_contains(error_of(MINIMAL, {"novalue"}), {"key.path=value"});
+}
+
+TEST(CaseFile, ResolvedCaseRoundTrips) {
+  const Case c = parse_case(std::string(MINIMAL) + "[[bc]]\nnodes = \"ymin\"\ncomponents = [\"y\"]\nhistory = [[0.0, 0.0], [1.0, 2.0]]\n",
+                            "case.toml");
+  const std::string r1 = resolved_toml(c);
+  const Case c2 = parse_case(r1, "resolved.toml");
+  EXPECT_EQ(resolved_toml(c2), r1);
+  EXPECT_NE(r1.find("eta_S = 0.094"), std::string::npos);
+}
+
+TEST(CaseFile, ReferenceListsEveryKey) {
+  const std::string ref = case_reference();
+  for (const char* k : {"eta_E", "kappa_mode", "closure", "E3", "nu23", "target_dt", "history", "press", "frames", "stack_axis"})
+    EXPECT_NE(ref.find(std::string("`") + k + "`"), std::string::npos) << k;
+}
+
+TEST(CaseFile, InvertedReferenceElementIsRejected) {
+  ModelSpec s;
+  s.mesh = make_block({0, 0, 0}, {1, 1, 1}, {1, 1, 1}, 2, {});
+  std::swap(s.mesh.hex[1], s.mesh.hex[3]);  // mirror the bottom face: negative Jacobian
+  std::swap(s.mesh.hex[5], s.mesh.hex[7]);
+  s.materials.push_back({"lft", SuspensionParams{}});
+  s.element_material.assign(1, 0);
+  try {
+    Simulation sim(std::move(s));
+    ADD_FAILURE() << "no error";
+  } catch (const std::invalid_argument& e) {
+    expect_contains(e.what(), {"element 0", "non-positive reference Jacobian"});
+  }
+}
+
+}  // namespace
+}  // namespace lamiflow::app
