@@ -342,7 +342,7 @@ class Help final : public Visitor {
   void header_current(const std::string& doc, bool array) {
     std::string p;
     for (const auto& s : m_path) p += (p.empty() ? "" : ".") + s;
-    m_out << "\n## " << (array ? "[[" : "[") << p << (array ? "]]" : "]") << "\n\n" << doc << "\n\n"
+    m_out << "\n### " << (array ? "[[" : "[") << p << (array ? "]]" : "]") << "\n\n" << doc << "\n\n"
           << "| key | default | unit | admissible | meaning |\n|---|---|---|---|---|\n";
   }
   void row(const Key& k, const std::string& def) {
@@ -465,7 +465,7 @@ std::string case_reference() {
   c.bcs.resize(1);
   Help h;
   c.visit(h);
-  return "# lamiflow case-file reference\n\nUnits: mm, s, tonne, N, MPa (viscosity MPa*s). "
+  return "Units: mm, s, tonne, N, MPa (viscosity MPa*s). "
          "Tensors in the order 11, 22, 33, 12, 13, 23. Every key can be set from the command "
          "line with --set key.path=value (arrays of tables by index: bc[0].velocity=-0.1).\n" +
          h.text();

@@ -185,6 +185,43 @@ int check_case(const std::string& case_file, const std::vector<std::string>& set
   }
 }
 
+int bench_squeeze(const SqueezeBenchOptions& o, const std::string& scene) {
+  if (o.threads > 0) omp_set_num_threads(o.threads);
+  constexpr double ETA_STAR = 0.094 + (4.7 - 3 * 0.094) / 12.0, R0 = 20.0, H0 = 4.0, V = 1.0;
+  fmt::print("| mesh (core x ring x layers) | elements | target dt (s) | added mass | steps | wall (s) | "
+             "max force error | force error at h = 2 mm | V10 inertia term at h = 2 mm |\n|---|---|---|---|---|---|---|---|---|\n");
+  for (int n : o.meshes) {
+    for (double dt : o.target_dt) {
+      const std::vector<std::string> sets = {
+          "materials.lft.kappa=1e3", fmt::format("mesh.cylinder.core_divisions={}", 2 * n),
+          fmt::format("mesh.cylinder.ring_divisions={}", 2 * n), fmt::format("layers[0].divisions={}", n),
+          fmt::format("time.target_dt={}", dt), "output.progress_seconds=0", "output.write_frames=false"};
+      Simulation sim(build_model(read_case(scene, sets)));
+      // Meshed (polygonal) quarter area: sum of the reference volumes / h0 is not exposed,
+      // so use the closed form of the polygon inscribed in the circle, 4 n segments per quarter.
+      const int segs = 4 * n;
+      const double area = 0.25 * 0.5 * (4 * segs) * R0 * R0 * std::sin(2 * M_PI / (4 * segs));
+      const RunSummary r = sim.run(nullptr);
+      const auto& h = sim.history();
+      double max_err = 0.0, end_err = 0.0;
+      for (std::size_t i = 0; i < h.at("time").size(); ++i) {
+        if (h.at("time")[i] < 0.2) continue;
+        const double gap = h.at("gap")[i];
+        const double f_exact = 3.0 * ETA_STAR * V / gap * area * H0 / gap;
+        const double err = std::abs(h.at("press_force")[i] / f_exact - 1.0);
+        max_err = std::max(max_err, err);
+        end_err = err;
+      }
+      const double rho = 1.455e-9 * (1.0 + h.at("added_mass_ratio").back());
+      const double inertia = rho * (V / 2.0) * R0 * R0 * 2.0 / (16.0 * ETA_STAR);
+      fmt::print("| {}x{}x{} | {} | {:.1e} | {:.3g} | {} | {:.2f} | {:.2e} | {:.2e} | {:.2e} |\n", 2 * n, 2 * n, n,
+                 sim.n_elements(), dt, h.at("added_mass_ratio").back(), r.steps, r.wall_seconds, max_err, end_err,
+                 inertia);
+    }
+  }
+  return 0;
+}
+
 int report_run(const std::string& run_dir) {
   try {
     reports::write_report(run_dir);

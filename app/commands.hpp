@@ -31,6 +31,15 @@ struct BenchOptions {
 /// `lamiflow bench kernel`: prints progress and, as its last line, one JSON object.
 int bench_kernel(const BenchOptions& o);
 
+struct SqueezeBenchOptions {
+  std::vector<double> target_dt{1e-5, 2e-5, 4e-5, 8e-5, 1.6e-4};  ///< mass-scaling targets (s)
+  std::vector<int> meshes{1, 2, 4};  ///< refinement levels: core = ring = 2 n, layers = n
+  int threads = 1;
+};
+/// `lamiflow bench squeeze`: run time against error for V3(a) (templates/scenes/squeeze_disk.toml):
+/// force error against the inertia-free closed form for several mass scalings and meshes.
+int bench_squeeze(const SqueezeBenchOptions& o, const std::string& scene);
+
 /// `lamiflow report RUN_DIR`: regenerates report/index.html from results.h5.
 int report_run(const std::string& run_dir);
 

@@ -67,6 +67,14 @@ int main(int argc, char** argv) {
   c_kernel->add_option("--viscosity", bo.viscosity, "iiso | tensor")->capture_default_str()->check(CLI::IsMember({"iiso", "tensor"}));
   c_kernel->add_option("--closure", bo.closure, "Closure of the suspension")->capture_default_str();
 
+  SqueezeBenchOptions sq;
+  std::string sq_scene = "templates/scenes/squeeze_disk.toml";
+  auto* c_sq = c_bench->add_subcommand("squeeze", "Run time against error for V3(a): mass scaling and mesh (Markdown table)");
+  c_sq->add_option("--scene", sq_scene, "Squeeze-disk scene")->capture_default_str();
+  c_sq->add_option("--target-dt", sq.target_dt, "Mass-scaling targets (s)")->capture_default_str();
+  c_sq->add_option("--meshes", sq.meshes, "Refinement levels n (core = ring = 2n, layers = n)")->capture_default_str();
+  c_sq->add_option("--threads", sq.threads, "OpenMP threads")->capture_default_str();
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -85,6 +93,7 @@ int main(int argc, char** argv) {
     if (*c_report) return report_run(report_dir);
     if (*c_ori) return run_orientation_tool(ot, std::cout);
     if (*c_kernel) return bench_kernel(bo);
+    if (*c_sq) return bench_squeeze(sq, sq_scene);
   } catch (const std::exception& e) {
     fmt::print(stderr, "error: {}\n", e.what());
     return 2;

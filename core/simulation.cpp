@@ -776,9 +776,10 @@ RunSummary Simulation::run(OutputSink* sink) {
                                   (m_spec.bcs[b].value >= 0 ? 1.0 : -1.0) * m_bc_reaction[b]);
               break;
             }
-          fmt::print(stderr, "step {:>9}  t {:.5g} s ({:5.1f} %)  dt {:.3g} s{}  KE/IE {:.2e}  ETA {:.0f} s\n",
+          // KE/W: kinetic energy over the work done so far, the quasi-static check.
+          fmt::print(stderr, "step {:>9}  t {:.5g} s ({:5.1f} %)  dt {:.3g} s{}  KE/W {:.2e}  ETA {:.0f} s\n",
                      m_step, m_time, 100.0 * frac, m_dt, press,
-                     s.e_stored > 0 ? s.ke / s.e_stored : 0.0, eta_s);
+                     std::abs(m_w_ext) > 0 ? s.ke / std::abs(m_w_ext) : 0.0, eta_s);
         }
       }
       if (last) break;

@@ -27,30 +27,38 @@ inline constexpr double H[4][8] = {
     {1, -1, -1, 1, -1, 1, 1, -1},   // zeta xi
     {-1, 1, -1, 1, 1, -1, 1, -1}};  // xi eta zeta
 
+/// One row of dq/dxi: row_j = sum_a q_a g_aj for one component q of a nodal field.
+template <class T>
+inline void parametric_gradient_row(const T (&q)[8], T (&row)[3]) {
+  T s0 = T(0), s1 = T(0), s2 = T(0);
+#pragma GCC unroll 8
+  for (int a = 0; a < 8; ++a) {
+    s0 += T(XI[a]) * q[a];
+    s1 += T(ETA[a]) * q[a];
+    s2 += T(ZETA[a]) * q[a];
+  }
+  row[0] = T(0.125) * s0;
+  row[1] = T(0.125) * s1;
+  row[2] = T(0.125) * s2;
+}
+
 /// dq/dxi at the centroid for a nodal field q (8 values per component): M_ij = sum_a q_ai g_aj.
 template <class T>
-inline Mat3<T> parametric_gradient(const T qx[8], const T qy[8], const T qz[8]) {
+inline Mat3<T> parametric_gradient(const T (&qx)[8], const T (&qy)[8], const T (&qz)[8]) {
   Mat3<T> m;
-  const T* q[3] = {qx, qy, qz};
-  for (int i = 0; i < 3; ++i) {
-    T s0 = T(0), s1 = T(0), s2 = T(0);
-    for (int a = 0; a < 8; ++a) {
-      s0 += T(XI[a]) * q[i][a];
-      s1 += T(ETA[a]) * q[i][a];
-      s2 += T(ZETA[a]) * q[i][a];
-    }
-    m.m[i][0] = T(0.125) * s0;
-    m.m[i][1] = T(0.125) * s1;
-    m.m[i][2] = T(0.125) * s2;
-  }
+  parametric_gradient_row(qx, m.m[0]);
+  parametric_gradient_row(qy, m.m[1]);
+  parametric_gradient_row(qz, m.m[2]);
   return m;
 }
 
 /// h^alpha . q for the four hourglass modes (per component).
 template <class T>
-inline void hourglass_moments(const T qx[8], const T qy[8], const T qz[8], T hq[4][3]) {
+inline void hourglass_moments(const T (&qx)[8], const T (&qy)[8], const T (&qz)[8], T (&hq)[4][3]) {
+#pragma GCC unroll 8
   for (int al = 0; al < 4; ++al) {
     T s0 = T(0), s1 = T(0), s2 = T(0);
+#pragma GCC unroll 8
     for (int a = 0; a < 8; ++a) {
       s0 += T(H[al][a]) * qx[a];
       s1 += T(H[al][a]) * qy[a];
@@ -81,7 +89,9 @@ inline Mat3<T> inverse(const Mat3<T>& a, T d) {
 template <class T>
 inline Mat3<T> matmul(const Mat3<T>& a, const Mat3<T>& b) {
   Mat3<T> c;
+#pragma GCC unroll 8
   for (int i = 0; i < 3; ++i)
+#pragma GCC unroll 8
     for (int j = 0; j < 3; ++j) c.m[i][j] = a.m[i][0] * b.m[0][j] + a.m[i][1] * b.m[1][j] + a.m[i][2] * b.m[2][j];
   return c;
 }
@@ -90,7 +100,9 @@ inline Mat3<T> matmul(const Mat3<T>& a, const Mat3<T>& b) {
 template <class T>
 inline Mat3<T> matmul_bt(const Mat3<T>& a, const Mat3<T>& b) {
   Mat3<T> c;
+#pragma GCC unroll 8
   for (int i = 0; i < 3; ++i)
+#pragma GCC unroll 8
     for (int j = 0; j < 3; ++j) c.m[i][j] = a.m[i][0] * b.m[j][0] + a.m[i][1] * b.m[j][1] + a.m[i][2] * b.m[j][2];
   return c;
 }
@@ -100,7 +112,9 @@ template <class T>
 inline Mat3<T> sym_matmul(const Sym3<T>& s, const Mat3<T>& b) {
   Mat3<T> c;
   const T r[3][3] = {{s.xx, s.xy, s.xz}, {s.xy, s.yy, s.yz}, {s.xz, s.yz, s.zz}};
+#pragma GCC unroll 8
   for (int i = 0; i < 3; ++i)
+#pragma GCC unroll 8
     for (int j = 0; j < 3; ++j) c.m[i][j] = r[i][0] * b.m[0][j] + r[i][1] * b.m[1][j] + r[i][2] * b.m[2][j];
   return c;
 }
@@ -110,24 +124,29 @@ template <class T>
 inline Mat3<T> sym_matmul_bt(const Sym3<T>& s, const Mat3<T>& b) {
   Mat3<T> c;
   const T r[3][3] = {{s.xx, s.xy, s.xz}, {s.xy, s.yy, s.yz}, {s.xz, s.yz, s.zz}};
+#pragma GCC unroll 8
   for (int i = 0; i < 3; ++i)
+#pragma GCC unroll 8
     for (int j = 0; j < 3; ++j) c.m[i][j] = r[i][0] * b.m[j][0] + r[i][1] * b.m[j][1] + r[i][2] * b.m[j][2];
   return c;
 }
 
 /// c^alpha = J^-1 (h^alpha . x): the hourglass correction vectors of gamma.
 template <class T>
-inline void hourglass_c(const Mat3<T>& jinv, const T hx[4][3], T c[4][3]) {
+inline void hourglass_c(const Mat3<T>& jinv, const T (&hx)[4][3], T (&c)[4][3]) {
+#pragma GCC unroll 8
   for (int al = 0; al < 4; ++al)
+#pragma GCC unroll 8
     for (int k = 0; k < 3; ++k)
       c[al][k] = jinv.m[k][0] * hx[al][0] + jinv.m[k][1] * hx[al][1] + jinv.m[k][2] * hx[al][2];
 }
 
 /// Squared largest face area of the hexahedron (for the characteristic length V / A_max).
 template <class T>
-inline T max_face_area_sq(const T x[8], const T y[8], const T z[8]) {
+inline T max_face_area_sq(const T (&x)[8], const T (&y)[8], const T (&z)[8]) {
   constexpr int F[6][4] = {{0, 1, 2, 3}, {4, 5, 6, 7}, {0, 1, 5, 4}, {1, 2, 6, 5}, {2, 3, 7, 6}, {3, 0, 4, 7}};
   T best = T(0);
+#pragma GCC unroll 8
   for (int f = 0; f < 6; ++f) {
     const int p0 = F[f][0], p1 = F[f][1], p2 = F[f][2], p3 = F[f][3];
     const T d1x = x[p2] - x[p0], d1y = y[p2] - y[p0], d1z = z[p2] - z[p0];
@@ -141,10 +160,12 @@ inline T max_face_area_sq(const T x[8], const T y[8], const T z[8]) {
 
 /// Nodal forces f_a = -P g_a - sum_alpha h_a^alpha r^alpha (3 components per node).
 template <class T>
-inline void assemble_forces(const Mat3<T>& p, const T r[4][3], T fx[8], T fy[8], T fz[8]) {
+inline void assemble_forces(const Mat3<T>& p, const T (&r)[4][3], T (&fx)[8], T (&fy)[8], T (&fz)[8]) {
+#pragma GCC unroll 8
   for (int a = 0; a < 8; ++a) {
     const T g0 = T(0.125 * XI[a]), g1 = T(0.125 * ETA[a]), g2 = T(0.125 * ZETA[a]);
     T f[3];
+#pragma GCC unroll 8
     for (int i = 0; i < 3; ++i) {
       f[i] = -(p.m[i][0] * g0 + p.m[i][1] * g1 + p.m[i][2] * g2) -
              (T(H[0][a]) * r[0][i] + T(H[1][a]) * r[1][i] + T(H[2][a]) * r[2][i] + T(H[3][a]) * r[3][i]);

@@ -32,6 +32,14 @@ void suspension_chunk(const StepIn& in, const SuspensionParams& mp, const Suspen
   const double vmod = viscous_modulus_bound(mp);
   const double chg = mp.hourglass * (8.0 / 3.0);
   const double dt = in.dt;
+  const double q1 = in.q1, q2 = in.q2;
+  const bool store = in.store, energy = in.energy;
+  const double *X = in.x, *Y = in.y, *Z = in.z, *VX = in.vx, *VY = in.vy, *VZ = in.vz;
+  const std::int32_t* conn = in.conn;
+  double* Ak[6] = {d.A[0], d.A[1], d.A[2], d.A[3], d.A[4], d.A[5]};
+  double* sigk[6] = {d.sig[0], d.sig[1], d.sig[2], d.sig[3], d.sig[4], d.sig[5]};
+  double *kappa = d.kappa, *dte = d.dte, *pout = d.p, *jout = d.jac, *eout = d.eta;
+  const double *V0 = d.V0, *RHO = d.rho;
   Batch b;
   for (std::size_t e0 = e_begin; e0 < e_end; e0 += NB) {
     const int nb = static_cast<int>(std::min<std::size_t>(NB, e_end - e0));
@@ -39,15 +47,16 @@ void suspension_chunk(const StepIn& in, const SuspensionParams& mp, const Suspen
 #pragma omp simd reduction(+ : s_int, s_visc, s_hg, s_store) reduction(max : s_vol)
     for (int l = 0; l < nb; ++l) {
       const std::size_t e = e0 + l;
-      const std::int32_t* c = in.conn + 8 * e;
+      const std::int32_t* c = conn + 8 * e;
       double x[8], y[8], z[8], vx[8], vy[8], vz[8], xm[8], ym[8], zm[8];
+      #pragma GCC unroll 16
       for (int a = 0; a < 8; ++a) {
-        x[a] = in.x[c[a]];
-        y[a] = in.y[c[a]];
-        z[a] = in.z[c[a]];
-        vx[a] = in.vx[c[a]];
-        vy[a] = in.vy[c[a]];
-        vz[a] = in.vz[c[a]];
+        x[a] = X[c[a]];
+        y[a] = Y[c[a]];
+        z[a] = Z[c[a]];
+        vx[a] = VX[c[a]];
+        vy[a] = VY[c[a]];
+        vz[a] = VZ[c[a]];
         xm[a] = x[a] - 0.5 * dt * vx[a];
         ym[a] = y[a] - 0.5 * dt * vy[a];
         zm[a] = z[a] - 0.5 * dt * vz[a];
@@ -66,12 +75,12 @@ void suspension_chunk(const StepIn& in, const SuspensionParams& mp, const Suspen
       const Mat3<double> je = hex8::parametric_gradient(x, y, z);
       const double dete = det(je);
       const double vol = 8.0 * dete;
-      const double jac = vol / d.V0[e];
+      const double jac = vol / V0[e];
       const Mat3<double> jinv = hex8::inverse(je, dete);
       const double amax = std::sqrt(hex8::max_face_area_sq(x, y, z));
       const double lc = vol / amax;
       // Orientation and viscosity.
-      Sym3<double> A{d.A[0][e], d.A[1][e], d.A[2][e], d.A[3][e], d.A[4][e], d.A[5][e]};
+      Sym3<double> A{Ak[0][e], Ak[1][e], Ak[2][e], Ak[3][e], Ak[4][e], Ak[5][e]};
       const double ad = ddot(A, dd);
       const double dsq = ddot(dd, dd);
       Sym3<double> tau;
@@ -102,23 +111,25 @@ void suspension_chunk(const StepIn& in, const SuspensionParams& mp, const Suspen
         an = orientation::advance(mp.orientation, A, dd, w, dt, mp.scheme, 1);
       }
       // Penalty pressure, Eq. (17), and bulk viscosity (compression only).
-      double kap = d.kappa[e];
-      const double rho = d.rho[e];
+      double kap = kappa[e];
+      const double rho = RHO[e];
       const double cw = std::sqrt(kap / rho);
-      const double q = trd < 0.0 ? rho * lc * (in.q2 * lc * trd * trd - in.q1 * cw * trd) : 0.0;
+      const double q = trd < 0.0 ? rho * lc * (q2 * lc * trd * trd - q1 * cw * trd) : 0.0;
       const double ppen = -kap * (jac - 1.0);
       if constexpr (ADAPTIVE) {
         // Eq. (19), lagged by one increment: kappa from this step's tau and J for the next.
         const double jm1 = jac - 1.0;
         const double knew = -0.5 * (tau.xx + tau.zz) / (jm1 < -1e-12 ? jm1 : -1e-12);
         kap = (jm1 < -1e-12 && knew > 0.0) ? knew : kap;
-        d.kappa[e] = kap;
+        kappa[e] = kap;
       }
       const double ptot = ppen + q;
       const Sym3<double> sig{tau.xx - ptot, tau.yy - ptot, tau.zz - ptot, tau.xy, tau.xz, tau.yz};
       // Nodal forces: P = V sigma J^-T, viscous hourglass with the current gamma vectors.
       Mat3<double> pm = hex8::sym_matmul_bt(sig, jinv);
+      #pragma GCC unroll 16
       for (int i = 0; i < 3; ++i)
+        #pragma GCC unroll 16
         for (int j = 0; j < 3; ++j) pm.m[i][j] *= vol;
       double hx[4][3], hv[4][3], cc[4][3], r[4][3];
       hex8::hourglass_moments(x, y, z, hx);
@@ -126,19 +137,24 @@ void suspension_chunk(const StepIn& in, const SuspensionParams& mp, const Suspen
       hex8::hourglass_c(jinv, hx, cc);
       const double nu = chg * eta * std::sqrt(amax);
       double hg_pow = 0.0;
+      #pragma GCC unroll 16
       for (int al = 0; al < 4; ++al) {
+        #pragma GCC unroll 16
         for (int i = 0; i < 3; ++i) {
           const double qa = 0.125 * (hv[al][i] - (gv.m[i][0] * cc[al][0] + gv.m[i][1] * cc[al][1] + gv.m[i][2] * cc[al][2]));
           hg_pow += nu * qa * qa;
           r[al][i] = 0.125 * nu * qa;
         }
       }
+      #pragma GCC unroll 16
       for (int i = 0; i < 3; ++i)
+        #pragma GCC unroll 16
         for (int k = 0; k < 3; ++k)
           pm.m[i][k] -= r[0][i] * cc[0][k] + r[1][i] * cc[1][k] + r[2][i] * cc[2][k] + r[3][i] * cc[3][k];
       double fxl[8], fyl[8], fzl[8];
       hex8::assemble_forces(pm, r, fxl, fyl, fzl);
       double pw = 0.0;
+      #pragma GCC unroll 16
       for (int a = 0; a < 8; ++a) {
         b.f[3 * a][l] = fxl[a];
         b.f[3 * a + 1][l] = fyl[a];
@@ -149,11 +165,11 @@ void suspension_chunk(const StepIn& in, const SuspensionParams& mp, const Suspen
       s_visc += (ddot(tau, dd) - q * trd) * vol;
       s_hg += hg_pow;
       // Stable step (README "Time step"): P-wave modulus kappa, viscous modulus E_v.
-      const double ev = vmod + (trd < 0.0 ? rho * lc * (in.q1 * cw - 2.0 * in.q2 * lc * trd) : 0.0);
+      const double ev = vmod + (trd < 0.0 ? rho * lc * (q1 * cw - 2.0 * q2 * lc * trd) : 0.0);
       const double lc2 = lc * lc;
       const double w2 = 4.0 * kap / (rho * lc2);
       const double lam = 4.0 * ev / (rho * lc2);
-      d.dte[e] = 4.0 / (lam + std::sqrt(lam * lam + 4.0 * w2));
+      dte[e] = 4.0 / (lam + std::sqrt(lam * lam + 4.0 * w2));
       // Admissibility of A: symmetric by storage, unit trace above; PSD via principal minors.
       const double m2 = std::min({an.xx * an.yy - an.xy * an.xy, an.xx * an.zz - an.xz * an.xz,
                                   an.yy * an.zz - an.yz * an.yz});
@@ -161,27 +177,28 @@ void suspension_chunk(const StepIn& in, const SuspensionParams& mp, const Suspen
       const double m3 = det(an);
       const bool psd = m1 >= -1e-14 && m2 >= -1e-14 && m3 >= -1e-16;
       b.bad[l] = (dete > 0.0 && detm > 0.0 && std::isfinite(pw)) ? (psd ? 0.0 : 2.0) : 1.0;
-      d.A[0][e] = an.xx;
-      d.A[1][e] = an.yy;
-      d.A[2][e] = an.zz;
-      d.A[3][e] = an.xy;
-      d.A[4][e] = an.xz;
-      d.A[5][e] = an.yz;
+      Ak[0][e] = an.xx;
+      Ak[1][e] = an.yy;
+      Ak[2][e] = an.zz;
+      Ak[3][e] = an.xy;
+      Ak[4][e] = an.xz;
+      Ak[5][e] = an.yz;
       const double ve = std::abs(jac - 1.0);
       s_vol = ve > s_vol ? ve : s_vol;
-      if (in.energy) s_store += 0.5 * kap * (jac - 1.0) * (jac - 1.0) * d.V0[e];
-      if (in.store) {
-        d.sig[0][e] = sig.xx;
-        d.sig[1][e] = sig.yy;
-        d.sig[2][e] = sig.zz;
-        d.sig[3][e] = sig.xy;
-        d.sig[4][e] = sig.xz;
-        d.sig[5][e] = sig.yz;
-        d.p[e] = ptot;
-        d.jac[e] = jac;
-        d.eta[e] = eta;
+      if (energy) s_store += 0.5 * kap * (jac - 1.0) * (jac - 1.0) * V0[e];
+      if (store) {
+        sigk[0][e] = sig.xx;
+        sigk[1][e] = sig.yy;
+        sigk[2][e] = sig.zz;
+        sigk[3][e] = sig.xy;
+        sigk[4][e] = sig.xz;
+        sigk[5][e] = sig.yz;
+        pout[e] = ptot;
+        jout[e] = jac;
+        eout[e] = eta;
       }
     }
+    #pragma GCC unroll 16
     for (int l = 0; l < nb; ++l) {
       if (b.bad[l] == 1.0 && bad_elem < 0) bad_elem = static_cast<long>(e0 + l);
       if (b.bad[l] == 2.0) {
