@@ -26,6 +26,12 @@ inline constexpr double H[4][8] = {
     {1, 1, -1, -1, -1, -1, 1, 1},   // eta zeta
     {1, -1, -1, 1, -1, 1, 1, -1},   // zeta xi
     {-1, 1, -1, 1, 1, -1, 1, -1}};  // xi eta zeta
+/// Faces as node quadruples (VTK order), outward or inward: only their areas are used.
+/// A namespace-scope constant so that, once the face loop is unrolled, every node index is a
+/// compile-time constant: a local table is materialised on the stack and turns the node
+/// arrays into indexed memory, which blocks the SIMD vectorisation of the element loops.
+inline constexpr int FACES[6][4] = {{0, 1, 2, 3}, {4, 5, 6, 7}, {0, 1, 5, 4},
+                                    {1, 2, 6, 5}, {2, 3, 7, 6}, {3, 0, 4, 7}};
 
 /// One row of dq/dxi: row_j = sum_a q_a g_aj for one component q of a nodal field.
 template <class T>
@@ -144,11 +150,10 @@ inline void hourglass_c(const Mat3<T>& jinv, const T (&hx)[4][3], T (&c)[4][3]) 
 /// Squared largest face area of the hexahedron (for the characteristic length V / A_max).
 template <class T>
 inline T max_face_area_sq(const T (&x)[8], const T (&y)[8], const T (&z)[8]) {
-  constexpr int F[6][4] = {{0, 1, 2, 3}, {4, 5, 6, 7}, {0, 1, 5, 4}, {1, 2, 6, 5}, {2, 3, 7, 6}, {3, 0, 4, 7}};
   T best = T(0);
 #pragma GCC unroll 8
   for (int f = 0; f < 6; ++f) {
-    const int p0 = F[f][0], p1 = F[f][1], p2 = F[f][2], p3 = F[f][3];
+    const int p0 = FACES[f][0], p1 = FACES[f][1], p2 = FACES[f][2], p3 = FACES[f][3];
     const T d1x = x[p2] - x[p0], d1y = y[p2] - y[p0], d1z = z[p2] - z[p0];
     const T d2x = x[p3] - x[p1], d2y = y[p3] - y[p1], d2z = z[p3] - z[p1];
     const T cx = d1y * d2z - d1z * d2y, cy = d1z * d2x - d1x * d2z, cz = d1x * d2y - d1y * d2x;

@@ -18,6 +18,7 @@
 #include <array>
 #include <cmath>
 #include <cstdio>
+#include <ostream>
 #include <span>
 #include <string>
 #include <vector>
@@ -172,6 +173,38 @@ std::array<double, 4> svk_uniaxial(const std::array<double, 36>& C, double exx) 
   return {u[0], u[1], u[2], svk_cauchy(C, F)[0]};
 }
 
+/// Engineering-Voigt compliance (order 11,22,33,12,13,23) of the material with axis 1 at
+/// angle_deg from x, built independently of orthotropic.cpp: the fourth-order compliance
+/// tensor of the material axes is rotated index by index, S'_ijkl = R_ia R_jb R_kc R_ld S_abcd,
+/// and condensed with the engineering factors (2 per shear index pair).
+std::array<double, 36> reference_compliance(const lf::OrthotropicParams& p) {
+  double sl[3][3][3][3] = {};
+  const double E[3] = {p.E1, p.E2, p.E3};
+  const double nu[3][3] = {{0, p.nu12, p.nu13}, {p.nu12 * p.E2 / p.E1, 0, p.nu23},
+                           {p.nu13 * p.E3 / p.E1, p.nu23 * p.E3 / p.E2, 0}};  // nu[i][j] = nu_ij
+  for (int i = 0; i < 3; ++i)
+    for (int j = 0; j < 3; ++j) sl[i][i][j][j] = i == j ? 1.0 / E[i] : -nu[i][j] / E[i];
+  const double G[3][3] = {{0, p.G12, p.G13}, {p.G12, 0, p.G23}, {p.G13, p.G23, 0}};
+  for (int i = 0; i < 3; ++i)
+    for (int j = 0; j < 3; ++j)
+      if (i != j) sl[i][j][i][j] = sl[i][j][j][i] = 1.0 / (4.0 * G[i][j]);  // 2 eps_ij = sigma_ij / G_ij
+  const double th = p.angle_deg * PI / 180.0, c = std::cos(th), sn = std::sin(th);
+  const double R[3][3] = {{c, -sn, 0}, {sn, c, 0}, {0, 0, 1}};  // columns: material axes in x, y, z
+  const int vi[6] = {0, 1, 2, 0, 0, 1}, vj[6] = {0, 1, 2, 1, 2, 2};
+  std::array<double, 36> out{};
+  for (int I = 0; I < 6; ++I)
+    for (int K = 0; K < 6; ++K) {
+      const int i = vi[I], j = vj[I], k = vi[K], l = vj[K];
+      double v = 0.0;
+      for (int a = 0; a < 3; ++a)
+        for (int b = 0; b < 3; ++b)
+          for (int cc = 0; cc < 3; ++cc)
+            for (int d = 0; d < 3; ++d) v += R[i][a] * R[j][b] * R[k][cc] * R[l][d] * sl[a][b][cc][d];
+      out[6 * I + K] = v * (i != j ? 2.0 : 1.0) * (k != l ? 2.0 : 1.0);
+    }
+  return out;
+}
+
 // ---------------------------------------------------------------------------------------------
 // 1. Uniaxial tension, material axes at 0, 30 and 45 degrees (and V8 for these runs)
 // ---------------------------------------------------------------------------------------------
@@ -229,9 +262,10 @@ TEST_P(V6Tension, StressesAndLateralStrainsMatchRotatedCompliance) {
   for (int k = 0; k < 6; ++k) sig[k] = sim.stress(k)[0];
   ASSERT_NEAR(exx, TENSION_STRAIN, 1e-3 * TENSION_STRAIN) << "the prescribed stretch was not reached";
 
-  // (a) Small-strain linear orthotropic elasticity: the rotated compliance of orthotropic.cpp
-  // (itself checked against the laminate transformation formulas in tests/unit).
-  const std::array<double, 36> S = lf::compliance_global(p);
+  // (a) Small-strain linear orthotropic elasticity with a rotated compliance built here,
+  // independently of orthotropic.cpp (which tests/unit checks against the laminate
+  // transformation formulas): a wrong rotation sense in the solver fails here, too.
+  const std::array<double, 36> S = reference_compliance(p);
   const double sxx_lin = exx / S[0];
   const double lin[3] = {S[6] / S[0] * exx, S[12] / S[0] * exx, S[18] / S[0] * exx};  // eyy, ezz, gxy
   const double got[3] = {eyy, ezz, gxy};
@@ -390,6 +424,8 @@ struct RotationCase {
   std::array<double, 3> axis;
   double degrees;
 };
+
+void PrintTo(const RotationCase& c, std::ostream* os) { *os << c.name; }
 
 class V6Objectivity : public ::testing::TestWithParam<RotationCase> {};
 

@@ -1,0 +1,116 @@
+/// The lamiflow executable end to end: outputs of a run, exit codes, bad input, an unstable
+/// run that keeps its last good frame, --help on every command.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdlib>
+#include <unistd.h>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <string>
+
+#include "reports/results_file.hpp"
+
+namespace fs = std::filesystem;
+
+std::string fmt_log_name();
+
+namespace {
+
+struct Cmd {
+  int rc;
+  std::string out;
+};
+
+Cmd run(const std::string& args) {
+  const fs::path log = fs::temp_directory_path() / fmt_log_name();
+  const std::string cmd = std::string(LAMIFLOW_BINARY) + " " + args + " > " + log.string() + " 2>&1";
+  const int status = std::system(cmd.c_str());
+  std::ifstream in(log);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return {WEXITSTATUS(status), ss.str()};
+}
+
+std::string scene(const std::string& n) { return std::string(LAMIFLOW_SOURCE_DIR) + "/templates/scenes/" + n; }
+
+fs::path fresh_dir(const std::string& name) {
+  const fs::path d = fs::temp_directory_path() / ("lamiflow_cli_" + name);
+  fs::remove_all(d);
+  return d;
+}
+
+}  // namespace
+
+std::string fmt_log_name() { return "lamiflow_cli_" + std::to_string(::getpid()) + ".log"; }
+
+TEST(Cli, RunWritesResolvedCaseResultsSummaryAndReport) {
+  const fs::path d = fresh_dir("run");
+  const Cmd c = run("run " + scene("single_element.toml") + " -o " + d.string() + " --set time.end_time=0.1");
+  ASSERT_EQ(c.rc, 0) << c.out;
+  for (const char* f : {"resolved.toml", "results.h5", "summary.json", "report/index.html", "report/history.csv"})
+    EXPECT_TRUE(fs::exists(d / f)) << f;
+  lamiflow::reports::ResultsReader r((d / "results.h5").string());
+  EXPECT_EQ(r.frame_count(), 11);
+  EXPECT_NEAR(r.frame_time(10), 0.1, 1e-12);
+  EXPECT_EQ(r.mesh_hexahedra().size(), 8u);
+  for (const char* h : {"time", "dt", "kinetic_energy", "internal_energy", "viscous_dissipation", "hourglass_energy",
+                        "external_work", "added_mass_ratio", "gap", "press_force"}) {
+    const auto v = r.history(h);
+    EXPECT_FALSE(v.empty()) << h;
+  }
+  EXPECT_GT(r.history("press_force").back(), 0.0);  // compression positive
+  std::ifstream res(d / "resolved.toml");
+  std::stringstream ss;
+  ss << res.rdbuf();
+  EXPECT_NE(ss.str().find("end_time = 0.1"), std::string::npos);
+  // The resolved case runs as it is.
+  const Cmd c2 = run("check " + (d / "resolved.toml").string());
+  EXPECT_EQ(c2.rc, 0) << c2.out;
+}
+
+TEST(Cli, BadInputExitsTwoWithFileKeyValueAndRange) {
+  const Cmd c = run("run " + scene("single_element.toml") + " -o " + fresh_dir("bad").string() + " --set materials.lft.eta_S=-2");
+  EXPECT_EQ(c.rc, 2);
+  EXPECT_NE(c.out.find("single_element.toml"), std::string::npos) << c.out;
+  EXPECT_NE(c.out.find("materials.lft.eta_S = -2"), std::string::npos) << c.out;
+  EXPECT_NE(c.out.find("(0, inf]"), std::string::npos) << c.out;
+  const Cmd c2 = run("check " + scene("single_element.toml") + " --set bc[0].nodes=top");
+  EXPECT_EQ(c2.rc, 2);
+  EXPECT_NE(c2.out.find("node set 'top' does not exist"), std::string::npos) << c2.out;
+}
+
+TEST(Cli, UnstableRunStopsAndKeepsItsLastGoodFrame) {
+  const fs::path d = fresh_dir("unstable");
+  const Cmd c = run("run " + scene("block25.toml") + " -o " + d.string() +
+                    " --set time.mass_scaling=off --set time.safety=30 --set time.end_time=2e-6 --set output.frames=1000");
+  EXPECT_EQ(c.rc, 3) << c.out;
+  EXPECT_NE(c.out.find("step"), std::string::npos);
+  lamiflow::reports::ResultsReader r((d / "results.h5").string());
+  ASSERT_TRUE(r.has_failure());
+  const auto f = r.failure();
+  EXPECT_GE(f.step, 1);
+  EXPECT_GE(f.element, 0);
+  ASSERT_GE(r.frame_count(), 1);
+  // The frames that were written are finite: the last good state is kept.
+  const auto pos = r.frame_field(r.frame_count() - 1, "positions");
+  for (double v : pos) ASSERT_TRUE(std::isfinite(v));
+  EXPECT_LE(r.frame_time(r.frame_count() - 1), f.time);
+}
+
+TEST(Cli, EveryCommandHasHelp) {
+  for (const char* c : {"", "run", "check", "help", "report", "orientation", "bench", "bench kernel", "bench squeeze"}) {
+    const Cmd h = run(std::string(c) + " --help");
+    EXPECT_EQ(h.rc, 0) << c;
+    EXPECT_NE(h.out.find("Usage"), std::string::npos) << c;
+  }
+}
+
+TEST(Cli, OrientationToolWritesCsv) {
+  const Cmd c = run("orientation --L \"0 1 0 0 0 0 0 0 0\" --A0 \"0.5 0.5 0 0 0 0\" --t-end 1 --samples 4");
+  ASSERT_EQ(c.rc, 0) << c.out;
+  EXPECT_EQ(c.out.rfind("t,A11,A22,A33,A12,A13,A23\n", 0), 0u);
+  EXPECT_EQ(std::count(c.out.begin(), c.out.end(), '\n'), 6);
+}
