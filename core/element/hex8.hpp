@@ -35,7 +35,7 @@ inline constexpr int FACES[6][4] = {{0, 1, 2, 3}, {4, 5, 6, 7}, {0, 1, 5, 4},
 
 /// One row of dq/dxi: row_j = sum_a q_a g_aj for one component q of a nodal field.
 template <class T>
-inline void parametric_gradient_row(const T (&q)[8], T (&row)[3]) {
+[[gnu::always_inline]] inline void parametric_gradient_row(const T (&q)[8], T (&row)[3]) {
   T s0 = T(0), s1 = T(0), s2 = T(0);
 #pragma GCC unroll 8
   for (int a = 0; a < 8; ++a) {
@@ -50,7 +50,7 @@ inline void parametric_gradient_row(const T (&q)[8], T (&row)[3]) {
 
 /// dq/dxi at the centroid for a nodal field q (8 values per component): M_ij = sum_a q_ai g_aj.
 template <class T>
-inline Mat3<T> parametric_gradient(const T (&qx)[8], const T (&qy)[8], const T (&qz)[8]) {
+[[gnu::always_inline]] inline Mat3<T> parametric_gradient(const T (&qx)[8], const T (&qy)[8], const T (&qz)[8]) {
   Mat3<T> m;
   parametric_gradient_row(qx, m.m[0]);
   parametric_gradient_row(qy, m.m[1]);
@@ -60,7 +60,7 @@ inline Mat3<T> parametric_gradient(const T (&qx)[8], const T (&qy)[8], const T (
 
 /// h^alpha . q for the four hourglass modes (per component).
 template <class T>
-inline void hourglass_moments(const T (&qx)[8], const T (&qy)[8], const T (&qz)[8], T (&hq)[4][3]) {
+[[gnu::always_inline]] inline void hourglass_moments(const T (&qx)[8], const T (&qy)[8], const T (&qz)[8], T (&hq)[4][3]) {
 #pragma GCC unroll 8
   for (int al = 0; al < 4; ++al) {
     T s0 = T(0), s1 = T(0), s2 = T(0);
@@ -77,7 +77,7 @@ inline void hourglass_moments(const T (&qx)[8], const T (&qy)[8], const T (&qz)[
 }
 
 template <class T>
-inline Mat3<T> inverse(const Mat3<T>& a, T d) {
+[[gnu::always_inline]] inline Mat3<T> inverse(const Mat3<T>& a, T d) {
   const T r = T(1) / d;
   Mat3<T> b;
   b.m[0][0] = (a.m[1][1] * a.m[2][2] - a.m[1][2] * a.m[2][1]) * r;
@@ -93,7 +93,7 @@ inline Mat3<T> inverse(const Mat3<T>& a, T d) {
 }
 
 template <class T>
-inline Mat3<T> matmul(const Mat3<T>& a, const Mat3<T>& b) {
+[[gnu::always_inline]] inline Mat3<T> matmul(const Mat3<T>& a, const Mat3<T>& b) {
   Mat3<T> c;
 #pragma GCC unroll 8
   for (int i = 0; i < 3; ++i)
@@ -104,7 +104,7 @@ inline Mat3<T> matmul(const Mat3<T>& a, const Mat3<T>& b) {
 
 /// a * b^T
 template <class T>
-inline Mat3<T> matmul_bt(const Mat3<T>& a, const Mat3<T>& b) {
+[[gnu::always_inline]] inline Mat3<T> matmul_bt(const Mat3<T>& a, const Mat3<T>& b) {
   Mat3<T> c;
 #pragma GCC unroll 8
   for (int i = 0; i < 3; ++i)
@@ -115,7 +115,7 @@ inline Mat3<T> matmul_bt(const Mat3<T>& a, const Mat3<T>& b) {
 
 /// Symmetric tensor times a general matrix: S M.
 template <class T>
-inline Mat3<T> sym_matmul(const Sym3<T>& s, const Mat3<T>& b) {
+[[gnu::always_inline]] inline Mat3<T> sym_matmul(const Sym3<T>& s, const Mat3<T>& b) {
   Mat3<T> c;
   const T r[3][3] = {{s.xx, s.xy, s.xz}, {s.xy, s.yy, s.yz}, {s.xz, s.yz, s.zz}};
 #pragma GCC unroll 8
@@ -127,7 +127,7 @@ inline Mat3<T> sym_matmul(const Sym3<T>& s, const Mat3<T>& b) {
 
 /// Symmetric tensor times the transpose of a general matrix: S M^T.
 template <class T>
-inline Mat3<T> sym_matmul_bt(const Sym3<T>& s, const Mat3<T>& b) {
+[[gnu::always_inline]] inline Mat3<T> sym_matmul_bt(const Sym3<T>& s, const Mat3<T>& b) {
   Mat3<T> c;
   const T r[3][3] = {{s.xx, s.xy, s.xz}, {s.xy, s.yy, s.yz}, {s.xz, s.yz, s.zz}};
 #pragma GCC unroll 8
@@ -139,7 +139,7 @@ inline Mat3<T> sym_matmul_bt(const Sym3<T>& s, const Mat3<T>& b) {
 
 /// c^alpha = J^-1 (h^alpha . x): the hourglass correction vectors of gamma.
 template <class T>
-inline void hourglass_c(const Mat3<T>& jinv, const T (&hx)[4][3], T (&c)[4][3]) {
+[[gnu::always_inline]] inline void hourglass_c(const Mat3<T>& jinv, const T (&hx)[4][3], T (&c)[4][3]) {
 #pragma GCC unroll 8
   for (int al = 0; al < 4; ++al)
 #pragma GCC unroll 8
@@ -149,7 +149,7 @@ inline void hourglass_c(const Mat3<T>& jinv, const T (&hx)[4][3], T (&c)[4][3]) 
 
 /// Squared largest face area of the hexahedron (for the characteristic length V / A_max).
 template <class T>
-inline T max_face_area_sq(const T (&x)[8], const T (&y)[8], const T (&z)[8]) {
+[[gnu::always_inline]] inline T max_face_area_sq(const T (&x)[8], const T (&y)[8], const T (&z)[8]) {
   T best = T(0);
 #pragma GCC unroll 8
   for (int f = 0; f < 6; ++f) {
@@ -165,7 +165,7 @@ inline T max_face_area_sq(const T (&x)[8], const T (&y)[8], const T (&z)[8]) {
 
 /// Nodal forces f_a = -P g_a - sum_alpha h_a^alpha r^alpha (3 components per node).
 template <class T>
-inline void assemble_forces(const Mat3<T>& p, const T (&r)[4][3], T (&fx)[8], T (&fy)[8], T (&fz)[8]) {
+[[gnu::always_inline]] inline void assemble_forces(const Mat3<T>& p, const T (&r)[4][3], T (&fx)[8], T (&fy)[8], T (&fz)[8]) {
 #pragma GCC unroll 8
   for (int a = 0; a < 8; ++a) {
     const T g0 = T(0.125 * XI[a]), g1 = T(0.125 * ETA[a]), g2 = T(0.125 * ZETA[a]);
