@@ -449,7 +449,13 @@ Case read_case(const std::string& path, const std::vector<std::string>& sets) {
   if (!in) throw CaseError(fmt::format("{}: cannot open the case file", path));
   std::stringstream ss;
   ss << in.rdbuf();
-  return parse_case(ss.str(), path, sets);
+  Case c = parse_case(ss.str(), path, sets);
+  const auto slash = path.find_last_of('/');
+  c.base_dir = slash == std::string::npos ? "." : path.substr(0, slash);
+  // Tool files are relative to the case file; the resolved case keeps the joined path.
+  for (auto& t : c.tools)
+    if (!t.file.empty() && t.file.front() != '/') t.file = c.base_dir + "/" + t.file;
+  return c;
 }
 
 std::string resolved_toml(Case c) {

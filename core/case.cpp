@@ -95,9 +95,33 @@ void BcSection::visit(Visitor& v) {
   v.value({"gap_to", "-", "Node set the gap is measured to along the prescribed component (press only)."}, gap_to);
 }
 
+void ToolSection::visit(Visitor& v) {
+  v.value({"name", "-", "Tool name (history key tool_force_<name>).", -INF, INF, false, false, {}, 0, static_cast<std::size_t>(-1), true}, name);
+  v.value({"shape", "-", "plane (infinite), disk (a platen of given radius) or mesh (triangulated surface from a file).", -INF, INF, false, false, {"plane", "disk", "mesh"}}, shape);
+  v.value({"point", "mm", "A point of the plane, or the disk centre.", -INF, INF, false, false, {}, 3, 3}, point);
+  v.value({"normal", "-", "Normal pointing from the tool towards the charge (its working side).", -INF, INF, false, false, {}, 3, 3}, normal);
+  v.value({"radius", "mm", "Disk radius (shape = disk).", 0.0, INF}, radius);
+  v.value({"file", "-", "STL file of a mesh tool, relative to the case file; triangles counter-clockwise seen from the charge."}, file);
+  v.value({"motion", "-", "fixed, or press: moves along press.direction with the press schedule.", -INF, INF, false, false, {"fixed", "press"}}, motion);
+  v.value({"friction", "-", "Coulomb friction coefficient (0: frictionless, the seed's lubricated contact).", 0.0, 10.0}, friction);
+}
+
+void PressSection::visit(Visitor& v) {
+  v.begin_section("press", "The press moving the tools with motion = \"press\" (used only when there is one).");
+  v.value({"direction", "-", "Closing direction of the moving tools.", -INF, INF, false, false, {}, 3, 3}, direction);
+  v.value({"speed", "mm/s", "Closing speed when there is no schedule.", 0.0, INF, true}, speed);
+  v.value({"schedule", "-", "Speed as a function of the gap: [[gap (mm), speed (mm/s)], ...], piecewise linear; empty: constant speed.", -INF, INF, false, false, {}, 0, 10000}, schedule);
+  v.value({"initial_gap", "mm", "Gap at t = 0; 0: from the tools' points along the direction (plane and disk tools).", 0.0, INF}, initial_gap);
+  v.value({"final_gap", "mm", "The press stops at this gap.", 0.0, INF}, final_gap);
+  v.value({"dwell", "s", "Time held at the final gap before the run ends.", 0.0, INF}, dwell);
+  v.value({"capacity", "N", "Maximum press force; the speed is reduced to hold it (0: unlimited).", 0.0, INF}, capacity);
+  v.value({"ramp_time", "s", "The speed ramps up linearly from 0 over this time (no impulsive start).", 0.0, INF}, ramp_time);
+  v.end_section();
+}
+
 void TimeSection::visit(Visitor& v) {
   v.begin_section("time", "Time integration: central difference, stable step from the element wave and viscous limits (README \"Time step\").");
-  v.value({"end_time", "s", "Simulated time.", 0.0, INF, true, false, {}, 0, static_cast<std::size_t>(-1), true}, end_time);
+  v.value({"end_time", "s", "Simulated time; 0 with a [press]: until the press has closed and dwelt.", 0.0, INF}, end_time);
   v.value({"safety", "-", "Factor on the estimated stable step (> 1 only for stability studies).", 0.0, 100.0, true}, safety);
   v.value({"dt", "s", "Fixed time step; 0 = automatic.", 0.0, INF}, dt);
   v.value({"mass_scaling", "-", "off; fixed: scale element densities once so the step reaches target_dt; dynamic: also rescale every 100 steps.", -INF, INF, false, false, {"off", "fixed", "dynamic"}}, mass_scaling);
@@ -158,6 +182,17 @@ void Case::visit(Visitor& v) {
     }
     v.end_array();
   }
+  {
+    const std::size_t n = v.begin_array("tools", "Rigid tools (molds, platens); frictionless hard contact with the charge's boundary nodes.", tools.size());
+    tools.resize(n);
+    for (std::size_t i = 0; i < n; ++i) {
+      v.begin_item(i);
+      tools[i].visit(v);
+      v.end_item();
+    }
+    v.end_array();
+  }
+  press.visit(v);
   time.visit(v);
   output.visit(v);
 }
@@ -270,6 +305,45 @@ ModelSpec build_model(const Case& c) {
       throw std::invalid_argument(fmt::format("bc[{}]: press = true needs type = \"velocity\" and one component", i));
     s.bcs.push_back(bc);
   }
+  bool press = false;
+  for (std::size_t i = 0; i < c.tools.size(); ++i) {
+    const ToolSection& t = c.tools[i];
+    ToolSpec ts;
+    ts.name = t.name;
+    ts.shape = t.shape == "disk" ? ToolShape::disk : t.shape == "mesh" ? ToolShape::mesh : ToolShape::plane;
+    ts.point = {t.point[0], t.point[1], t.point[2]};
+    ts.normal = {t.normal[0], t.normal[1], t.normal[2]};
+    ts.radius = t.radius;
+    ts.moving = t.motion == "press";
+    ts.friction = t.friction;
+    press |= ts.moving;
+    if (ts.shape == ToolShape::disk && !(t.radius > 0.0))
+      throw std::invalid_argument(fmt::format("tools[{}] ('{}'): shape = \"disk\" needs radius > 0", i, t.name));
+    if (ts.shape == ToolShape::mesh) {
+      if (t.file.empty()) throw std::invalid_argument(fmt::format("tools[{}] ('{}'): shape = \"mesh\" needs a file", i, t.name));
+      ts.surface = read_stl(t.file);  // read_case made the path relative to the case file
+    }
+    s.tools.push_back(std::move(ts));
+  }
+  if (press) {
+    PressSpec& p = s.press;
+    p.enabled = true;
+    p.direction = {c.press.direction[0], c.press.direction[1], c.press.direction[2]};
+    p.speed = c.press.speed;
+    for (std::size_t r = 0; r < c.press.schedule.size(); ++r) {
+      if (c.press.schedule[r].size() != 2)
+        throw std::invalid_argument(fmt::format("press.schedule[{}] must be a pair [gap (mm), speed (mm/s)]", r));
+      p.schedule_gap.push_back(c.press.schedule[r][0]);
+      p.schedule_speed.push_back(c.press.schedule[r][1]);
+    }
+    p.initial_gap = c.press.initial_gap;
+    p.final_gap = c.press.final_gap;
+    p.dwell = c.press.dwell;
+    p.capacity = c.press.capacity;
+    p.ramp_time = c.press.ramp_time;
+  }
+  if (!(c.time.end_time > 0.0) && !press)
+    throw std::invalid_argument("time.end_time = 0 is only allowed with a press (a tool with motion = \"press\"): give the simulated time in s");
   s.time.end_time = c.time.end_time;
   s.time.safety = c.time.safety;
   s.time.dt = c.time.dt;

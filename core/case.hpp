@@ -119,8 +119,28 @@ struct BcSection {
   void visit(Visitor& v);
 };
 
+struct ToolSection {
+  std::string name;
+  std::string shape = "plane";
+  std::vector<double> point{0.0, 0.0, 0.0};
+  std::vector<double> normal{0.0, 0.0, 1.0};
+  double radius = 0.0;
+  std::string file;
+  std::string motion = "fixed";
+  double friction = 0.0;
+  void visit(Visitor& v);
+};
+
+struct PressSection {
+  std::vector<double> direction{0.0, 0.0, -1.0};
+  double speed = 1.0;
+  std::vector<std::vector<double>> schedule;
+  double initial_gap = 0.0, final_gap = 0.0, dwell = 0.0, capacity = 0.0, ramp_time = 0.0;
+  void visit(Visitor& v);
+};
+
 struct TimeSection {
-  double end_time = 1.0;
+  double end_time = 0.0;
   double safety = 0.9;
   double dt = 0.0;
   std::string mass_scaling = "off";
@@ -146,8 +166,11 @@ struct Case {
   std::vector<LayerSection> layers;
   std::map<std::string, MaterialSection> materials;
   std::vector<BcSection> bcs;
+  std::vector<ToolSection> tools;
+  PressSection press;
   TimeSection time;
   OutputSection output;
+  std::string base_dir;  ///< folder of the case file (tool files are relative to it); not a key
   void visit(Visitor& v);
 };
 

@@ -8,6 +8,8 @@
 #include <variant>
 #include <vector>
 
+#include "core/contact/press.hpp"
+#include "core/contact/rigid_tool.hpp"
 #include "core/materials/orthotropic.hpp"
 #include "core/materials/suspension.hpp"
 #include "core/mesh/mesh.hpp"
@@ -44,7 +46,7 @@ struct BoundaryCondition {
 enum class MassScaling { off, fixed, dynamic };
 
 struct TimeControl {
-  double end_time = 1.0;             ///< s
+  double end_time = 1.0;             ///< s; 0 with a press: until the press has closed and dwelt
   double safety = 0.9;               ///< factor on the stable-step estimate
   double dt = 0.0;                   ///< fixed step (s) if > 0, else automatic
   MassScaling mass_scaling = MassScaling::off;
@@ -70,6 +72,9 @@ struct ModelSpec {
   std::vector<MaterialSpec> materials;       ///< element materials
   std::vector<std::int32_t> element_material;///< per element, index into materials
   std::vector<BoundaryCondition> bcs;
+  std::vector<ToolSpec> tools;               ///< rigid tools (molds, platens)
+  PressSpec press;                           ///< moves the tools marked `moving`
+  double contact_band = 0.0;                 ///< search band of mesh tools, mm (0: from the mesh)
   TimeControl time;
   OutputControl output;
 };

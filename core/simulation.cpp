@@ -124,6 +124,7 @@ Simulation::Simulation(ModelSpec spec) : m_spec(std::move(spec)) {
   setup_chunks();
   setup_bcs();
   setup_mass();
+  setup_contact();
 }
 
 void Simulation::setup_elements() {
@@ -376,7 +377,13 @@ void Simulation::apply_dynamic_mass_scaling() {
     const double need = density_for_stable_dt(M, Ev, L, target);
     if (need > m_rho[e]) {
       const double dm = 0.125 * (need - m_rho[e]) * m_V0[e];
-      for (int a = 0; a < 8; ++a) m_mass[m_conn[8 * e + a]] += dm;
+      for (int a = 0; a < 8; ++a) {
+        const std::int32_t n = m_conn[8 * e + a];
+        m_mass[n] += dm;
+        // Mass added at the current velocity carries kinetic energy that no force supplied:
+        // book it so that the energy balance stays a real check.
+        m_e_mass += 0.5 * dm * (m_vx[n] * m_vx[n] + m_vy[n] * m_vy[n] + m_vz[n] * m_vz[n]);
+      }
       m_rho[e] = need;
       changed = true;
     }
@@ -599,10 +606,24 @@ void Simulation::record_history(const StepSums& s) {
   double mass = 0.0;
   for (std::size_t e = 0; e < n_elements(); ++e) mass += m_rho[e] * m_V0[e];
   h["added_mass_ratio"].push_back(mass / m_mass_phys - 1.0);
-  const double bal = m_w_ext - (s.ke + s.e_stored + m_e_visc + m_e_hg + s.e_hg_stored);
+  h["mass_scaling_energy"].push_back(m_e_mass);
+  const double bal = m_w_ext + m_e_mass - (s.ke + s.e_stored + m_e_visc + m_e_hg + s.e_hg_stored);
   h["energy_error"].push_back(bal);
   h["max_volume_error"].push_back(s.max_vol_err);
   int n_press = 0;
+  if (m_spec.press.enabled) {
+    h["gap"].push_back(m_press.gap());
+    h["press_force"].push_back(press_force());
+    h["press_speed"].push_back(m_press_speed);
+    ++n_press;
+  }
+  if (!m_tools.empty()) {
+    h["max_penetration"].push_back(m_max_penetration);
+    for (std::size_t k = 0; k < m_tools.size(); ++k) {
+      const double* f = &m_tool_force[3 * k];
+      h["tool_force_" + m_tools[k].spec().name].push_back(std::sqrt(f[0] * f[0] + f[1] * f[1] + f[2] * f[2]));
+    }
+  }
   for (std::size_t b = 0; b < m_spec.bcs.size(); ++b) {
     if (!m_spec.bcs[b].press) continue;
     const std::string suffix = n_press == 0 ? "" : fmt::format("_{}", n_press);
@@ -671,6 +692,191 @@ void Simulation::check_energy(const StepSums& s) const {
   }
 }
 
+// ---------------------------------------------------------------------------------------------
+// Contact with rigid tools (seed Section 4: rigid molds, frictionless hard contact)
+// ---------------------------------------------------------------------------------------------
+
+void Simulation::setup_contact() {
+  m_contact_force.assign(n_nodes(), 0.0);
+  if (m_spec.tools.empty()) {
+    if (m_spec.press.enabled) throw std::invalid_argument("[press] needs at least one [[tools]] entry with motion = \"press\"");
+    return;
+  }
+  // Boundary faces: faces of exactly one element. Their nodes are the only ones searched.
+  constexpr int F[6][4] = {{0, 3, 2, 1}, {4, 5, 6, 7}, {0, 1, 5, 4}, {1, 2, 6, 5}, {2, 3, 7, 6}, {3, 0, 4, 7}};
+  std::map<std::array<std::int32_t, 4>, std::pair<int, std::array<std::int32_t, 4>>> faces;
+  for (std::size_t e = 0; e < n_elements(); ++e)
+    for (const auto& f : F) {
+      std::array<std::int32_t, 4> ids{m_conn[8 * e + f[0]], m_conn[8 * e + f[1]], m_conn[8 * e + f[2]], m_conn[8 * e + f[3]]};
+      std::array<std::int32_t, 4> key = ids;
+      std::sort(key.begin(), key.end());
+      auto& slot = faces[key];
+      ++slot.first;
+      slot.second = ids;
+    }
+  std::vector<char> on_surface(n_nodes(), 0);
+  for (const auto& [k, v] : faces)
+    if (v.first == 1) {
+      m_boundary_faces.push_back(v.second);
+      for (std::int32_t n : v.second) on_surface[n] = 1;
+    }
+  for (std::size_t i = 0; i < n_nodes(); ++i)
+    if (on_surface[i]) m_surface_nodes.push_back(static_cast<std::int32_t>(i));
+  // Search band of mesh tools: a few element sizes (nodes move far less than that per step).
+  double band = m_spec.contact_band;
+  if (!(band > 0.0)) {
+    double vol = 0.0;
+    for (double v : m_V0) vol += v;
+    band = 3.0 * std::cbrt(vol / static_cast<double>(n_elements()));
+  }
+  bool any_moving = false;
+  for (const ToolSpec& t : m_spec.tools) {
+    if (t.shape == ToolShape::mesh) validate_surface(t.name, t.surface);
+    m_tools.emplace_back(t, band);
+    any_moving |= t.moving;
+  }
+  if (any_moving && !m_spec.press.enabled) throw std::invalid_argument("a tool has motion = \"press\" but there is no [press] section");
+  m_tool_offset.assign(3 * m_tools.size(), 0.0);
+  m_tool_velocity.assign(3 * m_tools.size(), 0.0);
+  m_tool_force.assign(3 * m_tools.size(), 0.0);
+  // A charge that starts inside a tool is an input error (it would be expelled violently).
+  const double tol = 1e-6 * std::max(1.0, band);
+  for (std::size_t k = 0; k < m_tools.size(); ++k)
+    for (std::int32_t i : m_surface_nodes) {
+      const double p[3] = {m_x[i], m_y[i], m_z[i]};
+      double nrm[3];
+      const double d = m_tools[k].signed_distance(p, nrm);
+      if (d < -tol)
+        throw std::invalid_argument(fmt::format(
+            "node {} at ({:.4g}, {:.4g}, {:.4g}) mm starts {:.4g} mm inside tool '{}': move the charge or the tool "
+            "(a tool's normal points towards the charge)",
+            i, p[0], p[1], p[2], -d, m_tools[k].spec().name));
+    }
+  if (m_spec.press.enabled) {
+    PressSpec ps = m_spec.press;
+    const double dn = std::sqrt(ps.direction[0] * ps.direction[0] + ps.direction[1] * ps.direction[1] + ps.direction[2] * ps.direction[2]);
+    if (!(dn > 0.0)) throw std::invalid_argument("press.direction must be non-zero");
+    for (double& c : ps.direction) c /= dn;
+    if (!(ps.initial_gap > 0.0)) {
+      // From the tools' reference points along the closing direction.
+      const ToolSpec* mov = nullptr;
+      const ToolSpec* fix = nullptr;
+      for (const ToolSpec& t : m_spec.tools) (t.moving ? mov : fix) = (t.moving ? (mov ? mov : &t) : (fix ? fix : &t));
+      if (!mov || !fix || mov->shape == ToolShape::mesh || fix->shape == ToolShape::mesh)
+        throw std::invalid_argument("press.initial_gap is 0: give it explicitly (mm) when the tools are meshes");
+      double g = 0.0;
+      for (int d = 0; d < 3; ++d) g += (fix->point[d] - mov->point[d]) * ps.direction[d];
+      ps.initial_gap = g;
+    }
+    m_spec.press = ps;
+    m_press = Press(ps);
+  }
+}
+
+void Simulation::contact_pass(double dt_old, double dt_new, bool measure) {
+  if (m_tools.empty()) return;
+  const auto t0 = std::chrono::steady_clock::now();
+  const std::size_t nt = m_tools.size();
+  const double dt_avg = 0.5 * (dt_old + dt_new);
+  for (std::size_t k = 0; k < nt; ++k)
+    for (int d = 0; d < 3; ++d)
+      m_tool_velocity[3 * k + d] = m_tools[k].spec().moving ? m_press_speed * m_spec.press.direction[d] : 0.0;
+  std::vector<double> force(3 * nt, 0.0);
+  double work = 0.0, pen = 0.0;
+  const std::int64_t ns = static_cast<std::int64_t>(m_surface_nodes.size());
+#pragma omp parallel if (m_parallel)
+  {
+    std::vector<double> f_loc(3 * nt, 0.0);
+    double w_loc = 0.0, pen_loc = 0.0;
+#pragma omp for schedule(static)
+    for (std::int64_t s = 0; s < ns; ++s) {
+      const std::int32_t i = m_surface_nodes[s];
+      m_contact_force[i] = 0.0;
+      // Components with a prescribed velocity (symmetry planes, supports) keep it: contact
+      // acts on the free components only.
+      const double free[3] = {m_dof_bc[3 * i] < 0 ? 1.0 : 0.0, m_dof_bc[3 * i + 1] < 0 ? 1.0 : 0.0,
+                              m_dof_bc[3 * i + 2] < 0 ? 1.0 : 0.0};
+      if (free[0] + free[1] + free[2] == 0.0) continue;
+      const double m = m_mass[i], im = m_inv_mass[i];
+      const double vo[3] = {m_vx[i], m_vy[i], m_vz[i]};
+      double fi[3] = {m_fx[i], m_fy[i], m_fz[i]};
+      double v[3], x[3];
+      for (int d = 0; d < 3; ++d) v[d] = vo[d] + dt_avg * fi[d] * im;
+      const double xo[3] = {m_x[i], m_y[i], m_z[i]};
+      for (int d = 0; d < 3; ++d) x[d] = xo[d] + dt_new * v[d];
+      for (std::size_t k = 0; k < nt; ++k) {
+        const double* u = &m_tool_offset[3 * k];
+        const double* vt = &m_tool_velocity[3 * k];
+        if (measure) {  // penetration of the current state x^n (reported)
+          const double p0[3] = {xo[0] - u[0], xo[1] - u[1], xo[2] - u[2]};
+          double n0[3];
+          const double d0 = m_tools[k].signed_distance(p0, n0);
+          if (-d0 > pen_loc) pen_loc = -d0;
+        }
+        // Predicted position relative to the tool at t + dt.
+        const double p[3] = {x[0] - u[0] - dt_new * vt[0], x[1] - u[1] - dt_new * vt[1], x[2] - u[2] - dt_new * vt[2]};
+        double n[3];
+        const double d = m_tools[k].signed_distance(p, n);
+        if (!(d < 0.0)) continue;
+        // Hard (kinematic) contact: the normal velocity change that puts the node back on the
+        // surface at the end of the step; tension is never applied (only d < 0 acts).
+        double dv[3] = {-d / dt_new * n[0], -d / dt_new * n[1], -d / dt_new * n[2]};
+        const double mu = m_tools[k].spec().friction;
+        if (mu > 0.0) {
+          // Coulomb: the tangential velocity relative to the tool drops by at most mu |dv_n|.
+          double rel[3];
+          for (int c = 0; c < 3; ++c) rel[c] = v[c] + dv[c] - vt[c];
+          const double rn = rel[0] * n[0] + rel[1] * n[1] + rel[2] * n[2];
+          double tan[3] = {rel[0] - rn * n[0], rel[1] - rn * n[1], rel[2] - rn * n[2]};
+          const double tl = std::sqrt(tan[0] * tan[0] + tan[1] * tan[1] + tan[2] * tan[2]);
+          const double dvn = -d / dt_new;
+          if (tl > 0.0) {
+            const double r = std::min(1.0, mu * dvn / tl);
+            for (int c = 0; c < 3; ++c) dv[c] -= r * tan[c];
+          }
+        }
+        double fc[3];
+        for (int c = 0; c < 3; ++c) {
+          dv[c] *= free[c];
+          fc[c] = m * dv[c] / dt_avg;  // contact force on the node, N
+          v[c] += dv[c];
+          x[c] += dt_new * dv[c];
+          fi[c] += fc[c];
+          f_loc[3 * k + c] -= fc[c];
+        }
+        m_contact_force[i] += std::abs(fc[0] * n[0] + fc[1] * n[1] + fc[2] * n[2]);
+        for (int c = 0; c < 3; ++c) w_loc += fc[c] * (0.5 * dt_old * vo[c] + 0.5 * dt_new * v[c]);
+      }
+      m_fx[i] = fi[0];
+      m_fy[i] = fi[1];
+      m_fz[i] = fi[2];
+    }
+#pragma omp critical(lamiflow_contact)
+    {
+      for (std::size_t c = 0; c < 3 * nt; ++c) force[c] += f_loc[c];
+      work += w_loc;
+      pen = std::max(pen, pen_loc);
+    }
+  }
+  m_tool_force = force;
+  m_w_ext += work;  // the tools' work on the charge is external work
+  if (measure) m_max_penetration = pen;
+  m_contact_seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+std::vector<double> Simulation::contact_pressure() const {
+  std::vector<double> area(n_nodes(), 0.0), p(n_nodes(), 0.0);
+  for (const auto& f : m_boundary_faces) {
+    const double d1[3] = {m_x[f[2]] - m_x[f[0]], m_y[f[2]] - m_y[f[0]], m_z[f[2]] - m_z[f[0]]};
+    const double d2[3] = {m_x[f[3]] - m_x[f[1]], m_y[f[3]] - m_y[f[1]], m_z[f[3]] - m_z[f[1]]};
+    const double c[3] = {d1[1] * d2[2] - d1[2] * d2[1], d1[2] * d2[0] - d1[0] * d2[2], d1[0] * d2[1] - d1[1] * d2[0]};
+    const double a = 0.5 * std::sqrt(c[0] * c[0] + c[1] * c[1] + c[2] * c[2]);
+    for (std::int32_t n : f) area[n] += 0.25 * a;
+  }
+  for (std::size_t i = 0; i < n_nodes(); ++i) p[i] = area[i] > 0.0 ? m_contact_force[i] / area[i] : 0.0;
+  return p;
+}
+
 void Simulation::refresh_fields() {
   // Re-evaluate the element fields for the current state with a zero step: no orientation
   // change and no forces kept.
@@ -693,7 +899,9 @@ void Simulation::advance_steps(long n) {
     StepSums s = element_pass(false, false);
     check_failure(s);
     const double dt_new = m_spec.time.dt > 0.0 ? m_spec.time.dt : m_spec.time.safety * s.dt_min;
+    contact_pass(m_dt, dt_new, false);
     node_pass(m_dt, dt_new, s);
+    advance_tools(dt_new);
     m_e_visc += s.p_visc * m_dt;
     m_e_hg += s.p_hg * m_dt;
     m_time += dt_new;
@@ -702,12 +910,46 @@ void Simulation::advance_steps(long n) {
   }
 }
 
+double Simulation::press_force() const {
+  double f = 0.0;
+  for (std::size_t k = 0; k < m_tools.size(); ++k)
+    if (m_tools[k].spec().moving)
+      for (int d = 0; d < 3; ++d) f -= m_tool_force[3 * k + d] * m_spec.press.direction[d];
+  return f;
+}
+
+void Simulation::advance_tools(double dt) {
+  if (!m_spec.press.enabled) return;
+  m_press.advance(dt, m_press_speed);
+  for (std::size_t k = 0; k < m_tools.size(); ++k)
+    if (m_tools[k].spec().moving)
+      for (int d = 0; d < 3; ++d) m_tool_offset[3 * k + d] = m_press.travel() * m_spec.press.direction[d];
+}
+
+double Simulation::estimated_end_time() const {
+  if (m_spec.time.end_time > 0.0 || !m_spec.press.enabled) return m_spec.time.end_time;
+  // Integrate dt = dg / v(g) over the schedule (capacity ignored: an estimate for frames and ETA).
+  Press p(m_spec.press);
+  double t = 0.0;
+  const double span = m_spec.press.initial_gap - m_spec.press.final_gap;
+  const int n = 2000;
+  for (int i = 0; i < n && !p.closed(); ++i) {
+    const double v = std::max(p.speed(0.0, t + 1e-12 + m_spec.press.ramp_time), 1e-300);
+    const double dt = span / n / v;
+    p.advance(dt, v);
+    t += dt;
+  }
+  return t + m_spec.press.ramp_time / 2.0 + m_spec.press.dwell;
+}
+
 RunSummary Simulation::run(OutputSink* sink) {
   using clock = std::chrono::steady_clock;
   const auto t0 = clock::now();
   const TimeControl& tc = m_spec.time;
   const OutputControl& oc = m_spec.output;
-  const double t_end = tc.end_time;
+  const double t_end = estimated_end_time();
+  if (!(t_end > 0.0)) throw std::invalid_argument("time.end_time must be > 0 (or 0 with a [press]: until it has closed)");
+  const bool press_ends = tc.end_time <= 0.0 && m_spec.press.enabled;
   const long est_steps = std::max(1L, static_cast<long>(std::ceil(t_end / m_dt)));
   const long hist_every = oc.history_every > 0 ? oc.history_every : std::max(1L, est_steps / 1000);
   const int n_frames = oc.frames_enabled ? std::max(oc.frames, 0) : -1;
@@ -720,7 +962,7 @@ RunSummary Simulation::run(OutputSink* sink) {
   try {
     bool done = false;
     while (!done) {
-      const bool last = m_time >= t_end * (1.0 - 1e-12) || m_step >= tc.max_steps;
+      const bool last = (press_ends ? m_press.done() : m_time >= t_end * (1.0 - 1e-12)) || m_step >= tc.max_steps;
       const bool frame_due = n_frames >= 0 && (m_time >= frame_time(next_frame) * (1.0 - 1e-12) || (last && next_frame <= std::max(n_frames, 1)));
       const bool hist_due = m_step % hist_every == 0 || last || frame_due;
       StepSums s = element_pass(frame_due, hist_due);
@@ -736,10 +978,17 @@ RunSummary Simulation::run(OutputSink* sink) {
             m_step, s.dt_elem, m_time, p);
       }
       double dt_new = dt_est;
-      if (!last && m_time + dt_new > t_end) dt_new = std::max(t_end - m_time, 1e-3 * dt_est);
+      if (!press_ends && !last && m_time + dt_new > t_end) dt_new = std::max(t_end - m_time, 1e-3 * dt_est);
+      if (m_spec.press.enabled) {
+        m_press_speed = m_press.speed(press_force(), m_time);
+        const double to_close = m_press.max_step(m_press_speed);  // land exactly on the final gap
+        if (to_close < dt_new) dt_new = std::max(to_close, 1e-9 * dt_est);
+      }
       if (last) dt_new = m_dt;  // the final pass only evaluates the state
       if (!last) {
+        contact_pass(m_dt, dt_new, hist_due);
         node_pass(m_dt, dt_new, s);
+        advance_tools(dt_new);
         m_e_visc += s.p_visc * m_dt;
         m_e_hg += s.p_hg * m_dt;
       } else {
@@ -770,7 +1019,8 @@ RunSummary Simulation::run(OutputSink* sink) {
           const double frac = std::min(1.0, m_time / t_end);
           const double eta_s = frac > 0 ? wall * (1.0 - frac) / frac : 0.0;
           std::string press;
-          for (std::size_t b = 0; b < m_spec.bcs.size(); ++b)
+          if (m_spec.press.enabled) press = fmt::format("  gap {:.4g} mm  force {:.4g} N", m_press.gap(), press_force());
+          for (std::size_t b = 0; b < m_spec.bcs.size() && press.empty(); ++b)
             if (m_spec.bcs[b].press) {
               press = fmt::format("  gap {:.4g} mm  force {:.4g} N", gap_of(b),
                                   (m_spec.bcs[b].value >= 0 ? 1.0 : -1.0) * m_bc_reaction[b]);

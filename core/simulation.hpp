@@ -121,6 +121,29 @@ class Simulation {
   /// Recompute all element fields for the current state without advancing (for outputs).
   void refresh_fields();
 
+  /// Contact pressure per node (MPa): normal contact force over the node's share of the
+  /// boundary-face area; 0 off contact. Computed on demand (frames).
+  std::vector<double> contact_pressure() const;
+  /// Press force (N, positive in compression): the charge's force on the moving tools along
+  /// the closing direction, last step.
+  double press_force() const;
+  /// End time: time.end_time, or with a press and end_time = 0 an estimate from its schedule.
+  double estimated_end_time() const;
+  const Press& press() const { return m_press; }
+
+  /// Number of boundary (contact-searched) nodes and tools.
+  std::size_t n_surface_nodes() const { return m_surface_nodes.size(); }
+  std::size_t n_tools() const { return m_tools.size(); }
+  double contact_seconds() const { return m_contact_seconds; }
+  const ToolGeometry& tool(std::size_t k) const { return m_tools[k]; }
+  /// Force of the charge on tool k (N), last step.
+  std::array<double, 3> tool_force(std::size_t k) const {
+    return {m_tool_force[3 * k], m_tool_force[3 * k + 1], m_tool_force[3 * k + 2]};
+  }
+  std::array<double, 3> tool_offset(std::size_t k) const {
+    return {m_tool_offset[3 * k], m_tool_offset[3 * k + 1], m_tool_offset[3 * k + 2]};
+  }
+
   /// Centroid of element e in the current configuration.
   std::array<double, 3> element_centroid(std::size_t e) const;
 
@@ -135,6 +158,9 @@ class Simulation {
   void setup_chunks();
   void setup_mass();
   void setup_bcs();
+  void setup_contact();
+  void contact_pass(double dt_old, double dt_new, bool measure);
+  void advance_tools(double dt);
   StepSums element_pass(bool store, bool energy);
   void node_pass(double dt_old, double dt_new, StepSums& sums);
   void record_history(const StepSums& sums);
@@ -171,8 +197,21 @@ class Simulation {
   long m_step = 0;
   double m_w_ext = 0.0, m_e_visc = 0.0, m_e_hg = 0.0, m_w_int = 0.0;
   double m_mass_phys = 0.0;
+  double m_e_mass = 0.0;    ///< kinetic energy of the mass added by dynamic mass scaling, mJ
   double m_max_volume_error = 0.0;
   std::vector<double> m_bc_reaction;                ///< summed reaction per bc (last step), N
+  // Contact with rigid tools (core/contact): only boundary nodes are ever searched.
+  std::vector<ToolGeometry> m_tools;
+  std::vector<double> m_tool_offset;                ///< 3 per tool: rigid displacement, mm
+  std::vector<double> m_tool_velocity;              ///< 3 per tool, mm/s (this step)
+  std::vector<double> m_tool_force;                 ///< 3 per tool: force of the charge on the tool, N
+  std::vector<std::int32_t> m_surface_nodes;        ///< nodes on boundary faces
+  std::vector<std::array<std::int32_t, 4>> m_boundary_faces;
+  std::vector<double> m_contact_force;              ///< per node: normal contact force, N (last step)
+  double m_max_penetration = 0.0;                   ///< at the last measured step, mm
+  double m_contact_seconds = 0.0;                   ///< wall time in contact passes
+  Press m_press;
+  double m_press_speed = 0.0;
   StableStepReport m_dt_report;
   std::map<std::string, std::vector<double>> m_history;
   long m_element_cycles = 0;

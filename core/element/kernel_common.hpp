@@ -16,6 +16,34 @@ struct Batch {
   alignas(64) double bad[NB];
 };
 
+/// Per-element energy rates of one batch, summed after the SIMD loop in element order (so
+/// the sums do not depend on the vector width, and the loop carries no reduction).
+struct BatchSums {
+  alignas(64) double p_int[NB];     ///< internal power -f.v
+  alignas(64) double p_visc[NB];    ///< viscous dissipation rate
+  alignas(64) double p_hg[NB];      ///< hourglass power
+  alignas(64) double e_stored[NB];  ///< stored energy (at energy steps, else 0)
+  alignas(64) double vol_err[NB];   ///< |J - 1|
+
+  void add_to(int nb, double& p_int_sum, double& p_visc_sum, double& p_hg_sum,
+              double& e_stored_sum, double& max_vol_err) const {
+    for (int l = 0; l < nb; ++l) {
+      p_int_sum += p_int[l];
+      p_visc_sum += p_visc[l];
+      p_hg_sum += p_hg[l];
+      e_stored_sum += e_stored[l];
+      max_vol_err = vol_err[l] > max_vol_err ? vol_err[l] : max_vol_err;
+    }
+  }
+};
+
+/// Branch-free minimum of three values (std::min with an initializer list is a loop over
+/// memory, which keeps the element loops from vectorising).
+[[gnu::always_inline]] inline double min3(double a, double b, double c) {
+  const double ab = a < b ? a : b;
+  return ab < c ? ab : c;
+}
+
 
 /// Inputs common to all kernels of one step.
 struct StepIn {

@@ -23,182 +23,202 @@ struct SuspensionData {
   double* eta;
 };
 
+/// Loop-invariant inputs of one suspension chunk, copied by value into the chunk function so
+/// that the compiler sees plain local scalars and pointers (members read through the
+/// caller's references would be re-loaded per element and block the vectorisation).
+struct SuspensionCoeffs {
+  double eta_E, eta_S, xi;  ///< Eqs. (11)-(14) and (9)
+  double vmod;              ///< viscous modulus bound for the stable step
+  double chg;               ///< hourglass viscosity factor, 8/3 of the case's coefficient
+};
+
+/// One element of a batch: kinematics (A2.1), viscosity (Eqs. 11-14), orientation (Eq. 9),
+/// penalty pressure (Eqs. 17, 19), viscous hourglass and nodal forces into lane l of the batch.
+/// A function of its own (always inlined into the SIMD loop) so that its local arrays and
+/// small tensors are ordinary locals: declared inside an `omp simd` body and passed by
+/// reference they would become per-lane "simd arrays" in memory, which GCC 12 cannot
+/// vectorise (strided scatter stores).
 template <bool TENSOR, bool ADAPTIVE, bool FAST>
-void suspension_chunk(const StepIn& in, const SuspensionParams& mp, const SuspensionData& d,
+[[gnu::always_inline]] inline void suspension_element(const StepIn& in, const SuspensionParams& mp,
+                                                      const SuspensionCoeffs& k,
+                                                      const SuspensionData& d, std::size_t e,
+                                                      int l, Batch& b, BatchSums& s) {
+  const double dt = in.dt;
+  const std::int32_t* c = in.conn + 8 * e;
+  double x[8], y[8], z[8], vx[8], vy[8], vz[8], xm[8], ym[8], zm[8];
+#pragma GCC unroll 8
+  for (int a = 0; a < 8; ++a) {
+    x[a] = in.x[c[a]];
+    y[a] = in.y[c[a]];
+    z[a] = in.z[c[a]];
+    vx[a] = in.vx[c[a]];
+    vy[a] = in.vy[c[a]];
+    vz[a] = in.vz[c[a]];
+    xm[a] = x[a] - 0.5 * dt * vx[a];
+    ym[a] = y[a] - 0.5 * dt * vy[a];
+    zm[a] = z[a] - 0.5 * dt * vz[a];
+  }
+  // Velocity gradient at the mid-step configuration, L = (dv/dxi)(dx/dxi)^-1 (A2.1).
+  const Mat3<double> gv = hex8::parametric_gradient(vx, vy, vz);
+  const Mat3<double> jm = hex8::parametric_gradient(xm, ym, zm);
+  const double detm = det(jm);
+  const Mat3<double> lgrad = hex8::matmul(gv, hex8::inverse(jm, detm));
+  Sym3<double> dfull;
+  Spin<double> w;
+  split_velocity_gradient(lgrad, dfull, w);
+  const double trd = trace(dfull);
+  const Sym3<double> dd = dev(dfull);
+  // End-of-step configuration: volume, J = V / V0, gradients for the nodal forces.
+  const Mat3<double> je = hex8::parametric_gradient(x, y, z);
+  const double dete = det(je);
+  const double vol = 8.0 * dete;
+  const double jac = vol / d.V0[e];
+  const Mat3<double> jinv = hex8::inverse(je, dete);
+  const double amax = std::sqrt(hex8::max_face_area_sq(x, y, z));
+  const double lc = vol / amax;
+  // Orientation and viscosity.
+  const Sym3<double> A{d.A[0][e], d.A[1][e], d.A[2][e], d.A[3][e], d.A[4][e], d.A[5][e]};
+  const double ad = ddot(A, dd);
+  const double dsq = ddot(dd, dd);
+  Sym3<double> tau;
+  double eta;
+  Sym3<double> a4d;
+  if constexpr (FAST) {
+    a4d = ad * A;  // quadratic closure: A4:D = (A:D) A
+  } else {
+    a4d = orientation::contract_closure(mp.orientation.closure, A, dd);
+  }
+  if constexpr (TENSOR) {
+    // Eq. (11) applied to the trace-free D.
+    tau = tensor_viscous_stress(k.eta_E, k.eta_S, a4d, ad, dd);
+    eta = ddot(tau, dd) / (2.0 * (dsq > 1e-300 ? dsq : 1e-300));
+    eta = dsq > 1e-300 ? eta : k.eta_S;
+  } else {
+    // Eq. (14): eta = eta_S + (eta_E - 3 eta_S) D:A4:D / (2 D:D).
+    eta = iiso_viscosity(k.eta_E, k.eta_S, ddot(a4d, dd), dsq);
+    tau = (2.0 * eta) * dd;  // Eq. (12)
+  }
+  // Orientation update, Eq. (9), explicit as in A2.1, then trace renormalisation.
+  Sym3<double> an;
+  if constexpr (FAST) {
+    const Sym3<double> adot = orientation::jeffery_rate_quadratic(A, dd, w, k.xi);
+    an = A + dt * adot;
+    an = (1.0 / trace(an)) * an;
+  } else {
+    an = orientation::advance(mp.orientation, A, dd, w, dt, mp.scheme, 1);
+  }
+  // Penalty pressure, Eq. (17), and bulk viscosity (compression only).
+  double kap = d.kappa[e];
+  const double rho = d.rho[e];
+  const double cw = std::sqrt(kap / rho);
+  // Conditional values are computed unconditionally and then selected: with AVX2 and the
+  // default -ftrapping-math, GCC will not if-convert arithmetic under a condition.
+  const double q_comp = rho * lc * (in.q2 * lc * trd * trd - in.q1 * cw * trd);
+  const double q = trd < 0.0 ? q_comp : 0.0;
+  const double ppen = -kap * (jac - 1.0);
+  if constexpr (ADAPTIVE) {
+    // Eq. (19), lagged by one increment: kappa from this step's tau and J for the next.
+    const double jm1 = jac - 1.0;
+    const double knew = -0.5 * (tau.xx + tau.zz) / (jm1 < -1e-12 ? jm1 : -1e-12);
+    kap = jm1 < -1e-12 ? (knew > 0.0 ? knew : kap) : kap;
+    d.kappa[e] = kap;
+  }
+  const double ptot = ppen + q;
+  const Sym3<double> sig{tau.xx - ptot, tau.yy - ptot, tau.zz - ptot, tau.xy, tau.xz, tau.yz};
+  // Nodal forces: P = V sigma J^-T, viscous hourglass with the current gamma vectors.
+  Mat3<double> pm = hex8::sym_matmul_bt(sig, jinv);
+#pragma GCC unroll 3
+  for (int i = 0; i < 3; ++i)
+#pragma GCC unroll 3
+    for (int j = 0; j < 3; ++j) pm.m[i][j] *= vol;
+  double hx[4][3], hv[4][3], cc[4][3], r[4][3];
+  hex8::hourglass_moments(x, y, z, hx);
+  hex8::hourglass_moments(vx, vy, vz, hv);
+  hex8::hourglass_c(jinv, hx, cc);
+  const double nu = k.chg * eta * std::sqrt(amax);
+  double hg_pow = 0.0;
+#pragma GCC unroll 4
+  for (int al = 0; al < 4; ++al) {
+#pragma GCC unroll 3
+    for (int i = 0; i < 3; ++i) {
+      const double qa = 0.125 * (hv[al][i] - (gv.m[i][0] * cc[al][0] + gv.m[i][1] * cc[al][1] + gv.m[i][2] * cc[al][2]));
+      hg_pow += nu * qa * qa;
+      r[al][i] = 0.125 * nu * qa;
+    }
+  }
+#pragma GCC unroll 3
+  for (int i = 0; i < 3; ++i)
+#pragma GCC unroll 3
+    for (int j = 0; j < 3; ++j)
+      pm.m[i][j] -= r[0][i] * cc[0][j] + r[1][i] * cc[1][j] + r[2][i] * cc[2][j] + r[3][i] * cc[3][j];
+  double fxl[8], fyl[8], fzl[8];
+  hex8::assemble_forces(pm, r, fxl, fyl, fzl);
+  double pw = 0.0;
+#pragma GCC unroll 8
+  for (int a = 0; a < 8; ++a) {
+    b.f[3 * a][l] = fxl[a];
+    b.f[3 * a + 1][l] = fyl[a];
+    b.f[3 * a + 2][l] = fzl[a];
+    pw -= fxl[a] * vx[a] + fyl[a] * vy[a] + fzl[a] * vz[a];
+  }
+  s.p_int[l] = pw;
+  s.p_visc[l] = (ddot(tau, dd) - q * trd) * vol;
+  s.p_hg[l] = hg_pow;
+  // Stable step (README "Time step"): P-wave modulus kappa, viscous modulus E_v.
+  const double ev_comp = rho * lc * (in.q1 * cw - 2.0 * in.q2 * lc * trd);
+  const double ev = k.vmod + (trd < 0.0 ? ev_comp : 0.0);
+  const double lc2 = lc * lc;
+  const double w2 = 4.0 * kap / (rho * lc2);
+  const double lam = 4.0 * ev / (rho * lc2);
+  d.dte[e] = 4.0 / (lam + std::sqrt(lam * lam + 4.0 * w2));
+  // Admissibility of A: symmetric by storage, unit trace above; PSD via principal minors.
+  const double m2xy = an.xx * an.yy - an.xy * an.xy, m2xz = an.xx * an.zz - an.xz * an.xz;
+  const double m2yz = an.yy * an.zz - an.yz * an.yz;
+  const double m2 = min3(m2xy, m2xz, m2yz);
+  const double m1 = min3(an.xx, an.yy, an.zz);
+  const double m3 = det(an);
+  // Nested selects, not && or &: GCC 12 does not vectorise this loop with masks combined
+  // from several comparisons. bad = 1: inverted or non-finite; 2: A not PSD; 0: fine.
+  const double not_psd = m1 >= -1e-14 ? (m2 >= -1e-14 ? (m3 >= -1e-16 ? 0.0 : 2.0) : 2.0) : 2.0;
+  b.bad[l] = dete > 0.0 ? (detm > 0.0 ? (std::isfinite(pw) ? not_psd : 1.0) : 1.0) : 1.0;
+  d.A[0][e] = an.xx;
+  d.A[1][e] = an.yy;
+  d.A[2][e] = an.zz;
+  d.A[3][e] = an.xy;
+  d.A[4][e] = an.xz;
+  d.A[5][e] = an.yz;
+  s.vol_err[l] = std::abs(jac - 1.0);
+  const double e_pen = 0.5 * kap * (jac - 1.0) * (jac - 1.0) * d.V0[e];
+  s.e_stored[l] = in.energy ? e_pen : 0.0;
+  if (in.store) {
+    d.sig[0][e] = sig.xx;
+    d.sig[1][e] = sig.yy;
+    d.sig[2][e] = sig.zz;
+    d.sig[3][e] = sig.xy;
+    d.sig[4][e] = sig.xz;
+    d.sig[5][e] = sig.yz;
+    d.p[e] = ptot;
+    d.jac[e] = jac;
+    d.eta[e] = eta;
+  }
+}
+
+template <bool TENSOR, bool ADAPTIVE, bool FAST>
+void suspension_chunk(const StepIn& in_, const SuspensionParams& mp, const SuspensionData& d_,
                       std::size_t e_begin, std::size_t e_end, double* fx, double* fy, double* fz,
                       double& p_int, double& p_visc, double& p_hg, double& e_stored,
                       double& max_vol_err, long& bad_elem) {
-  const double eta_E = mp.eta_E, eta_S = mp.eta_S, xi = mp.orientation.xi;
-  const double vmod = viscous_modulus_bound(mp);
-  const double chg = mp.hourglass * (8.0 / 3.0);
-  const double dt = in.dt;
-  const double q1 = in.q1, q2 = in.q2;
-  const bool store = in.store, energy = in.energy;
-  const double *X = in.x, *Y = in.y, *Z = in.z, *VX = in.vx, *VY = in.vy, *VZ = in.vz;
-  const std::int32_t* conn = in.conn;
-  double* Ak[6] = {d.A[0], d.A[1], d.A[2], d.A[3], d.A[4], d.A[5]};
-  double* sigk[6] = {d.sig[0], d.sig[1], d.sig[2], d.sig[3], d.sig[4], d.sig[5]};
-  double *kappa = d.kappa, *dte = d.dte, *pout = d.p, *jout = d.jac, *eout = d.eta;
-  const double *V0 = d.V0, *RHO = d.rho;
+  const StepIn in = in_;
+  const SuspensionData d = d_;
+  const SuspensionCoeffs k{mp.eta_E, mp.eta_S, mp.orientation.xi, viscous_modulus_bound(mp),
+                           mp.hourglass * (8.0 / 3.0)};
   Batch b;
+  BatchSums s;
   for (std::size_t e0 = e_begin; e0 < e_end; e0 += NB) {
     const int nb = static_cast<int>(std::min<std::size_t>(NB, e_end - e0));
-    double s_int = 0.0, s_visc = 0.0, s_hg = 0.0, s_store = 0.0, s_vol = 0.0;
-#pragma omp simd reduction(+ : s_int, s_visc, s_hg, s_store) reduction(max : s_vol)
-    for (int l = 0; l < nb; ++l) {
-      const std::size_t e = e0 + l;
-      const std::int32_t* c = conn + 8 * e;
-      double x[8], y[8], z[8], vx[8], vy[8], vz[8], xm[8], ym[8], zm[8];
-      #pragma GCC unroll 16
-      for (int a = 0; a < 8; ++a) {
-        x[a] = X[c[a]];
-        y[a] = Y[c[a]];
-        z[a] = Z[c[a]];
-        vx[a] = VX[c[a]];
-        vy[a] = VY[c[a]];
-        vz[a] = VZ[c[a]];
-        xm[a] = x[a] - 0.5 * dt * vx[a];
-        ym[a] = y[a] - 0.5 * dt * vy[a];
-        zm[a] = z[a] - 0.5 * dt * vz[a];
-      }
-      // Velocity gradient at the mid-step configuration, L = (dv/dxi)(dx/dxi)^-1 (A2.1).
-      const Mat3<double> gv = hex8::parametric_gradient(vx, vy, vz);
-      const Mat3<double> jm = hex8::parametric_gradient(xm, ym, zm);
-      const double detm = det(jm);
-      const Mat3<double> lgrad = hex8::matmul(gv, hex8::inverse(jm, detm));
-      Sym3<double> dfull;
-      Spin<double> w;
-      split_velocity_gradient(lgrad, dfull, w);
-      const double trd = trace(dfull);
-      const Sym3<double> dd = dev(dfull);
-      // End-of-step configuration: volume, J = V / V0, gradients for the nodal forces.
-      const Mat3<double> je = hex8::parametric_gradient(x, y, z);
-      const double dete = det(je);
-      const double vol = 8.0 * dete;
-      const double jac = vol / V0[e];
-      const Mat3<double> jinv = hex8::inverse(je, dete);
-      const double amax = std::sqrt(hex8::max_face_area_sq(x, y, z));
-      const double lc = vol / amax;
-      // Orientation and viscosity.
-      Sym3<double> A{Ak[0][e], Ak[1][e], Ak[2][e], Ak[3][e], Ak[4][e], Ak[5][e]};
-      const double ad = ddot(A, dd);
-      const double dsq = ddot(dd, dd);
-      Sym3<double> tau;
-      double eta;
-      Sym3<double> a4d;
-      if constexpr (FAST) {
-        a4d = ad * A;  // quadratic closure: A4:D = (A:D) A
-      } else {
-        a4d = orientation::contract_closure(mp.orientation.closure, A, dd);
-      }
-      if constexpr (TENSOR) {
-        // Eq. (11) applied to the trace-free D.
-        tau = tensor_viscous_stress(eta_E, eta_S, a4d, ad, dd);
-        eta = ddot(tau, dd) / (2.0 * (dsq > 1e-300 ? dsq : 1e-300));
-        eta = dsq > 1e-300 ? eta : eta_S;
-      } else {
-        // Eq. (14): eta = eta_S + (eta_E - 3 eta_S) D:A4:D / (2 D:D).
-        eta = iiso_viscosity(eta_E, eta_S, ddot(a4d, dd), dsq);
-        tau = (2.0 * eta) * dd;  // Eq. (12)
-      }
-      // Orientation update, Eq. (9), explicit as in A2.1, then trace renormalisation.
-      Sym3<double> an;
-      if constexpr (FAST) {
-        const Sym3<double> adot = orientation::jeffery_rate_quadratic(A, dd, w, xi);
-        an = A + dt * adot;
-        an = (1.0 / trace(an)) * an;
-      } else {
-        an = orientation::advance(mp.orientation, A, dd, w, dt, mp.scheme, 1);
-      }
-      // Penalty pressure, Eq. (17), and bulk viscosity (compression only).
-      double kap = kappa[e];
-      const double rho = RHO[e];
-      const double cw = std::sqrt(kap / rho);
-      const double q = trd < 0.0 ? rho * lc * (q2 * lc * trd * trd - q1 * cw * trd) : 0.0;
-      const double ppen = -kap * (jac - 1.0);
-      if constexpr (ADAPTIVE) {
-        // Eq. (19), lagged by one increment: kappa from this step's tau and J for the next.
-        const double jm1 = jac - 1.0;
-        const double knew = -0.5 * (tau.xx + tau.zz) / (jm1 < -1e-12 ? jm1 : -1e-12);
-        kap = (jm1 < -1e-12 && knew > 0.0) ? knew : kap;
-        kappa[e] = kap;
-      }
-      const double ptot = ppen + q;
-      const Sym3<double> sig{tau.xx - ptot, tau.yy - ptot, tau.zz - ptot, tau.xy, tau.xz, tau.yz};
-      // Nodal forces: P = V sigma J^-T, viscous hourglass with the current gamma vectors.
-      Mat3<double> pm = hex8::sym_matmul_bt(sig, jinv);
-      #pragma GCC unroll 16
-      for (int i = 0; i < 3; ++i)
-        #pragma GCC unroll 16
-        for (int j = 0; j < 3; ++j) pm.m[i][j] *= vol;
-      double hx[4][3], hv[4][3], cc[4][3], r[4][3];
-      hex8::hourglass_moments(x, y, z, hx);
-      hex8::hourglass_moments(vx, vy, vz, hv);
-      hex8::hourglass_c(jinv, hx, cc);
-      const double nu = chg * eta * std::sqrt(amax);
-      double hg_pow = 0.0;
-      #pragma GCC unroll 16
-      for (int al = 0; al < 4; ++al) {
-        #pragma GCC unroll 16
-        for (int i = 0; i < 3; ++i) {
-          const double qa = 0.125 * (hv[al][i] - (gv.m[i][0] * cc[al][0] + gv.m[i][1] * cc[al][1] + gv.m[i][2] * cc[al][2]));
-          hg_pow += nu * qa * qa;
-          r[al][i] = 0.125 * nu * qa;
-        }
-      }
-      #pragma GCC unroll 16
-      for (int i = 0; i < 3; ++i)
-        #pragma GCC unroll 16
-        for (int k = 0; k < 3; ++k)
-          pm.m[i][k] -= r[0][i] * cc[0][k] + r[1][i] * cc[1][k] + r[2][i] * cc[2][k] + r[3][i] * cc[3][k];
-      double fxl[8], fyl[8], fzl[8];
-      hex8::assemble_forces(pm, r, fxl, fyl, fzl);
-      double pw = 0.0;
-      #pragma GCC unroll 16
-      for (int a = 0; a < 8; ++a) {
-        b.f[3 * a][l] = fxl[a];
-        b.f[3 * a + 1][l] = fyl[a];
-        b.f[3 * a + 2][l] = fzl[a];
-        pw -= fxl[a] * vx[a] + fyl[a] * vy[a] + fzl[a] * vz[a];
-      }
-      s_int += pw;
-      s_visc += (ddot(tau, dd) - q * trd) * vol;
-      s_hg += hg_pow;
-      // Stable step (README "Time step"): P-wave modulus kappa, viscous modulus E_v.
-      const double ev = vmod + (trd < 0.0 ? rho * lc * (q1 * cw - 2.0 * q2 * lc * trd) : 0.0);
-      const double lc2 = lc * lc;
-      const double w2 = 4.0 * kap / (rho * lc2);
-      const double lam = 4.0 * ev / (rho * lc2);
-      dte[e] = 4.0 / (lam + std::sqrt(lam * lam + 4.0 * w2));
-      // Admissibility of A: symmetric by storage, unit trace above; PSD via principal minors.
-      const double m2 = std::min({an.xx * an.yy - an.xy * an.xy, an.xx * an.zz - an.xz * an.xz,
-                                  an.yy * an.zz - an.yz * an.yz});
-      const double m1 = std::min({an.xx, an.yy, an.zz});
-      const double m3 = det(an);
-      const bool psd = m1 >= -1e-14 && m2 >= -1e-14 && m3 >= -1e-16;
-      b.bad[l] = (dete > 0.0 && detm > 0.0 && std::isfinite(pw)) ? (psd ? 0.0 : 2.0) : 1.0;
-      Ak[0][e] = an.xx;
-      Ak[1][e] = an.yy;
-      Ak[2][e] = an.zz;
-      Ak[3][e] = an.xy;
-      Ak[4][e] = an.xz;
-      Ak[5][e] = an.yz;
-      const double ve = std::abs(jac - 1.0);
-      s_vol = ve > s_vol ? ve : s_vol;
-      if (energy) s_store += 0.5 * kap * (jac - 1.0) * (jac - 1.0) * V0[e];
-      if (store) {
-        sigk[0][e] = sig.xx;
-        sigk[1][e] = sig.yy;
-        sigk[2][e] = sig.zz;
-        sigk[3][e] = sig.xy;
-        sigk[4][e] = sig.xz;
-        sigk[5][e] = sig.yz;
-        pout[e] = ptot;
-        jout[e] = jac;
-        eout[e] = eta;
-      }
-    }
-    #pragma GCC unroll 16
+#pragma omp simd
+    for (int l = 0; l < nb; ++l)
+      suspension_element<TENSOR, ADAPTIVE, FAST>(in, mp, k, d, e0 + l, l, b, s);
     for (int l = 0; l < nb; ++l) {
       if (b.bad[l] == 1.0 && bad_elem < 0) bad_elem = static_cast<long>(e0 + l);
       if (b.bad[l] == 2.0) {
@@ -214,13 +234,8 @@ void suspension_chunk(const StepIn& in, const SuspensionParams& mp, const Suspen
       }
     }
     scatter(in.conn, e0, nb, b, fx, fy, fz);
-    p_int += s_int;
-    p_visc += s_visc;
-    p_hg += s_hg;
-    e_stored += s_store;
-    max_vol_err = std::max(max_vol_err, s_vol);
+    s.add_to(nb, p_int, p_visc, p_hg, e_stored, max_vol_err);
   }
 }
-
 
 }  // namespace lamiflow::kernel

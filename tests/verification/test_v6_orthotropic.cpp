@@ -638,8 +638,9 @@ INSTANTIATE_TEST_SUITE_P(LateralFaces, V6Wave, ::testing::Values(false, true),
 
 /// The laterally held bar is a 1-D chain of lumped masses whose highest frequency is
 /// 2 c_P / h (1 - O(1/n^2)), so central difference is stable below h / c_P and unstable above:
-/// at 1.05 h / c_P the highest mode grows by a factor 1.9 per step and overflows within
-/// ~1200 steps. The bulk viscosity is off (it would damp and lower the limit).
+/// at 1.05 h / c_P the highest mode grows by a factor 1.9 per step (measured: an element
+/// inverts at step 38 and the run stops with a SimulationError naming it). The bulk
+/// viscosity is off (it would damp and lower the limit).
 long run_bar_at(double dt_factor, long n_steps, double* estimate) {
   const lf::OrthotropicParams p = wft(0.0);
   const int n = 50;
@@ -660,7 +661,7 @@ long run_bar_at(double dt_factor, long n_steps, double* estimate) {
 TEST(V9Orthotropic, StableBelowAndFailsCleanlyAboveTheCriticalStep) {
   double est = 0.0;
   // The estimate L / c_P equals the exact limit h / c_P of this mesh.
-  EXPECT_NEAR(run_bar_at(0.98, 3000, &est), 3000, 0);
+  EXPECT_EQ(run_bar_at(0.98, 3000, &est), 3000);
   EXPECT_NEAR(est, 1.0, 1e-12);
   bool threw = false;
   try {

@@ -1,0 +1,174 @@
+#include "app/csv_table.hpp"
+
+#include <algorithm>
+#include <cctype>
+#include <charconv>
+#include <cmath>
+#include <fstream>
+#include <sstream>
+
+#include <fmt/format.h>
+
+namespace lamiflow::app {
+
+namespace {
+
+std::string trim(const std::string& s) {
+  std::size_t a = 0, b = s.size();
+  while (a < b && std::isspace(static_cast<unsigned char>(s[a]))) ++a;
+  while (b > a && std::isspace(static_cast<unsigned char>(s[b - 1]))) --b;
+  return s.substr(a, b - a);
+}
+
+std::string lower(std::string s) {
+  for (char& c : s) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  return s;
+}
+
+std::vector<std::string> split(const std::string& line, char sep) {
+  std::vector<std::string> out;
+  std::string cur;
+  for (const char c : line) {
+    if (c == sep) {
+      out.push_back(trim(cur));
+      cur.clear();
+    } else {
+      cur += c;
+    }
+  }
+  out.push_back(trim(cur));
+  return out;
+}
+
+/// "Force (N)" -> "force", "time [s]" -> "time".
+std::string column_name(const std::string& raw) {
+  std::string s = trim(raw);
+  if (s.size() >= 2 && s.front() == '"' && s.back() == '"') s = s.substr(1, s.size() - 2);
+  const auto p = s.find_first_of("([");
+  if (p != std::string::npos && p > 0) s = trim(s.substr(0, p));
+  return lower(s);
+}
+
+bool parse_double(const std::string& s, double& v) {
+  if (s.empty()) return false;
+  const char* b = s.data();
+  const char* e = s.data() + s.size();
+  if (*b == '+') ++b;
+  const auto r = std::from_chars(b, e, v);
+  return r.ec == std::errc() && r.ptr == e;
+}
+
+}  // namespace
+
+bool CsvTable::has(const std::string& c) const {
+  return std::find(columns.begin(), columns.end(), lower(c)) != columns.end();
+}
+
+const std::vector<double>& CsvTable::column(const std::string& name) const {
+  const auto it = std::find(columns.begin(), columns.end(), lower(name));
+  if (it == columns.end()) {
+    std::string present;
+    for (const auto& c : columns) present += (present.empty() ? "" : ", ") + c;
+    throw DataError(fmt::format("{}: missing column '{}' (the header has: {})", path, name, present));
+  }
+  return values[static_cast<std::size_t>(it - columns.begin())];
+}
+
+std::string CsvTable::where(std::size_t row) const {
+  return row < line.size() ? fmt::format("{}, line {}", path, line[row]) : path;
+}
+
+std::optional<double> CsvTable::meta_number(const std::string& key) const {
+  const auto it = meta.find(lower(key));
+  if (it == meta.end()) return std::nullopt;
+  double v = 0.0;
+  std::string s = it->second;
+  // Allow a trailing unit: "9.5 mm".
+  const auto sp = s.find_first_of(" \t");
+  if (sp != std::string::npos) s = s.substr(0, sp);
+  if (!parse_double(s, v) || !std::isfinite(v))
+    throw DataError(fmt::format("{}: metadata '{} = {}' is not a number", path, key, it->second));
+  return v;
+}
+
+CsvTable parse_csv(const std::string& text, const std::string& name) {
+  CsvTable t;
+  t.path = name;
+  std::istringstream in(text);
+  std::string raw;
+  long ln = 0;
+  bool header = false;
+  char sep = ',';
+  while (std::getline(in, raw)) {
+    ++ln;
+    if (!raw.empty() && raw.back() == '\r') raw.pop_back();
+    const std::string s = trim(raw);
+    if (s.empty()) continue;
+    if (s[0] == '#') {
+      if (header) continue;
+      const std::string body = s.substr(1);
+      const auto eq = body.find_first_of("=:");
+      if (eq != std::string::npos) {
+        const std::string key = lower(trim(body.substr(0, eq)));
+        if (!key.empty() && key.find(' ') == std::string::npos) t.meta[key] = trim(body.substr(eq + 1));
+      }
+      continue;
+    }
+    if (!header) {
+      if (s.find(',') == std::string::npos && s.find(';') != std::string::npos) sep = ';';
+      for (const auto& c : split(s, sep)) t.columns.push_back(column_name(c));
+      for (std::size_t i = 0; i < t.columns.size(); ++i) {
+        if (t.columns[i].empty())
+          throw DataError(fmt::format("{}, line {}: header column {} has no name", name, ln, i + 1));
+        double dummy = 0.0;
+        if (parse_double(t.columns[i], dummy))
+          throw DataError(fmt::format("{}, line {}: the first line is numbers, not a header with column names", name, ln));
+      }
+      t.values.assign(t.columns.size(), {});
+      header = true;
+      continue;
+    }
+    const auto f = split(s, sep);
+    if (f.size() != t.columns.size())
+      throw DataError(fmt::format("{}, line {}: {} fields, the header has {} columns", name, ln, f.size(), t.columns.size()));
+    for (std::size_t c = 0; c < f.size(); ++c) {
+      double v = 0.0;
+      if (!parse_double(f[c], v) || !std::isfinite(v))
+        throw DataError(fmt::format("{}, line {}, column '{}': '{}' is not a finite number", name, ln, t.columns[c], f[c]));
+      t.values[c].push_back(v);
+    }
+    t.line.push_back(ln);
+  }
+  if (!header) throw DataError(fmt::format("{}: no header line (column names) found", name));
+  if (t.rows() == 0) throw DataError(fmt::format("{}: header but no data rows", name));
+  return t;
+}
+
+CsvTable read_csv(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw DataError(fmt::format("{}: cannot open the file", path));
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return parse_csv(ss.str(), path);
+}
+
+std::vector<double> parse_number_list(const std::string& text, const std::string& what) {
+  std::vector<double> out;
+  std::string cur;
+  const auto flush = [&] {
+    if (cur.empty()) return;
+    double v = 0.0;
+    if (!parse_double(cur, v) || !std::isfinite(v))
+      throw std::invalid_argument(fmt::format("{}: '{}' is not a number (in \"{}\")", what, cur, text));
+    out.push_back(v);
+    cur.clear();
+  };
+  for (const char c : text) {
+    if (c == ',' || std::isspace(static_cast<unsigned char>(c))) flush();
+    else cur += c;
+  }
+  flush();
+  return out;
+}
+
+}  // namespace lamiflow::app

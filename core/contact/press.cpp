@@ -1,0 +1,66 @@
+#include "core/contact/press.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <stdexcept>
+
+#include <fmt/format.h>
+
+namespace lamiflow {
+
+Press::Press(const PressSpec& spec) : m_spec(spec), m_gap(spec.initial_gap), m_dwell_left(spec.dwell) {
+  if (!(spec.initial_gap > spec.final_gap))
+    throw std::invalid_argument(fmt::format("press: initial gap {} mm must be larger than press.final_gap = {} mm",
+                                            spec.initial_gap, spec.final_gap));
+  if (spec.schedule_gap.size() != spec.schedule_speed.size())
+    throw std::invalid_argument("press.schedule: every row must be [gap (mm), speed (mm/s)]");
+  for (double v : spec.schedule_speed)
+    if (!(v > 0.0)) throw std::invalid_argument(fmt::format("press.schedule: speed {} mm/s must be > 0", v));
+}
+
+double Press::speed(double last_force, double time) const {
+  if (m_closed) return 0.0;
+  double v = m_spec.speed;
+  const auto& g = m_spec.schedule_gap;
+  const auto& s = m_spec.schedule_speed;
+  if (!g.empty()) {
+    // Piecewise linear in the gap, constant beyond the ends (rows in any order of gap).
+    std::vector<std::pair<double, double>> rows;
+    for (std::size_t i = 0; i < g.size(); ++i) rows.emplace_back(g[i], s[i]);
+    std::sort(rows.begin(), rows.end());
+    if (m_gap <= rows.front().first) v = rows.front().second;
+    else if (m_gap >= rows.back().first) v = rows.back().second;
+    else
+      for (std::size_t i = 1; i < rows.size(); ++i)
+        if (m_gap <= rows[i].first) {
+          const double w = (m_gap - rows[i - 1].first) / (rows[i].first - rows[i - 1].first);
+          v = (1 - w) * rows[i - 1].second + w * rows[i].second;
+          break;
+        }
+  }
+  if (m_spec.ramp_time > 0.0 && time < m_spec.ramp_time) v *= time / m_spec.ramp_time;
+  if (m_spec.capacity > 0.0 && last_force > m_spec.capacity) v *= m_spec.capacity / last_force;  // hold the capacity
+  return v;
+}
+
+double Press::max_step(double speed) const {
+  if (m_closed || !(speed > 0.0)) return std::numeric_limits<double>::infinity();
+  return (m_gap - m_spec.final_gap) / speed;
+}
+
+void Press::advance(double dt, double speed) {
+  if (m_closed) {
+    m_dwell_left -= dt;
+    return;
+  }
+  m_travel += speed * dt;
+  m_gap = m_spec.initial_gap - m_travel;
+  if (m_gap <= m_spec.final_gap * (1.0 + 1e-12) + 1e-12) {
+    m_gap = m_spec.final_gap;
+    m_travel = m_spec.initial_gap - m_spec.final_gap;
+    m_closed = true;
+  }
+}
+
+}  // namespace lamiflow

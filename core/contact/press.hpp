@@ -1,0 +1,49 @@
+#pragma once
+/// \file press.hpp
+/// The press: closing schedule (speed as a function of the gap), final gap, dwell and an
+/// optional capacity (maximum force) with the speed reduced to hold it, as real presses do.
+#include <array>
+#include <string>
+#include <vector>
+
+namespace lamiflow {
+
+struct PressSpec {
+  bool enabled = false;
+  std::array<double, 3> direction{0, 0, -1};  ///< closing direction of the moving tools (unit)
+  std::vector<double> schedule_gap;           ///< mm, decreasing or increasing; empty: constant speed
+  std::vector<double> schedule_speed;         ///< mm/s at those gaps (piecewise linear in the gap)
+  double speed = 1.0;                         ///< mm/s when there is no schedule
+  double initial_gap = 0.0;                   ///< mm; 0: from the tools' points along the direction
+  double final_gap = 0.0;                     ///< mm: the press stops there
+  double dwell = 0.0;                         ///< s held at the final gap before the run ends
+  double capacity = 0.0;                      ///< N; 0: unlimited
+  double ramp_time = 0.0;                     ///< s over which the speed ramps up from 0 at the start
+};
+
+/// Press state advanced by the solver's loop.
+class Press {
+ public:
+  Press() = default;
+  explicit Press(const PressSpec& spec);
+
+  /// Speed for the next step (mm/s) given the last press force (N) and the time.
+  double speed(double last_force, double time) const;
+  /// Largest step that does not overshoot the final gap at `speed` (or +inf).
+  double max_step(double speed) const;
+  /// Advance by dt at `speed`: travel, gap, dwell.
+  void advance(double dt, double speed);
+
+  double gap() const { return m_gap; }
+  double travel() const { return m_travel; }
+  bool closed() const { return m_closed; }
+  bool done() const { return m_closed && m_dwell_left <= 0.0; }
+  const PressSpec& spec() const { return m_spec; }
+
+ private:
+  PressSpec m_spec;
+  double m_gap = 0.0, m_travel = 0.0, m_dwell_left = 0.0;
+  bool m_closed = false;
+};
+
+}  // namespace lamiflow

@@ -1,0 +1,224 @@
+/// V4 (rheometer with rigid platens), the anisotropic disk flow of seed Fig. A6 against V3(b)-(d)
+/// with rigid molds, and V7 (pressed block, frictionless and Coulomb sliding on an inclined
+/// plane) of ../shared/VERIFICATION.md.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+
+#include "tests/support/run_case.hpp"
+
+namespace lamiflow::test {
+namespace {
+
+constexpr double ETA_E = 4.7, ETA_S = 0.094;
+constexpr double ETA_STAR = ETA_S + (ETA_E - 3 * ETA_S) / 12.0;
+
+/// Quarter-disk area of the mesh at z = 0 (fan over the rim nodes sorted by angle).
+double meshed_quarter_area(const Mesh& m) {
+  std::vector<std::pair<double, double>> rim;
+  for (std::int32_t n : m.node_sets.at("rim"))
+    if (m.z[n] == 0.0) rim.emplace_back(m.x[n], m.y[n]);
+  std::sort(rim.begin(), rim.end(), [](auto a, auto b) { return std::atan2(a.second, a.first) < std::atan2(b.second, b.first); });
+  double a = 0.0;
+  for (std::size_t i = 0; i + 1 < rim.size(); ++i) a += 0.5 * (rim[i].first * rim[i + 1].second - rim[i + 1].first * rim[i].second);
+  return a;
+}
+
+// ---------------------------------------------------------------------------------------------
+// V4: the rheometer scene, 9.5 -> 6 mm at 0.1 mm/s between frictionless rigid platens.
+// ---------------------------------------------------------------------------------------------
+/// V4 force against V3(a): the bound. Measured on this mesh: <= 0.6 %, which is the
+/// V10 inertia term of the mass scaling (0.1-0.6 %).
+constexpr double TOL_RHEOMETER_FORCE = 0.02;
+/// Rigid-platen penetration: the contact is a kinematic constraint; measured 1e-15 mm.
+constexpr double TOL_PENETRATION = 1e-9;
+
+TEST(V4Rheometer, ForceHistoryAndApparentViscosity) {
+  // Two layers through the thickness instead of four: 4x fewer steps, the same homogeneous flow.
+  auto r = run_scene("rheometer.toml", {"layers[0].divisions=2"});
+  const Simulation& s = *r->sim;
+  const auto& h = s.history();
+  const double a0 = meshed_quarter_area(s.mesh());
+  const double v = 0.1, h0 = 9.5;
+  double max_err = 0.0, max_pen = 0.0;
+  double sum_sigma = 0.0, sum_rate = 0.0;
+  int n_window = 0;
+  for (std::size_t i = 0; i < h.at("time").size(); ++i) {
+    const double t = h.at("time")[i], gap = h.at("gap")[i], f = h.at("press_force")[i];
+    max_pen = std::max(max_pen, h.at("max_penetration")[i]);
+    if (t < 2.0) continue;  // the platen ramps up to speed over 1 s
+    const double f_exact = 3.0 * ETA_STAR * v / gap * a0 * h0 / gap;
+    max_err = std::max(max_err, std::abs(f / f_exact - 1.0));
+    // Seed Eqs. (1)-(2): sigma = 4 F h / (pi phi0^2 h0), eps = ln(h0/h), rate = hdot/h; the
+    // window eps in [0.2, 1] is clipped to the data (eps reaches ln(9.5/6) = 0.46).
+    const double eps = std::log(h0 / gap);
+    if (eps >= 0.2 && eps <= 1.0) {
+      sum_sigma += 4.0 * (4.0 * f) * gap / (M_PI * 100.0 * 100.0 * h0);
+      sum_rate += h.at("press_speed")[i] / gap;
+      ++n_window;
+    }
+  }
+  EXPECT_LE(max_err, TOL_RHEOMETER_FORCE);
+  EXPECT_LE(max_err, 1e-2) << "measured 0.6 %; more means a regression";
+  EXPECT_LE(max_pen, TOL_PENETRATION);
+  ASSERT_GT(n_window, 10);
+  // Apparent squeeze viscosity: 3 eta* = 1.387 MPa*s for Table 2 (V4), not eta_E = 4.7. The
+  // mesh's polygonal area is 0.64 % below pi R0^2 and inertia adds up to 0.6 %: 2 % bound.
+  const double eta_apparent = (sum_sigma / n_window) / (sum_rate / n_window);
+  EXPECT_NEAR(eta_apparent / (3.0 * ETA_STAR), 1.0, 0.02);
+  EXPECT_NEAR(h.at("gap").back(), 6.0, 1e-9);
+  EXPECT_LE(std::abs(h.at("energy_error").back()) / h.at("external_work").back(), 0.01);  // V8
+}
+
+// ---------------------------------------------------------------------------------------------
+// Seed Fig. A6 with rigid molds: 50 mm disk, 5 -> 2.5 mm.
+// ---------------------------------------------------------------------------------------------
+struct Front {
+  double a1, a2, h, energy;
+};
+Front disk_flow(std::vector<std::string> sets) {
+  auto r = run_scene("disk_flow.toml", std::move(sets));
+  const Simulation& s = *r->sim;
+  Front f{0, 0, s.history().at("gap").back(), 0};
+  for (std::size_t i = 0; i < s.n_nodes(); ++i) {
+    f.a1 = std::max(f.a1, s.x()[i]);
+    f.a2 = std::max(f.a2, s.y()[i]);
+  }
+  f.energy = std::abs(s.history().at("energy_error").back()) / s.history().at("external_work").back();
+  return f;
+}
+constexpr double R0 = 25.0, H0 = 5.0;
+constexpr double ALPHA = 2.0 * ETA_S / (ETA_E + ETA_S);
+/// Semi-axes against the homogeneous closed forms; measured 0.4 % (inertia of the fast flow
+/// across the fibres under the mass scaling) and 2e-4 (planar isotropic).
+constexpr double TOL_FRONT = 1e-2;
+
+TEST(FigA6DiskFlow, TensorModelXAlignedGivesTheV3cEllipse) {
+  const Front f = disk_flow({"materials.lft.viscosity=\"tensor\""});
+  EXPECT_NEAR(f.h, 2.5, 1e-9);
+  EXPECT_NEAR(f.a1 / (R0 * std::pow(H0 / f.h, ALPHA)), 1.0, TOL_FRONT);
+  EXPECT_NEAR(f.a2 / (R0 * std::pow(H0 / f.h, 1.0 - ALPHA)), 1.0, TOL_FRONT);
+  EXPECT_LE(f.energy, 0.01);
+}
+
+TEST(FigA6DiskFlow, TensorModelYAlignedGivesTheV3dEllipse) {
+  const Front f = disk_flow({"materials.lft.viscosity=\"tensor\"", "materials.lft.A0=[0.0, 1.0, 0.0, 0.0, 0.0, 0.0]"});
+  EXPECT_NEAR(f.a2 / (R0 * std::pow(H0 / f.h, ALPHA)), 1.0, TOL_FRONT);
+  EXPECT_NEAR(f.a1 / (R0 * std::pow(H0 / f.h, 1.0 - ALPHA)), 1.0, TOL_FRONT);
+}
+
+TEST(FigA6DiskFlow, PlanarIsotropicGivesACircleWithBothModels) {
+  for (const char* model : {"iiso", "tensor"}) {
+    const Front f = disk_flow({std::string("materials.lft.viscosity=\"") + model + "\"", "materials.lft.A0=[0.5, 0.5, 0.0, 0.0, 0.0, 0.0]"});
+    EXPECT_NEAR(f.a1 / (R0 * std::sqrt(H0 / f.h)), 1.0, 2e-3) << model;
+    EXPECT_NEAR(f.a2 / f.a1, 1.0, 1e-6) << model;
+  }
+}
+
+TEST(FigA6DiskFlow, IisoXAlignedIsElongatedAcrossTheFibres) {
+  // V3(b) says a homogeneous IISO flow keeps a circle; the solver's flow is inhomogeneous
+  // (README "Known limitations"), elongated across the fibres as in the seed's Fig. A6:
+  // measured a1/a2 = 0.80 with the default step.
+  const Front f = disk_flow({});
+  EXPECT_LT(f.a1 / f.a2, 0.95);
+  EXPECT_GT(f.a1 / f.a2, 0.6);
+  EXPECT_LE(f.energy, 0.01);
+}
+
+// ---------------------------------------------------------------------------------------------
+// V7: a WFT block pressed onto a rigid plane; sliding on an inclined plane.
+// ---------------------------------------------------------------------------------------------
+ModelSpec wft_block(double angle_about_x) {
+  ModelSpec s;
+  s.mesh = make_block({0, 0, 0}, {2, 2, 1}, {4, 4, 2}, 2, {});
+  const double c = std::cos(angle_about_x), sn = std::sin(angle_about_x);
+  for (std::size_t i = 0; i < s.mesh.n_nodes(); ++i) {
+    const double y = s.mesh.y[i], z = s.mesh.z[i];
+    s.mesh.y[i] = c * y - sn * z;
+    s.mesh.z[i] = sn * y + c * z;
+  }
+  s.materials.push_back({"wft", OrthotropicParams{}});
+  s.element_material.assign(s.mesh.n_elements(), 0);
+  ToolSpec plane;
+  plane.name = "plane";
+  plane.normal = {0.0, -sn, c};
+  s.tools.push_back(plane);
+  s.output.progress_seconds = 0.0;
+  s.output.frames_enabled = false;
+  return s;
+}
+
+BoundaryCondition velocity_bc(const std::string& set, int comp, double v) {
+  BoundaryCondition b;
+  b.kind = BcKind::velocity;
+  b.node_set = set;
+  b.components[comp] = true;
+  b.value = v;
+  b.history.t = {0.0, 2e-3};  // 2 ms ramp: quasi-static against the block's 1e-6 s wave transit
+  b.history.value = {0.0, 1.0};
+  return b;
+}
+
+TEST(V7Contact, PressedBlockReactionEqualsLoadWithoutPenetration) {
+  ModelSpec s = wft_block(0.0);
+  BoundaryCondition top = velocity_bc("zmax", 2, -0.02);
+  top.press = true;
+  s.bcs.push_back(top);
+  BoundaryCondition sx;  // symmetry planes remove the rigid in-plane modes on the frictionless plane
+  sx.node_set = "xmin";
+  sx.components = {true, false, false};
+  s.bcs.push_back(sx);
+  BoundaryCondition sy;
+  sy.node_set = "ymin";
+  sy.components = {false, true, false};
+  s.bcs.push_back(sy);
+  s.time.end_time = 0.02;  // 0.02 mm/s for ~0.019 s: 3.8e-4 mm, a strain of 3.8e-4
+  Simulation sim(std::move(s));
+  sim.run(nullptr);
+  const auto& h = sim.history();
+  const double load = h.at("press_force").back();        // reaction of the prescribed top face
+  const double reaction = h.at("tool_force_plane").back();  // force of the block on the plane
+  EXPECT_GT(load, 1.0);
+  // Quasi-static: the two differ by the block's inertia (mass 7e-9 t, accelerations ~0).
+  EXPECT_NEAR(reaction / load, 1.0, 1e-3);
+  double pen = 0.0;
+  for (double p : h.at("max_penetration")) pen = std::max(pen, p);
+  EXPECT_LE(pen, TOL_PENETRATION);
+  EXPECT_LE(std::abs(h.at("energy_error").back()) / h.at("external_work").back(), 0.01);
+}
+
+/// Runs the inclined-plane slide: the block is rotated by 30 degrees about x onto the plane,
+/// its top face moved along the plane (x) while pressed slightly into it.
+std::array<double, 2> slide(double mu) {
+  const double th = M_PI / 6.0;
+  ModelSpec s = wft_block(th);
+  s.tools[0].friction = mu;
+  const double press = 0.02;  // mm/s into the plane
+  const double n[3] = {0.0, -std::sin(th), std::cos(th)};
+  const double v[3] = {1.0 - press * n[0], -press * n[1], -press * n[2]};
+  for (int k = 0; k < 3; ++k) s.bcs.push_back(velocity_bc("zmax", k, v[k]));
+  s.time.end_time = 0.02;
+  Simulation sim(std::move(s));
+  sim.run(nullptr);
+  // Force of the block on the plane (last step), split into its normal and tangential parts.
+  const auto f = sim.tool_force(0);
+  const double fn = f[0] * n[0] + f[1] * n[1] + f[2] * n[2];
+  const double t[3] = {f[0] - fn * n[0], f[1] - fn * n[1], f[2] - fn * n[2]};
+  return {-fn, std::sqrt(t[0] * t[0] + t[1] * t[1] + t[2] * t[2])};
+}
+
+TEST(V7Contact, FrictionlessSlidingHasNoTangentialForce) {
+  const auto f = slide(0.0);
+  EXPECT_GT(f[0], 0.1);
+  EXPECT_LE(f[1], 1e-9 * f[0]);
+}
+
+TEST(V7Contact, CoulombFrictionGivesMuTimesNormalForceWhileSliding) {
+  const auto f = slide(0.3);
+  EXPECT_GT(f[0], 0.1);
+  EXPECT_NEAR(f[1] / f[0], 0.3, 0.3 * 1e-2);
+}
+
+}  // namespace
+}  // namespace lamiflow::test
