@@ -70,6 +70,10 @@ class H5Sink final : public OutputSink {
     f.pressure = s.pressure();
     f.jacobian = s.jacobian();
     f.viscosity = s.viscosity();
+    if (s.n_tools() > 0) {
+      m_cp = s.contact_pressure();
+      f.extra["contact_pressure"] = {std::span<const double>(m_cp), 1};
+    }
     m_w.write_frame(f);
     m_w.write_history(s.history());
   }
@@ -97,7 +101,7 @@ class H5Sink final : public OutputSink {
  private:
   reports::ResultsWriter m_w;
   std::string m_resolved;
-  std::vector<double> m_pos, m_vel, m_ori, m_sig;
+  std::vector<double> m_pos, m_vel, m_ori, m_sig, m_cp;
   long m_samples = 0;
 };
 
@@ -150,15 +154,16 @@ int run_case(const RunOptions& o) {
   if (rc == 0) {
     std::ofstream(fs::path(dir) / "summary.json")
         << fmt::format("{{\"steps\": {}, \"time\": {:.9g}, \"wall_seconds\": {:.6g}, \"added_mass_ratio\": {:.6g}, "
-                       "\"energy_balance_error\": {:.6g}, \"max_volume_error\": {:.6g}, \"element_cycles_per_s\": {:.6g}}}\n",
+                       "\"energy_balance_error\": {:.6g}, \"max_volume_error\": {:.6g}, \"element_cycles_per_s\": {:.6g}, "
+                       "\"contact_seconds\": {:.6g}}}\n",
                        s.steps, s.time, s.wall_seconds, s.added_mass_ratio, s.energy_balance_error,
-                       s.max_volume_error, s.element_cycles_per_second);
+                       s.max_volume_error, s.element_cycles_per_second, s.contact_seconds);
     if (!o.quiet)
       fmt::print(stderr,
-                 "done: {} steps, {:.3f} s wall, {:.3g} element-cycles/s, energy balance error {:.3g} %, "
-                 "max |J-1| {:.3g}, added mass {:.3g}\n",
-                 s.steps, s.wall_seconds, s.element_cycles_per_second, 100 * s.energy_balance_error,
-                 s.max_volume_error, s.added_mass_ratio);
+                 "done: {} steps, {:.3f} s wall ({:.1f} % in contact), {:.3g} element-cycles/s, energy balance "
+                 "error {:.3g} %, max |J-1| {:.3g}, added mass {:.3g}\n",
+                 s.steps, s.wall_seconds, 100.0 * s.contact_seconds / std::max(s.wall_seconds, 1e-12),
+                 s.element_cycles_per_second, 100 * s.energy_balance_error, s.max_volume_error, s.added_mass_ratio);
   }
   if (o.report) {
     try {

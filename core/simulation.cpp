@@ -1052,6 +1052,7 @@ RunSummary Simulation::run(OutputSink* sink) {
   sum.energy_balance_error = std::abs(h.at("energy_error").back()) / std::max(w, 1e-300);
   sum.max_volume_error = m_max_volume_error;
   sum.element_cycles_per_second = static_cast<double>(m_element_cycles - cycles0) / std::max(sum.wall_seconds, 1e-9);
+  sum.contact_seconds = m_contact_seconds;
   if (sink) sink->on_finish(*this, sum);
   return sum;
 }

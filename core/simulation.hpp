@@ -46,6 +46,7 @@ struct RunSummary {
   double energy_balance_error = 0.0; ///< |W_ext - (KE + IE + D_visc + E_hg)| / max(|W_ext|, tiny)
   double max_volume_error = 0.0;     ///< max over elements and history samples of |J - 1|
   double element_cycles_per_second = 0.0;
+  double contact_seconds = 0.0;      ///< wall time in the contact passes
 };
 
 /// Stable-step limits of the initial mesh (documented in the README, "Time step").
