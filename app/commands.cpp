@@ -19,6 +19,42 @@ namespace fs = std::filesystem;
 
 namespace {
 
+/// Triangulation of tool k for the results file: mesh tools as given; planes and disks as a
+/// square or a disk patch around the charge (1.5 times its plan extent), in the tool frame.
+void tool_triangulation(const Simulation& s, std::size_t k, std::vector<double>& v, std::vector<std::int64_t>& t) {
+  const ToolSpec& ts = s.tool(k).spec();
+  if (ts.shape == ToolShape::mesh) {
+    for (const auto& p : ts.surface.vertices) v.insert(v.end(), p.begin(), p.end());
+    for (const auto& tr : ts.surface.triangles) t.insert(t.end(), tr.begin(), tr.end());
+    return;
+  }
+  const double nn = std::sqrt(ts.normal[0] * ts.normal[0] + ts.normal[1] * ts.normal[1] + ts.normal[2] * ts.normal[2]);
+  const double n[3] = {ts.normal[0] / nn, ts.normal[1] / nn, ts.normal[2] / nn};
+  // In-plane axes e1, e2 with e1 x e2 = n (counter-clockwise seen from the charge).
+  double e1[3] = {1, 0, 0};
+  if (std::abs(n[0]) > 0.9) e1[0] = 0, e1[1] = 1;
+  const double dp = e1[0] * n[0] + e1[1] * n[1] + e1[2] * n[2];
+  for (int d = 0; d < 3; ++d) e1[d] -= dp * n[d];
+  const double l1 = std::sqrt(e1[0] * e1[0] + e1[1] * e1[1] + e1[2] * e1[2]);
+  for (double& c : e1) c /= l1;
+  const double e2[3] = {n[1] * e1[2] - n[2] * e1[1], n[2] * e1[0] - n[0] * e1[2], n[0] * e1[1] - n[1] * e1[0]};
+  double extent = ts.radius;
+  if (ts.shape == ToolShape::plane) {
+    double r = 0.0;
+    for (std::size_t i = 0; i < s.n_nodes(); ++i)
+      r = std::max(r, std::hypot(s.x()[i] - ts.point[0], s.y()[i] - ts.point[1], s.z()[i] - ts.point[2]));
+    extent = 1.5 * r;
+  }
+  const int seg = 48;
+  v.insert(v.end(), ts.point.begin(), ts.point.end());
+  for (int i = 0; i < seg; ++i) {
+    const double a = 2 * M_PI * i / seg;
+    const double r = ts.shape == ToolShape::disk ? extent : extent / std::max(std::abs(std::cos(a)), std::abs(std::sin(a)));
+    for (int d = 0; d < 3; ++d) v.push_back(ts.point[d] + r * (std::cos(a) * e1[d] + std::sin(a) * e2[d]));
+  }
+  for (int i = 0; i < seg; ++i) t.insert(t.end(), {0, 1 + i, 1 + (i + 1) % seg});
+}
+
 /// Writes results.h5 as the run goes: mesh at the start, frames when due, the history with
 /// every frame and every 200 samples, and /failure when the run stops on an error.
 class H5Sink final : public OutputSink {
@@ -41,6 +77,12 @@ class H5Sink final : public OutputSink {
     m_w.write_mesh(mv);
     m_w.write_attribute("title", s.spec().title);
     m_w.write_attribute("resolved_case", m_resolved);
+    for (std::size_t k = 0; k < s.n_tools(); ++k) {
+      std::vector<double> v;
+      std::vector<std::int64_t> t;
+      tool_triangulation(s, k, v, t);
+      m_w.write_tool(s.tool(k).spec().name, v, t, s.tool(k).spec().moving);
+    }
   }
   void on_frame(const Simulation& s) override {
     const std::size_t nn = s.n_nodes(), ne = s.n_elements();
@@ -73,6 +115,10 @@ class H5Sink final : public OutputSink {
     if (s.n_tools() > 0) {
       m_cp = s.contact_pressure();
       f.extra["contact_pressure"] = {std::span<const double>(m_cp), 1};
+      m_offsets.clear();
+      for (std::size_t k = 0; k < s.n_tools(); ++k)
+        for (double c : s.tool_offset(k)) m_offsets.push_back(c);
+      f.extra["tool_offsets"] = {std::span<const double>(m_offsets), 3};
     }
     m_w.write_frame(f);
     m_w.write_history(s.history());
@@ -101,7 +147,7 @@ class H5Sink final : public OutputSink {
  private:
   reports::ResultsWriter m_w;
   std::string m_resolved;
-  std::vector<double> m_pos, m_vel, m_ori, m_sig, m_cp;
+  std::vector<double> m_pos, m_vel, m_ori, m_sig, m_cp, m_offsets;
   long m_samples = 0;
 };
 

@@ -9,6 +9,10 @@
 #include "app/case_file.hpp"
 #include "app/commands.hpp"
 #include "app/orientation_tool.hpp"
+#include "app/kappa_tool.hpp"
+#include "app/rheology_tool.hpp"
+#include "app/tensile_tool.hpp"
+#include "app/track_tool.hpp"
 
 int main(int argc, char** argv) {
   using namespace lamiflow::app;
@@ -56,6 +60,58 @@ int main(int argc, char** argv) {
   c_ori->add_option("--substeps", ot.substeps_per_sample, "Steps per output interval (0: adaptive, error ~1e-9)")->capture_default_str();
   c_ori->add_option("--mirror", ot.mirror_axes, "Filippov mirror average over axes \"i,j\" (ORF sliding modes)");
 
+  // Material characterization (README "Material characterization"): seed Section 2, A1, A2.2.
+  RheologyOptions rh;
+  std::string rh_thickness;
+  auto* c_rh = app.add_subcommand("rheology", "Rheometer data reduction (seed Eqs. 1-2) and the model-consistent eta_E (NLopt)");
+  c_rh->add_option("data", rh.files, "CSV files: time (s), displacement (mm, compression positive), force (N)")->required()->check(CLI::ExistingFile);
+  c_rh->add_option("--diameter", rh.diameter, "Initial specimen diameter phi0 (mm); default: '# diameter = ...' in each file");
+  c_rh->add_option("--thickness", rh_thickness, "Initial thickness h0 (mm): one value, or one per file \"9.4,9.5,9.6\"; default: '# thickness = ...'");
+  c_rh->add_option("--window", rh.window, "Plateau window in true strain lo,hi (clipped to the data)")->capture_default_str();
+  c_rh->add_option("--ratio", rh.ratio, "eta_E / eta_S")->capture_default_str();
+  c_rh->add_option("--calibrate", rh.calibrate, "Fit eta_E so that the model reproduces the curve: iiso | tensor")->check(CLI::IsMember({"iiso", "tensor"}));
+  c_rh->add_option("--response", rh.response, "Model response: homogeneous (same equations, closed form) | solver (one explicit element)")->capture_default_str()->check(CLI::IsMember({"homogeneous", "solver"}));
+  c_rh->add_flag("--fit-ratio", rh.fit_ratio, "Also fit eta_E / eta_S (kept fixed when the data cannot identify it)");
+  c_rh->add_option("--closure", rh.closure, "Closure of the calibration model")->capture_default_str();
+  c_rh->add_option("--A0", rh.A0, "Specimen orientation \"A11 A22 A33 A12 A13 A23\" (z through the thickness)")->capture_default_str();
+  c_rh->add_option("--kappa", rh.kappa, "Penalty kappa of the solver response (MPa)")->capture_default_str();
+  c_rh->add_option("--solver-steps", rh.solver_steps, "Explicit steps per solver response")->capture_default_str();
+  c_rh->add_option("--rate-points", rh.rate_points, "Samples of the local line fit giving hdot (odd)")->capture_default_str();
+  c_rh->add_flag("--json", rh.json, "Print one JSON object");
+  c_rh->add_option("--plots", rh.plots_dir, "Folder for SVG plots and the reduced data (CSV)");
+
+  TensileOptions te;
+  auto* c_te = app.add_subcommand("tensile", "WFT tensile data reduction (ASTM D3039, D3518) and the orthotropic material block");
+  c_te->add_option("data", te.files, "CSV files: force (N), strain_x, strain_y (45 deg); '# angle = 0|45|90', '# width = ...', '# thickness = ...' (mm)")->required()->check(CLI::ExistingFile);
+  c_te->add_option("--angle", te.angle, "Specimen angle (deg) for files without '# angle'");
+  c_te->add_option("--width", te.width, "Specimen width (mm) for files without '# width'");
+  c_te->add_option("--thickness", te.thickness, "Specimen thickness (mm) for files without '# thickness'");
+  c_te->add_option("--axial-range", te.axial_range, "D3039 chord range of axial strain lo,hi")->capture_default_str();
+  c_te->add_option("--shear-range", te.shear_range, "D3518 chord range of shear strain lo,hi")->capture_default_str();
+  c_te->add_option("--material", te.material, "Name of the [materials.<name>] block")->capture_default_str();
+  c_te->add_option("-o,--output", te.output, "Write the material block (TOML) to this file");
+  c_te->add_flag("--json", te.json, "Print one JSON object");
+  c_te->add_option("--plots", te.plots_dir, "Folder for SVG plots");
+
+  TrackOptions tr;
+  auto* c_tr = app.add_subcommand("track", "2-point tracking: axial strain from an image sequence (seed Appendix A1)");
+  c_tr->add_option("images", tr.images, "PNG, JPEG or TIFF images, in time order")->required()->check(CLI::ExistingFile);
+  c_tr->add_option("--fps", tr.fps, "Frame rate (1/s); default 1 (the seed's one picture a second)");
+  c_tr->add_option("--times", tr.times, "File with one time stamp (s) per image, instead of --fps")->check(CLI::ExistingFile);
+  c_tr->add_option("--threshold", tr.threshold, "Grey level 0-255 (default: the valley of each image's histogram)");
+  c_tr->add_option("--centroid", tr.centroid, "grey (sub-pixel) | binary (regionprops, as the seed)")->capture_default_str()->check(CLI::IsMember({"grey", "binary"}));
+  c_tr->add_option("-o,--output", tr.output, "CSV out: frame,time,distance_px,strain")->required();
+  c_tr->add_option("--plots", tr.plots_dir, "Folder for the strain plot (SVG)");
+
+  KappaOptions kp;
+  auto* c_kp = app.add_subcommand("kappa", "Representative penalty kappa: single element with the adaptive kappa of Eq. 19 (seed A2.2)");
+  c_kp->add_option("case", kp.case_file, "Process case file (TOML): its press, LFT material and time settings")->required()->check(CLI::ExistingFile);
+  c_kp->add_option("--set", kp.sets, "Override a case key: key.path=value (repeatable)");
+  c_kp->add_option("--material", kp.material, "Suspension material (default: the one the layers use)");
+  c_kp->add_option("--frames", kp.frames, "Stress samples per run")->capture_default_str();
+  c_kp->add_flag("--json", kp.json, "Print one JSON object");
+  c_kp->add_option("--plots", kp.plots_dir, "Folder for SVG plots");
+
   auto* c_bench = app.add_subcommand("bench", "Benchmarks");
   c_bench->require_subcommand(1);
   BenchOptions bo;
@@ -92,6 +148,13 @@ int main(int argc, char** argv) {
     }
     if (*c_report) return report_run(report_dir);
     if (*c_ori) return run_orientation_tool(ot, std::cout);
+    if (*c_rh) {
+      if (!rh_thickness.empty()) rh.thickness = parse_number_list(rh_thickness, "--thickness");
+      return run_rheology_tool(rh, std::cout);
+    }
+    if (*c_te) return run_tensile_tool(te, std::cout);
+    if (*c_tr) return run_track_tool(tr, std::cout);
+    if (*c_kp) return run_kappa_tool(kp, std::cout);
     if (*c_kernel) return bench_kernel(bo);
     if (*c_sq) return bench_squeeze(sq, sq_scene);
   } catch (const std::exception& e) {

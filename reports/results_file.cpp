@@ -575,6 +575,33 @@ void ResultsWriter::write_failure(const FailureInfo& failure) {
   impl.flush(where);
 }
 
+void ResultsWriter::write_tool(const std::string& name, std::span<const double> vertices,
+                               std::span<const std::int64_t> triangles, bool moving) {
+  ErrorSilencer silencer;
+  Impl& impl = *m_impl;
+  const Where where = impl.where("/tools/" + name);
+  check_object_name(name, where);
+  if (vertices.size() % 3 != 0 || triangles.size() % 3 != 0) where.fail("vertices and triangles need 3 entries per row");
+  if (!link_exists(impl.m_file.get(), "tools", impl.where("/"))) {
+    Handle g = create_group(impl.m_file.get(), "tools", impl.where("/tools"));
+    write_string_attribute(g.get(), "order", "", impl.where("/tools"));
+  }
+  Handle tools = open_group(impl.m_file.get(), "tools", impl.where("/tools"));
+  std::string order = read_string_attribute(tools.get(), "order", impl.where("/tools"));
+  order += (order.empty() ? "" : ",") + name;
+  write_string_attribute(tools.get(), "order", order, impl.where("/tools"));
+  Handle group = create_group(tools.get(), name, where);
+  const std::array<hsize_t, 2> vd{vertices.size() / 3, 3};
+  write_dataset(group.get(), "vertices", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, vertices.data(), vd, where, impl.m_deflate,
+                impl.m_shuffle);
+  const std::array<hsize_t, 2> td{triangles.size() / 3, 3};
+  write_dataset(group.get(), "triangles", H5T_STD_I64LE, H5T_NATIVE_INT64, triangles.data(), td, where, impl.m_deflate,
+                impl.m_shuffle);
+  write_string_attribute(group.get(), "moving", moving ? "true" : "false", where);
+  group.reset();
+  impl.flush(where);
+}
+
 int ResultsWriter::frames_written() const { return m_impl->m_frames_written; }
 
 // ---------------------------------------------------------------------------------------------
@@ -759,6 +786,53 @@ std::string ResultsReader::attribute(const std::string& name) const {
   if (exists < 0) where.fail("cannot check whether attribute '" + name + "' exists");
   if (exists == 0) return "";
   return read_string_attribute(m_impl->m_file.get(), name, where);
+}
+
+std::vector<std::string> ResultsReader::tool_names() const {
+  ErrorSilencer silencer;
+  const Impl& impl = *m_impl;
+  std::vector<std::string> out;
+  if (!link_exists(impl.m_file.get(), "tools", impl.where("/"))) return out;
+  Handle tools = open_group(impl.m_file.get(), "tools", impl.where("/tools"));
+  const std::string order = read_string_attribute(tools.get(), "order", impl.where("/tools"));
+  std::string cur;
+  for (char c : order) {
+    if (c == ',') {
+      out.push_back(cur);
+      cur.clear();
+    } else {
+      cur += c;
+    }
+  }
+  if (!cur.empty()) out.push_back(cur);
+  return out;
+}
+
+std::vector<double> ResultsReader::tool_vertices(const std::string& name) const {
+  ErrorSilencer silencer;
+  const Impl& impl = *m_impl;
+  const Where where = impl.where("/tools/" + name);
+  Handle tools = open_group(impl.m_file.get(), "tools", impl.where("/tools"));
+  Handle g = open_group(tools.get(), name, where);
+  return read_dataset<double>(g.get(), "vertices", H5T_NATIVE_DOUBLE, nullptr, where);
+}
+
+std::vector<std::int64_t> ResultsReader::tool_triangles(const std::string& name) const {
+  ErrorSilencer silencer;
+  const Impl& impl = *m_impl;
+  const Where where = impl.where("/tools/" + name);
+  Handle tools = open_group(impl.m_file.get(), "tools", impl.where("/tools"));
+  Handle g = open_group(tools.get(), name, where);
+  return read_dataset<std::int64_t>(g.get(), "triangles", H5T_NATIVE_INT64, nullptr, where);
+}
+
+bool ResultsReader::tool_moving(const std::string& name) const {
+  ErrorSilencer silencer;
+  const Impl& impl = *m_impl;
+  const Where where = impl.where("/tools/" + name);
+  Handle tools = open_group(impl.m_file.get(), "tools", impl.where("/tools"));
+  Handle g = open_group(tools.get(), name, where);
+  return read_string_attribute(g.get(), "moving", where) == "true";
 }
 
 }  // namespace lamiflow::reports

@@ -67,6 +67,12 @@ class ResultsWriter {
   /// Root attributes (case title, version, resolved case text, ...).
   void write_attribute(const std::string& name, const std::string& value);
   void write_failure(const FailureInfo& failure);
+  /// /tools/<name>/vertices (V x 3, tool frame at t = 0, mm), /tools/<name>/triangles (T x 3,
+  /// 0-based), attribute `moving` ("true"/"false"). The tool's rigid displacement of each frame
+  /// is the frame's extra field `tool_offsets` (n_tools x 3, tools in /tools order of writing,
+  /// attribute `order` on /tools).
+  void write_tool(const std::string& name, std::span<const double> vertices, std::span<const std::int64_t> triangles,
+                  bool moving);
   int frames_written() const;
 
  private:
@@ -96,6 +102,10 @@ class ResultsReader {
   bool has_failure() const;
   FailureInfo failure() const;
   std::string attribute(const std::string& name) const; ///< root string attribute, "" if absent
+  std::vector<std::string> tool_names() const;          ///< in the order of `tool_offsets` rows
+  std::vector<double> tool_vertices(const std::string& name) const;       ///< V*3
+  std::vector<std::int64_t> tool_triangles(const std::string& name) const; ///< T*3
+  bool tool_moving(const std::string& name) const;
 
  private:
   struct Impl;

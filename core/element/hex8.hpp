@@ -11,7 +11,11 @@
 /// work is sums of +-terms and a few 3x3 products (no per-node b_a is ever formed):
 ///   L  = (dv/dxi) J^-1                       velocity gradient
 ///   f_a = -P g_a - sum_alpha h_a^alpha r^alpha  nodal force, P = V sigma J^-T - Q
-/// All functions are templated on the scalar for SIMD batches (STYLE.md 3).
+/// All functions are templated on the scalar: double, or kernel::Pack for W elements at once
+/// (STYLE.md 3). Node fields are passed as references to arrays, never decayed pointers, and
+/// the short loops carry unroll pragmas, so that every access has a constant index and the
+/// compiler keeps the values in registers.
+#include "core/element/kernel_common.hpp"
 #include "core/tensor.hpp"
 
 namespace lamiflow::hex8 {
@@ -158,7 +162,7 @@ template <class T>
     const T d2x = x[p3] - x[p1], d2y = y[p3] - y[p1], d2z = z[p3] - z[p1];
     const T cx = d1y * d2z - d1z * d2y, cy = d1z * d2x - d1x * d2z, cz = d1x * d2y - d1y * d2x;
     const T a2 = T(0.25) * (cx * cx + cy * cy + cz * cz);
-    best = a2 > best ? a2 : best;
+    best = kernel::larger(a2, best);
   }
   return best;
 }

@@ -1,14 +1,144 @@
 #pragma once
 /// \file kernel_common.hpp
-/// Shared pieces of the element kernels: SIMD batch size, the per-step inputs, the batch
-/// force buffer and the deterministic scatter-add (STYLE.md 4).
+/// Shared pieces of the element kernels: the SIMD pack type the laws are instantiated with,
+/// the per-step inputs, the batch force buffer and the deterministic scatter-add (STYLE.md 4).
 #include <algorithm>
+#include <cmath>
 #include <cstddef>
 #include <cstdint>
+#include <limits>
+#include <utility>
+
+#include "core/tensor.hpp"
 
 namespace lamiflow::kernel {
 
-constexpr int NB = 16;               ///< elements per SIMD batch
+constexpr int NB = 16;  ///< elements per batch (force buffer and scatter-add)
+
+/// Elements per SIMD pack: one AVX2 register of doubles (the project builds for x86-64-v3;
+/// with AVX-512 enabled a pack fills a zmm register).
+#if defined(__AVX512F__)
+constexpr int W = 8;
+#else
+constexpr int W = 4;
+#endif
+static_assert(NB % W == 0, "a batch holds whole packs");
+
+/// Lane-wise comparison result: all bits set where true.
+struct Mask {
+  using V = std::int64_t __attribute__((vector_size(W * sizeof(double))));
+  V m;
+  friend Mask operator&(Mask a, Mask b) { return {a.m & b.m}; }
+};
+
+/// W doubles processed by the same instructions: one lane per element. The laws are templates
+/// on the scalar (STYLE.md 3) and run unchanged on packs, which is how the kernels vectorise:
+/// GCC 12 does not vectorise the element loops under `#pragma omp simd` for x86-64-v3 (every
+/// conditional or local array in the ~1500-flop body stops it), while GCC vector extensions
+/// compile one-to-one to packed instructions. Arithmetic is IEEE, lane by lane, exactly as
+/// the scalar code (contraction into FMA aside); branches become selects.
+struct Pack {
+  using V = double __attribute__((vector_size(W * sizeof(double))));
+  V v;
+
+  Pack() = default;
+  /// Broadcast; implicit, so that T(2) * x and 0.5 * x read as in the scalar code.
+  Pack(double s) : v(broadcast(s, std::make_index_sequence<W>{})) {}
+  static Pack raw(V x) {
+    Pack p;
+    p.v = x;
+    return p;
+  }
+  /// Lanes p[idx[0]], ..., p[idx[W-1]].
+  static Pack gather(const double* p, const std::int32_t (&idx)[W]) {
+    return raw(gather(p, idx, std::make_index_sequence<W>{}));
+  }
+  double operator[](int i) const { return v[i]; }
+
+  friend Pack operator+(Pack a, Pack b) { return raw(a.v + b.v); }
+  friend Pack operator-(Pack a, Pack b) { return raw(a.v - b.v); }
+  friend Pack operator*(Pack a, Pack b) { return raw(a.v * b.v); }
+  friend Pack operator/(Pack a, Pack b) { return raw(a.v / b.v); }
+  friend Pack operator-(Pack a) { return raw(-a.v); }
+  Pack& operator+=(Pack b) { v += b.v; return *this; }
+  Pack& operator-=(Pack b) { v -= b.v; return *this; }
+  Pack& operator*=(Pack b) { v *= b.v; return *this; }
+  friend Mask operator<(Pack a, Pack b) { return {a.v < b.v}; }
+  friend Mask operator>(Pack a, Pack b) { return {a.v > b.v}; }
+  friend Mask operator<=(Pack a, Pack b) { return {a.v <= b.v}; }
+  friend Mask operator>=(Pack a, Pack b) { return {a.v >= b.v}; }
+
+ private:
+  template <std::size_t... I>
+  static V broadcast(double s, std::index_sequence<I...>) {
+    return V{((void)I, s)...};
+  }
+  template <class Idx, std::size_t... I>
+  static V gather(const double* p, const Idx& idx, std::index_sequence<I...>) {
+    return V{p[idx[I]]...};
+  }
+};
+
+/// Lane-wise `m ? a : b`.
+inline Pack select(Mask m, Pack a, Pack b) { return Pack::raw(m.m ? a.v : b.v); }
+inline double select(bool m, double a, double b) { return m ? a : b; }
+
+/// `a > b ? a : b` lane by lane (NaN in a gives b), for double and Pack alike.
+inline Pack larger(Pack a, Pack b) { return select(a > b, a, b); }
+inline double larger(double a, double b) { return a > b ? a : b; }
+/// `a < b ? a : b` lane by lane.
+inline Pack smaller(Pack a, Pack b) { return select(a < b, a, b); }
+inline double smaller(double a, double b) { return a < b ? a : b; }
+
+inline Pack sqrt(Pack a) {
+  for (int i = 0; i < W; ++i) a.v[i] = std::sqrt(a.v[i]);
+  return a;
+}
+inline Pack abs(Pack a) {
+  for (int i = 0; i < W; ++i) a.v[i] = std::abs(a.v[i]);
+  return a;
+}
+/// Lanes that are neither infinite nor NaN.
+inline Mask isfinite(Pack a) { return abs(a) <= Pack(std::numeric_limits<double>::max()); }
+
+/// Lane-wise call of a scalar function (laws written for double only, or with branches):
+/// r[i] = f(a[i], b[i], ...).
+template <class F, class... P>
+inline Pack lanewise(F f, const P&... p) {
+  Pack r = 0.0;
+  for (int i = 0; i < W; ++i) r.v[i] = f(p[i]...);
+  return r;
+}
+
+/// Lane i of a pack of symmetric tensors, and its inverse.
+inline Sym3<double> lane(const Sym3<Pack>& a, int i) {
+  return {a.xx[i], a.yy[i], a.zz[i], a.xy[i], a.xz[i], a.yz[i]};
+}
+inline void set_lane(Sym3<Pack>& a, int i, const Sym3<double>& s) {
+  a.xx.v[i] = s.xx;
+  a.yy.v[i] = s.yy;
+  a.zz.v[i] = s.zz;
+  a.xy.v[i] = s.xy;
+  a.xz.v[i] = s.xz;
+  a.yz.v[i] = s.yz;
+}
+inline Spin<double> lane(const Spin<Pack>& w, int i) { return {w.w12[i], w.w13[i], w.w23[i]}; }
+
+/// Element data p[e0 .. e0+n) as a pack (n <= W). Lanes past n repeat the last element, so
+/// that they compute finite values; their results are never stored.
+inline Pack load(const double* p, int n) {
+  std::int32_t idx[W];
+  for (int i = 0; i < W; ++i) idx[i] = i < n ? i : n - 1;
+  return Pack::gather(p, idx);
+}
+/// Store the first n lanes of v to p[0 .. n).
+inline void store(double* p, Pack v, int n) {
+  if (n == W) {
+    for (int i = 0; i < W; ++i) p[i] = v.v[i];
+  } else {
+    for (int i = 0; i < n; ++i) p[i] = v.v[i];
+  }
+}
 
 /// Per-batch scratch: nodal forces of the batch before the scatter-add.
 struct Batch {
@@ -16,8 +146,8 @@ struct Batch {
   alignas(64) double bad[NB];
 };
 
-/// Per-element energy rates of one batch, summed after the SIMD loop in element order (so
-/// the sums do not depend on the vector width, and the loop carries no reduction).
+/// Per-element energy rates of one batch, summed after the element loop in element order
+/// (the sums then do not depend on the pack width).
 struct BatchSums {
   alignas(64) double p_int[NB];     ///< internal power -f.v
   alignas(64) double p_visc[NB];    ///< viscous dissipation rate
@@ -36,14 +166,6 @@ struct BatchSums {
     }
   }
 };
-
-/// Branch-free minimum of three values (std::min with an initializer list is a loop over
-/// memory, which keeps the element loops from vectorising).
-[[gnu::always_inline]] inline double min3(double a, double b, double c) {
-  const double ab = a < b ? a : b;
-  return ab < c ? ab : c;
-}
-
 
 /// Inputs common to all kernels of one step.
 struct StepIn {
@@ -67,6 +189,5 @@ inline void scatter(const std::int32_t* conn, std::size_t e0, int nb, const Batc
     }
   }
 }
-
 
 }  // namespace lamiflow::kernel

@@ -23,125 +23,138 @@ struct SuspensionData {
   double* eta;
 };
 
-/// Loop-invariant inputs of one suspension chunk, copied by value into the chunk function so
-/// that the compiler sees plain local scalars and pointers (members read through the
-/// caller's references would be re-loaded per element and block the vectorisation).
+/// Loop-invariant coefficients of one suspension chunk.
 struct SuspensionCoeffs {
   double eta_E, eta_S, xi;  ///< Eqs. (11)-(14) and (9)
   double vmod;              ///< viscous modulus bound for the stable step
   double chg;               ///< hourglass viscosity factor, 8/3 of the case's coefficient
 };
 
-/// One element of a batch: kinematics (A2.1), viscosity (Eqs. 11-14), orientation (Eq. 9),
-/// penalty pressure (Eqs. 17, 19), viscous hourglass and nodal forces into lane l of the batch.
-/// A function of its own (always inlined into the SIMD loop) so that its local arrays and
-/// small tensors are ordinary locals: declared inside an `omp simd` body and passed by
-/// reference they would become per-lane "simd arrays" in memory, which GCC 12 cannot
-/// vectorise (strided scatter stores).
+/// Minimum of three values in the order of std::min({a, b, c}) (a NaN in a wins).
+inline Pack min3(Pack a, Pack b, Pack c) {
+  const Pack ab = select(b < a, b, a);
+  return select(c < ab, c, ab);
+}
+
+/// One pack of n <= W elements e .. e+n, lanes l .. l+n of the batch: kinematics (A2.1),
+/// viscosity (Eqs. 11-14), orientation (Eq. 9), penalty pressure (Eqs. 17, 19), viscous
+/// hourglass and nodal forces. Written with P = Pack, lane i being element e + i; the scalar
+/// laws of tensor.hpp, hex8.hpp and closure_inline.hpp are instantiated with P, the laws that
+/// exist for double only (general closures, IISO's guarded quotient) run lane by lane.
 template <bool TENSOR, bool ADAPTIVE, bool FAST>
-[[gnu::always_inline]] inline void suspension_element(const StepIn& in, const SuspensionParams& mp,
-                                                      const SuspensionCoeffs& k,
-                                                      const SuspensionData& d, std::size_t e,
-                                                      int l, Batch& b, BatchSums& s) {
-  const double dt = in.dt;
-  const std::int32_t* c = in.conn + 8 * e;
-  double x[8], y[8], z[8], vx[8], vy[8], vz[8], xm[8], ym[8], zm[8];
+inline void suspension_pack(const StepIn& in, const SuspensionParams& mp, const SuspensionCoeffs& k,
+                            const SuspensionData& d, std::size_t e, int n, int l, Batch& b,
+                            BatchSums& s) {
+  using P = Pack;
+  const P dt = in.dt;
+  // Gather the nodes: connectivity transposed to [node][lane]; lanes past n repeat element
+  // e + n - 1 so that they compute finite values (their results are not stored).
+  std::int32_t c[8][W];
+  for (int i = 0; i < W; ++i) {
+    const std::int32_t* ce = in.conn + 8 * (e + (i < n ? i : n - 1));
+#pragma GCC unroll 8
+    for (int a = 0; a < 8; ++a) c[a][i] = ce[a];
+  }
+  P x[8], y[8], z[8], vx[8], vy[8], vz[8], xm[8], ym[8], zm[8];
 #pragma GCC unroll 8
   for (int a = 0; a < 8; ++a) {
-    x[a] = in.x[c[a]];
-    y[a] = in.y[c[a]];
-    z[a] = in.z[c[a]];
-    vx[a] = in.vx[c[a]];
-    vy[a] = in.vy[c[a]];
-    vz[a] = in.vz[c[a]];
+    x[a] = P::gather(in.x, c[a]);
+    y[a] = P::gather(in.y, c[a]);
+    z[a] = P::gather(in.z, c[a]);
+    vx[a] = P::gather(in.vx, c[a]);
+    vy[a] = P::gather(in.vy, c[a]);
+    vz[a] = P::gather(in.vz, c[a]);
     xm[a] = x[a] - 0.5 * dt * vx[a];
     ym[a] = y[a] - 0.5 * dt * vy[a];
     zm[a] = z[a] - 0.5 * dt * vz[a];
   }
   // Velocity gradient at the mid-step configuration, L = (dv/dxi)(dx/dxi)^-1 (A2.1).
-  const Mat3<double> gv = hex8::parametric_gradient(vx, vy, vz);
-  const Mat3<double> jm = hex8::parametric_gradient(xm, ym, zm);
-  const double detm = det(jm);
-  const Mat3<double> lgrad = hex8::matmul(gv, hex8::inverse(jm, detm));
-  Sym3<double> dfull;
-  Spin<double> w;
+  const Mat3<P> gv = hex8::parametric_gradient(vx, vy, vz);
+  const Mat3<P> jm = hex8::parametric_gradient(xm, ym, zm);
+  const P detm = det(jm);
+  const Mat3<P> lgrad = hex8::matmul(gv, hex8::inverse(jm, detm));
+  Sym3<P> dfull;
+  Spin<P> w;
   split_velocity_gradient(lgrad, dfull, w);
-  const double trd = trace(dfull);
-  const Sym3<double> dd = dev(dfull);
+  const P trd = trace(dfull);
+  const Sym3<P> dd = dev(dfull);
   // End-of-step configuration: volume, J = V / V0, gradients for the nodal forces.
-  const Mat3<double> je = hex8::parametric_gradient(x, y, z);
-  const double dete = det(je);
-  const double vol = 8.0 * dete;
-  const double jac = vol / d.V0[e];
-  const Mat3<double> jinv = hex8::inverse(je, dete);
-  const double amax = std::sqrt(hex8::max_face_area_sq(x, y, z));
-  const double lc = vol / amax;
+  const Mat3<P> je = hex8::parametric_gradient(x, y, z);
+  const P dete = det(je);
+  const P vol = 8.0 * dete;
+  const P V0 = load(d.V0 + e, n);
+  const P jac = vol / V0;
+  const Mat3<P> jinv = hex8::inverse(je, dete);
+  const P amax = sqrt(hex8::max_face_area_sq(x, y, z));
+  const P lc = vol / amax;
   // Orientation and viscosity.
-  const Sym3<double> A{d.A[0][e], d.A[1][e], d.A[2][e], d.A[3][e], d.A[4][e], d.A[5][e]};
-  const double ad = ddot(A, dd);
-  const double dsq = ddot(dd, dd);
-  Sym3<double> tau;
-  double eta;
-  Sym3<double> a4d;
+  const Sym3<P> A{load(d.A[0] + e, n), load(d.A[1] + e, n), load(d.A[2] + e, n),
+                  load(d.A[3] + e, n), load(d.A[4] + e, n), load(d.A[5] + e, n)};
+  const P ad = ddot(A, dd);
+  const P dsq = ddot(dd, dd);
+  Sym3<P> tau;
+  P eta;
+  Sym3<P> a4d;
   if constexpr (FAST) {
     a4d = ad * A;  // quadratic closure: A4:D = (A:D) A
   } else {
-    a4d = orientation::contract_closure(mp.orientation.closure, A, dd);
+    for (int i = 0; i < W; ++i)
+      set_lane(a4d, i, orientation::contract_closure(mp.orientation.closure, lane(A, i), lane(dd, i)));
   }
   if constexpr (TENSOR) {
     // Eq. (11) applied to the trace-free D.
-    tau = tensor_viscous_stress(k.eta_E, k.eta_S, a4d, ad, dd);
-    eta = ddot(tau, dd) / (2.0 * (dsq > 1e-300 ? dsq : 1e-300));
-    eta = dsq > 1e-300 ? eta : k.eta_S;
+    tau = tensor_viscous_stress(P(k.eta_E), P(k.eta_S), a4d, ad, dd);
+    eta = ddot(tau, dd) / (2.0 * larger(dsq, 1e-300));
+    eta = select(dsq > 1e-300, eta, k.eta_S);
   } else {
     // Eq. (14): eta = eta_S + (eta_E - 3 eta_S) D:A4:D / (2 D:D).
-    eta = iiso_viscosity(k.eta_E, k.eta_S, ddot(a4d, dd), dsq);
+    eta = lanewise([&k](double dad, double dd2) { return iiso_viscosity(k.eta_E, k.eta_S, dad, dd2); },
+                   ddot(a4d, dd), dsq);
     tau = (2.0 * eta) * dd;  // Eq. (12)
   }
   // Orientation update, Eq. (9), explicit as in A2.1, then trace renormalisation.
-  Sym3<double> an;
+  Sym3<P> an;
   if constexpr (FAST) {
-    const Sym3<double> adot = orientation::jeffery_rate_quadratic(A, dd, w, k.xi);
+    const Sym3<P> adot = orientation::jeffery_rate_quadratic(A, dd, w, P(k.xi));
     an = A + dt * adot;
     an = (1.0 / trace(an)) * an;
   } else {
-    an = orientation::advance(mp.orientation, A, dd, w, dt, mp.scheme, 1);
+    for (int i = 0; i < W; ++i)
+      set_lane(an, i, orientation::advance(mp.orientation, lane(A, i), lane(dd, i), lane(w, i), in.dt,
+                                           mp.scheme, 1));
   }
   // Penalty pressure, Eq. (17), and bulk viscosity (compression only).
-  double kap = d.kappa[e];
-  const double rho = d.rho[e];
-  const double cw = std::sqrt(kap / rho);
-  // Conditional values are computed unconditionally and then selected: with AVX2 and the
-  // default -ftrapping-math, GCC will not if-convert arithmetic under a condition.
-  const double q_comp = rho * lc * (in.q2 * lc * trd * trd - in.q1 * cw * trd);
-  const double q = trd < 0.0 ? q_comp : 0.0;
-  const double ppen = -kap * (jac - 1.0);
+  P kap = load(d.kappa + e, n);
+  const P rho = load(d.rho + e, n);
+  const P cw = sqrt(kap / rho);
+  const P q = select(trd < 0.0, rho * lc * (in.q2 * lc * trd * trd - in.q1 * cw * trd), 0.0);
+  const P ppen = -kap * (jac - 1.0);
   if constexpr (ADAPTIVE) {
     // Eq. (19), lagged by one increment: kappa from this step's tau and J for the next.
-    const double jm1 = jac - 1.0;
-    const double knew = -0.5 * (tau.xx + tau.zz) / (jm1 < -1e-12 ? jm1 : -1e-12);
-    kap = jm1 < -1e-12 ? (knew > 0.0 ? knew : kap) : kap;
-    d.kappa[e] = kap;
+    const P jm1 = jac - 1.0;
+    const P knew = -0.5 * (tau.xx + tau.zz) / smaller(jm1, -1e-12);
+    kap = select(jm1 < -1e-12, select(knew > 0.0, knew, kap), kap);
+    store(d.kappa + e, kap, n);
   }
-  const double ptot = ppen + q;
-  const Sym3<double> sig{tau.xx - ptot, tau.yy - ptot, tau.zz - ptot, tau.xy, tau.xz, tau.yz};
+  const P ptot = ppen + q;
+  const Sym3<P> sig{tau.xx - ptot, tau.yy - ptot, tau.zz - ptot, tau.xy, tau.xz, tau.yz};
   // Nodal forces: P = V sigma J^-T, viscous hourglass with the current gamma vectors.
-  Mat3<double> pm = hex8::sym_matmul_bt(sig, jinv);
+  Mat3<P> pm = hex8::sym_matmul_bt(sig, jinv);
 #pragma GCC unroll 3
   for (int i = 0; i < 3; ++i)
 #pragma GCC unroll 3
     for (int j = 0; j < 3; ++j) pm.m[i][j] *= vol;
-  double hx[4][3], hv[4][3], cc[4][3], r[4][3];
+  P hx[4][3], hv[4][3], cc[4][3], r[4][3];
   hex8::hourglass_moments(x, y, z, hx);
   hex8::hourglass_moments(vx, vy, vz, hv);
   hex8::hourglass_c(jinv, hx, cc);
-  const double nu = k.chg * eta * std::sqrt(amax);
-  double hg_pow = 0.0;
+  const P nu = k.chg * eta * sqrt(amax);
+  P hg_pow = 0.0;
 #pragma GCC unroll 4
   for (int al = 0; al < 4; ++al) {
 #pragma GCC unroll 3
     for (int i = 0; i < 3; ++i) {
-      const double qa = 0.125 * (hv[al][i] - (gv.m[i][0] * cc[al][0] + gv.m[i][1] * cc[al][1] + gv.m[i][2] * cc[al][2]));
+      const P qa = 0.125 * (hv[al][i] - (gv.m[i][0] * cc[al][0] + gv.m[i][1] * cc[al][1] + gv.m[i][2] * cc[al][2]));
       hg_pow += nu * qa * qa;
       r[al][i] = 0.125 * nu * qa;
     }
@@ -151,74 +164,66 @@ template <bool TENSOR, bool ADAPTIVE, bool FAST>
 #pragma GCC unroll 3
     for (int j = 0; j < 3; ++j)
       pm.m[i][j] -= r[0][i] * cc[0][j] + r[1][i] * cc[1][j] + r[2][i] * cc[2][j] + r[3][i] * cc[3][j];
-  double fxl[8], fyl[8], fzl[8];
+  P fxl[8], fyl[8], fzl[8];
   hex8::assemble_forces(pm, r, fxl, fyl, fzl);
-  double pw = 0.0;
+  P pw = 0.0;
 #pragma GCC unroll 8
   for (int a = 0; a < 8; ++a) {
-    b.f[3 * a][l] = fxl[a];
-    b.f[3 * a + 1][l] = fyl[a];
-    b.f[3 * a + 2][l] = fzl[a];
+    store(&b.f[3 * a][l], fxl[a], W);
+    store(&b.f[3 * a + 1][l], fyl[a], W);
+    store(&b.f[3 * a + 2][l], fzl[a], W);
     pw -= fxl[a] * vx[a] + fyl[a] * vy[a] + fzl[a] * vz[a];
   }
-  s.p_int[l] = pw;
-  s.p_visc[l] = (ddot(tau, dd) - q * trd) * vol;
-  s.p_hg[l] = hg_pow;
+  store(s.p_int + l, pw, W);
+  store(s.p_visc + l, (ddot(tau, dd) - q * trd) * vol, W);
+  store(s.p_hg + l, hg_pow, W);
   // Stable step (README "Time step"): P-wave modulus kappa, viscous modulus E_v.
-  const double ev_comp = rho * lc * (in.q1 * cw - 2.0 * in.q2 * lc * trd);
-  const double ev = k.vmod + (trd < 0.0 ? ev_comp : 0.0);
-  const double lc2 = lc * lc;
-  const double w2 = 4.0 * kap / (rho * lc2);
-  const double lam = 4.0 * ev / (rho * lc2);
-  d.dte[e] = 4.0 / (lam + std::sqrt(lam * lam + 4.0 * w2));
+  const P ev = k.vmod + select(trd < 0.0, rho * lc * (in.q1 * cw - 2.0 * in.q2 * lc * trd), 0.0);
+  const P lc2 = lc * lc;
+  const P w2 = 4.0 * kap / (rho * lc2);
+  const P lam = 4.0 * ev / (rho * lc2);
+  store(d.dte + e, 4.0 / (lam + sqrt(lam * lam + 4.0 * w2)), n);
   // Admissibility of A: symmetric by storage, unit trace above; PSD via principal minors.
-  const double m2xy = an.xx * an.yy - an.xy * an.xy, m2xz = an.xx * an.zz - an.xz * an.xz;
-  const double m2yz = an.yy * an.zz - an.yz * an.yz;
-  const double m2 = min3(m2xy, m2xz, m2yz);
-  const double m1 = min3(an.xx, an.yy, an.zz);
-  const double m3 = det(an);
-  // Nested selects, not && or &: GCC 12 does not vectorise this loop with masks combined
-  // from several comparisons. bad = 1: inverted or non-finite; 2: A not PSD; 0: fine.
-  const double not_psd = m1 >= -1e-14 ? (m2 >= -1e-14 ? (m3 >= -1e-16 ? 0.0 : 2.0) : 2.0) : 2.0;
-  b.bad[l] = dete > 0.0 ? (detm > 0.0 ? (std::isfinite(pw) ? not_psd : 1.0) : 1.0) : 1.0;
-  d.A[0][e] = an.xx;
-  d.A[1][e] = an.yy;
-  d.A[2][e] = an.zz;
-  d.A[3][e] = an.xy;
-  d.A[4][e] = an.xz;
-  d.A[5][e] = an.yz;
-  s.vol_err[l] = std::abs(jac - 1.0);
-  const double e_pen = 0.5 * kap * (jac - 1.0) * (jac - 1.0) * d.V0[e];
-  s.e_stored[l] = in.energy ? e_pen : 0.0;
+  const P m2 = min3(an.xx * an.yy - an.xy * an.xy, an.xx * an.zz - an.xz * an.xz, an.yy * an.zz - an.yz * an.yz);
+  const P m1 = min3(an.xx, an.yy, an.zz);
+  const P m3 = det(an);
+  const Mask psd = (m1 >= -1e-14) & (m2 >= -1e-14) & (m3 >= -1e-16);
+  const Mask ok = (dete > 0.0) & (detm > 0.0) & isfinite(pw);
+  store(b.bad + l, select(ok, select(psd, 0.0, 2.0), 1.0), W);
+  store(d.A[0] + e, an.xx, n);
+  store(d.A[1] + e, an.yy, n);
+  store(d.A[2] + e, an.zz, n);
+  store(d.A[3] + e, an.xy, n);
+  store(d.A[4] + e, an.xz, n);
+  store(d.A[5] + e, an.yz, n);
+  store(s.vol_err + l, abs(jac - 1.0), W);
+  store(s.e_stored + l, in.energy ? 0.5 * kap * (jac - 1.0) * (jac - 1.0) * V0 : P(0.0), W);
   if (in.store) {
-    d.sig[0][e] = sig.xx;
-    d.sig[1][e] = sig.yy;
-    d.sig[2][e] = sig.zz;
-    d.sig[3][e] = sig.xy;
-    d.sig[4][e] = sig.xz;
-    d.sig[5][e] = sig.yz;
-    d.p[e] = ptot;
-    d.jac[e] = jac;
-    d.eta[e] = eta;
+    store(d.sig[0] + e, sig.xx, n);
+    store(d.sig[1] + e, sig.yy, n);
+    store(d.sig[2] + e, sig.zz, n);
+    store(d.sig[3] + e, sig.xy, n);
+    store(d.sig[4] + e, sig.xz, n);
+    store(d.sig[5] + e, sig.yz, n);
+    store(d.p + e, ptot, n);
+    store(d.jac + e, jac, n);
+    store(d.eta + e, eta, n);
   }
 }
 
 template <bool TENSOR, bool ADAPTIVE, bool FAST>
-void suspension_chunk(const StepIn& in_, const SuspensionParams& mp, const SuspensionData& d_,
+void suspension_chunk(const StepIn& in, const SuspensionParams& mp, const SuspensionData& d,
                       std::size_t e_begin, std::size_t e_end, double* fx, double* fy, double* fz,
                       double& p_int, double& p_visc, double& p_hg, double& e_stored,
                       double& max_vol_err, long& bad_elem) {
-  const StepIn in = in_;
-  const SuspensionData d = d_;
   const SuspensionCoeffs k{mp.eta_E, mp.eta_S, mp.orientation.xi, viscous_modulus_bound(mp),
                            mp.hourglass * (8.0 / 3.0)};
   Batch b;
   BatchSums s;
   for (std::size_t e0 = e_begin; e0 < e_end; e0 += NB) {
     const int nb = static_cast<int>(std::min<std::size_t>(NB, e_end - e0));
-#pragma omp simd
-    for (int l = 0; l < nb; ++l)
-      suspension_element<TENSOR, ADAPTIVE, FAST>(in, mp, k, d, e0 + l, l, b, s);
+    for (int l = 0; l < nb; l += W)
+      suspension_pack<TENSOR, ADAPTIVE, FAST>(in, mp, k, d, e0 + l, std::min(W, nb - l), l, b, s);
     for (int l = 0; l < nb; ++l) {
       if (b.bad[l] == 1.0 && bad_elem < 0) bad_elem = static_cast<long>(e0 + l);
       if (b.bad[l] == 2.0) {

@@ -64,7 +64,9 @@ TEST(CaseFile, WrongTypeAndBadChoice) {
 }
 
 TEST(CaseFile, MissingRequiredKey) {
-  expect_contains(error_of("[materials.lft]\ntype = \"suspension\"\n[time]\nsafety = 0.5\n"), {"time.end_time", "required"});
+  expect_contains(error_of(std::string(MINIMAL) + "[[bc]]\ncomponents = [\"x\"]\n"), {"bc[0].nodes", "required"});
+  // end_time may be left out only when a press ends the run.
+  expect_contains(error_of("[materials.lft]\ntype = \"suspension\"\n[time]\nsafety = 0.5\n"), {"time.end_time = 0"});
 }
 
 TEST(CaseFile, InvalidOrientationTensor) {

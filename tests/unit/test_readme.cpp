@@ -17,6 +17,6 @@ TEST(Readme, CaseReferenceIsCurrent) {
   ASSERT_NE(i, std::string::npos);
   ASSERT_NE(j, std::string::npos);
   const std::string section = text.substr(i + b.size(), j - i - b.size());
-  EXPECT_EQ(section, lamiflow::app::case_reference())
-      << "README.md is stale: replace the section between the markers with `lamiflow help case`";
+  EXPECT_TRUE(section == lamiflow::app::case_reference())
+      << "README.md is stale: replace the section between the markers with the output of `lamiflow help case`";
 }

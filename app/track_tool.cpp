@@ -1,0 +1,447 @@
+#include "app/track_tool.hpp"
+
+#include <algorithm>
+#include <array>
+#include <cctype>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <numbers>
+#include <sstream>
+
+#include <fmt/format.h>
+#include <vtkDataArray.h>
+#include <vtkImageData.h>
+#include <vtkImageReader2.h>
+#include <vtkImageWriter.h>
+#include <vtkJPEGReader.h>
+#include <vtkJPEGWriter.h>
+#include <vtkNew.h>
+#include <vtkPNGReader.h>
+#include <vtkPNGWriter.h>
+#include <vtkPointData.h>
+#include <vtkSmartPointer.h>
+#include <vtkTIFFReader.h>
+#include <vtkTIFFWriter.h>
+
+#include "app/csv_table.hpp"
+#include "app/svg_plot.hpp"
+
+namespace lamiflow::app {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+std::string extension(const std::string& path) {
+  std::string e = fs::path(path).extension().string();
+  for (char& c : e) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  return e;
+}
+
+}  // namespace
+
+GreyImage read_grey_image(const std::string& path) {
+  if (!fs::is_regular_file(path)) throw DataError(fmt::format("{}: image file not found", path));
+  const std::string e = extension(path);
+  vtkSmartPointer<vtkImageReader2> r;
+  if (e == ".png") r = vtkSmartPointer<vtkPNGReader>::New();
+  else if (e == ".jpg" || e == ".jpeg") r = vtkSmartPointer<vtkJPEGReader>::New();
+  else if (e == ".tif" || e == ".tiff") r = vtkSmartPointer<vtkTIFFReader>::New();
+  else throw DataError(fmt::format("{}: unsupported image type '{}' (PNG, JPEG or TIFF)", path, e));
+  if (!r->CanReadFile(path.c_str()))
+    throw DataError(fmt::format("{}: not a readable {} image", path, e.substr(1)));
+  r->SetFileName(path.c_str());
+  r->Update();
+  vtkImageData* im = r->GetOutput();
+  vtkDataArray* a = im ? im->GetPointData()->GetScalars() : nullptr;
+  int dims[3] = {0, 0, 0};
+  if (im) im->GetDimensions(dims);
+  if (!a || dims[0] < 1 || dims[1] < 1)
+    throw DataError(fmt::format("{}: the {} reader returned no pixels", path, e.substr(1)));
+  GreyImage g;
+  g.width = dims[0];
+  g.height = dims[1];
+  const int nc = a->GetNumberOfComponents();
+  double scale = 1.0;
+  switch (a->GetDataType()) {
+    case VTK_UNSIGNED_CHAR: scale = 1.0; break;
+    case VTK_UNSIGNED_SHORT: scale = 255.0 / 65535.0; break;
+    case VTK_FLOAT:
+    case VTK_DOUBLE: {
+      double range[2];
+      a->GetRange(range, 0);
+      scale = range[1] <= 1.0 ? 255.0 : 1.0;
+      break;
+    }
+    default: scale = 1.0;
+  }
+  const std::size_t n = static_cast<std::size_t>(g.width) * static_cast<std::size_t>(g.height);
+  g.v.resize(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    const vtkIdType id = static_cast<vtkIdType>(i);
+    const double val = nc >= 3 ? 0.299 * a->GetComponent(id, 0) + 0.587 * a->GetComponent(id, 1) +
+                                     0.114 * a->GetComponent(id, 2)
+                               : a->GetComponent(id, 0);
+    g.v[i] = static_cast<float>(val * scale);
+  }
+  return g;
+}
+
+void write_grey_image(const GreyImage& img, const std::string& path, int bits) {
+  const std::string e = extension(path);
+  const bool jpeg = e == ".jpg" || e == ".jpeg";
+  if (bits != 8 && bits != 16) throw std::invalid_argument(fmt::format("write_grey_image: bits = {} (8 or 16)", bits));
+  if (jpeg && bits != 8) throw std::invalid_argument("write_grey_image: JPEG is 8 bits");
+  vtkNew<vtkImageData> im;
+  im->SetDimensions(img.width, img.height, 1);
+  im->AllocateScalars(bits == 8 ? VTK_UNSIGNED_CHAR : VTK_UNSIGNED_SHORT, 1);
+  const std::size_t n = img.v.size();
+  if (bits == 8) {
+    auto* p = static_cast<unsigned char*>(im->GetScalarPointer());
+    for (std::size_t i = 0; i < n; ++i) p[i] = static_cast<unsigned char>(std::clamp(std::lround(img.v[i]), 0L, 255L));
+  } else {
+    auto* p = static_cast<unsigned short*>(im->GetScalarPointer());
+    for (std::size_t i = 0; i < n; ++i)
+      p[i] = static_cast<unsigned short>(std::clamp(std::lround(img.v[i] * 65535.0 / 255.0), 0L, 65535L));
+  }
+  vtkSmartPointer<vtkImageWriter> w;
+  if (e == ".png") w = vtkSmartPointer<vtkPNGWriter>::New();
+  else if (e == ".tif" || e == ".tiff") w = vtkSmartPointer<vtkTIFFWriter>::New();
+  else if (jpeg) {
+    auto j = vtkSmartPointer<vtkJPEGWriter>::New();
+    j->SetQuality(95);
+    w = j;
+  } else {
+    throw std::invalid_argument(fmt::format("{}: unsupported image type '{}' (PNG, JPEG or TIFF)", path, e));
+  }
+  w->SetFileName(path.c_str());
+  w->SetInputData(im);
+  w->Write();
+  if (w->GetErrorCode() != 0 || !fs::is_regular_file(path))
+    throw std::runtime_error(fmt::format("{}: writing the image failed", path));
+}
+
+double valley_threshold(const GreyImage& img, const std::string& where) {
+  std::array<double, 256> h{};
+  for (const float v : img.v) h[static_cast<std::size_t>(std::clamp(std::lround(v), 0L, 255L))] += 1.0;
+  const auto maxima = [](const std::array<double, 256>& y, int& first, int& second) {
+    int n = 0;
+    for (int k = 1; k < 255; ++k)
+      if (y[k - 1] < y[k] && y[k + 1] < y[k]) {
+        if (n == 0) first = k;
+        else if (n == 1) second = k;
+        ++n;
+      }
+    return n;
+  };
+  int first = -1, second = -1;
+  for (int iter = 0; iter < 10000; ++iter) {
+    if (maxima(h, first, second) == 2) {
+      int best = first;
+      for (int k = first; k <= second; ++k)
+        if (h[k] < h[best]) best = k;
+      // The middle of a flat minimum (an empty stretch between well-separated phases).
+      int end = best;
+      while (end + 1 <= second && h[end + 1] == h[best]) ++end;
+      return 0.5 * (best + end);
+    }
+    std::array<double, 256> s{};
+    s[0] = (h[0] + h[1]) / 3.0;
+    s[255] = (h[254] + h[255]) / 3.0;
+    for (int k = 1; k < 255; ++k) s[k] = (h[k - 1] + h[k] + h[k + 1]) / 3.0;
+    h = s;
+  }
+  throw DataError(fmt::format("{}: the grey-level histogram is not bimodal (no two maxima after 10000 smoothing "
+                              "passes): give --threshold",
+                              where));
+}
+
+namespace {
+
+/// Connected regions of a mask (8-neighbours), each as pixel indices.
+std::vector<std::vector<std::size_t>> regions(const std::vector<char>& m, int w, int h) {
+  std::vector<int> label(m.size(), -1);
+  std::vector<std::vector<std::size_t>> out;
+  std::vector<std::size_t> stack;
+  for (std::size_t s = 0; s < m.size(); ++s) {
+    if (!m[s] || label[s] >= 0) continue;
+    const int id = static_cast<int>(out.size());
+    out.emplace_back();
+    label[s] = id;
+    stack.push_back(s);
+    while (!stack.empty()) {
+      const std::size_t p = stack.back();
+      stack.pop_back();
+      out[id].push_back(p);
+      const int x = static_cast<int>(p % w), y = static_cast<int>(p / w);
+      for (int dy = -1; dy <= 1; ++dy)
+        for (int dx = -1; dx <= 1; ++dx) {
+          const int X = x + dx, Y = y + dy;
+          if (X < 0 || Y < 0 || X >= w || Y >= h) continue;
+          const std::size_t q = static_cast<std::size_t>(Y) * w + X;
+          if (m[q] && label[q] < 0) {
+            label[q] = id;
+            stack.push_back(q);
+          }
+        }
+    }
+  }
+  return out;
+}
+
+/// imfill 'holes': background pixels not 4-connected to the border become foreground.
+/// Returns the number of pixels filled.
+long fill_holes(std::vector<char>& m, int w, int h) {
+  std::vector<char> outside(m.size(), 0);
+  std::vector<std::size_t> stack;
+  const auto seed = [&](int x, int y) {
+    const std::size_t p = static_cast<std::size_t>(y) * w + x;
+    if (!m[p] && !outside[p]) {
+      outside[p] = 1;
+      stack.push_back(p);
+    }
+  };
+  for (int x = 0; x < w; ++x) seed(x, 0), seed(x, h - 1);
+  for (int y = 0; y < h; ++y) seed(0, y), seed(w - 1, y);
+  while (!stack.empty()) {
+    const std::size_t p = stack.back();
+    stack.pop_back();
+    const int x = static_cast<int>(p % w), y = static_cast<int>(p / w);
+    if (x > 0) seed(x - 1, y);
+    if (x + 1 < w) seed(x + 1, y);
+    if (y > 0) seed(x, y - 1);
+    if (y + 1 < h) seed(x, y + 1);
+  }
+  long filled = 0;
+  for (std::size_t p = 0; p < m.size(); ++p)
+    if (!m[p] && !outside[p]) m[p] = 1, ++filled;
+  return filled;
+}
+
+double median_of(std::vector<float> v) {
+  if (v.empty()) return 0.0;
+  const auto mid = v.begin() + static_cast<long>(v.size() / 2);
+  std::nth_element(v.begin(), mid, v.end());
+  return *mid;
+}
+
+}  // namespace
+
+DotDetection detect_two_dots(const GreyImage& img, std::optional<double> threshold, const std::string& centroid,
+                             const std::string& where) {
+  if (centroid != "grey" && centroid != "binary")
+    throw std::invalid_argument(fmt::format("--centroid \"{}\": one of grey, binary", centroid));
+  const int w = img.width, h = img.height;
+  if (w < 3 || h < 3) throw DataError(fmt::format("{}: image of {} x {} px is too small", where, w, h));
+  DotDetection d;
+  d.threshold = threshold ? *threshold : valley_threshold(img, where);
+  std::vector<char> m(img.v.size());
+  long n_bright = 0;
+  for (std::size_t p = 0; p < m.size(); ++p) n_bright += img.v[p] > d.threshold;
+  // The dots are the minority phase: white dots on a black specimen in the seed (Fig. 5).
+  d.dark_dots = 2 * n_bright > static_cast<long>(m.size());
+  for (std::size_t p = 0; p < m.size(); ++p) m[p] = d.dark_dots ? img.v[p] <= d.threshold : img.v[p] > d.threshold;
+  const std::vector<char> raw = m;
+  fill_holes(m, w, h);
+  std::vector<std::vector<std::size_t>> reg = regions(m, w, h);
+  std::sort(reg.begin(), reg.end(), [](const auto& a, const auto& b) { return a.size() > b.size(); });
+  const std::size_t min_area = reg.empty() ? 9 : std::max<std::size_t>(9, reg[0].size() / 50);
+  while (!reg.empty() && reg.back().size() < min_area) reg.pop_back();
+  d.blobs = static_cast<int>(reg.size());
+  const char* phase = d.dark_dots ? "dark" : "bright";
+  if (reg.size() < 2)
+    throw DataError(fmt::format("{}: found {} dot(s) ({} regions of >= {} px after binarizing at grey level {:.1f}), "
+                                "two needed",
+                                where, reg.size(), phase, min_area, d.threshold));
+  if (reg.size() > 2 && 2 * reg[2].size() >= reg[1].size())
+    throw DataError(fmt::format("{}: {} {} regions of similar size ({}, {}, {} px, grey level {:.1f}): cannot tell "
+                                "the two dots apart",
+                                where, reg.size(), phase, reg[0].size(), reg[1].size(), reg[2].size(), d.threshold));
+  // Levels for the grey-weighted centroid: the background (outside every region) and the dots.
+  std::vector<float> bgv, fgv;
+  for (std::size_t p = 0; p < m.size(); ++p)
+    if (!m[p]) bgv.push_back(img.v[p]);
+  Dot dots[2];
+  std::vector<int> owner(m.size(), -1);  // which dot a pixel is nearer to (for the edge bands)
+  for (int k = 0; k < 2; ++k) {
+    const auto& R = reg[k];
+    long filled = 0;
+    double sx = 0.0, sy = 0.0;
+    for (const std::size_t p : R) {
+      const int x = static_cast<int>(p % w), y = static_cast<int>(p / w);
+      if (x == 0 || y == 0 || x == w - 1 || y == h - 1)
+        throw DataError(fmt::format("{}: a dot touches the image border at pixel ({}, {}); its centroid would be "
+                                    "wrong",
+                                    where, x, y));
+      filled += !raw[p];
+      sx += x;
+      sy += y;
+      if (raw[p]) fgv.push_back(img.v[p]);
+    }
+    dots[k].area = static_cast<long>(R.size());
+    dots[k].filled = filled;
+    dots[k].diameter = std::sqrt(4.0 * static_cast<double>(R.size()) / std::numbers::pi);
+    dots[k].x = sx / static_cast<double>(R.size());
+    dots[k].y = sy / static_cast<double>(R.size());
+  }
+  if (centroid == "grey") {
+    const double bg = median_of(bgv), fg = median_of(fgv);
+    if (std::abs(fg - bg) < 1.0)
+      throw DataError(fmt::format("{}: dots and background have the same grey level ({:.1f})", where, fg));
+    constexpr int R_IN = 3, R_OUT = 4;
+    for (int k = 0; k < 2; ++k) {
+      const auto& R = reg[k];
+      int x0 = w, x1 = -1, y0 = h, y1 = -1;
+      for (const std::size_t p : R) {
+        const int x = static_cast<int>(p % w), y = static_cast<int>(p / w);
+        x0 = std::min(x0, x), x1 = std::max(x1, x), y0 = std::min(y0, y), y1 = std::max(y1, y);
+      }
+      std::vector<char> mine(m.size(), 0);
+      for (const std::size_t p : R) mine[p] = 1;
+      double sw = 0.0, sx = 0.0, sy = 0.0;
+      for (int y = std::max(0, y0 - R_OUT); y <= std::min(h - 1, y1 + R_OUT); ++y)
+        for (int x = std::max(0, x0 - R_OUT); x <= std::min(w - 1, x1 + R_OUT); ++x) {
+          const std::size_t p = static_cast<std::size_t>(y) * w + x;
+          // Distance class: interior (inside, no outside pixel within R_IN), band (within
+          // R_OUT of the region), or far.
+          bool near_region = mine[p] != 0, near_outside = false;
+          for (int dy = -R_OUT; dy <= R_OUT && !(near_region && near_outside); ++dy)
+            for (int dx = -R_OUT; dx <= R_OUT; ++dx) {
+              const int r2 = dx * dx + dy * dy;
+              if (r2 > R_OUT * R_OUT) continue;
+              const int X = x + dx, Y = y + dy;
+              const bool in = X >= 0 && Y >= 0 && X < w && Y < h && mine[static_cast<std::size_t>(Y) * w + X];
+              if (in) near_region = true;
+              if (!in && r2 <= R_IN * R_IN) near_outside = true;
+            }
+          if (!near_region) continue;
+          if (owner[p] >= 0 && owner[p] != k) continue;  // the other dot's band (dots far apart: never)
+          owner[p] = k;
+          double wt;
+          if (mine[p] && !near_outside) {
+            wt = 1.0;  // interior, holes included (filled as by imfill)
+          } else {
+            wt = std::clamp((img.v[p] - bg) / (fg - bg), 0.0, 1.0);
+          }
+          sw += wt;
+          sx += wt * x;
+          sy += wt * y;
+        }
+      dots[k].x = sx / sw;
+      dots[k].y = sy / sw;
+    }
+  }
+  if (std::make_pair(dots[1].x, dots[1].y) < std::make_pair(dots[0].x, dots[0].y)) std::swap(dots[0], dots[1]);
+  d.first = dots[0];
+  d.second = dots[1];
+  d.distance = std::hypot(d.second.x - d.first.x, d.second.y - d.first.y);
+  return d;
+}
+
+namespace {
+
+std::vector<double> read_times(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) throw DataError(fmt::format("{}: cannot open the time-stamp file", path));
+  std::vector<double> t;
+  std::string line;
+  long ln = 0;
+  while (std::getline(in, line)) {
+    ++ln;
+    const auto c = line.find_first_of(",;");
+    std::string f = line.substr(0, c);
+    f.erase(0, f.find_first_not_of(" \t\r"));
+    f.erase(f.find_last_not_of(" \t\r") + 1);
+    if (f.empty() || f[0] == '#') continue;
+    try {
+      std::size_t used = 0;
+      const double v = std::stod(f, &used);
+      if (used != f.size()) throw std::invalid_argument(f);
+      t.push_back(v);
+    } catch (const std::exception&) {
+      if (t.empty() && ln == 1) continue;  // a header line such as "time"
+      throw DataError(fmt::format("{}, line {}: '{}' is not a time stamp (s)", path, ln, f));
+    }
+  }
+  return t;
+}
+
+}  // namespace
+
+std::vector<TrackRow> track_images(const TrackOptions& o) {
+  if (o.images.empty()) throw std::invalid_argument("track: no images given");
+  if (o.fps && !o.times.empty()) throw std::invalid_argument("track: give --fps or --times, not both");
+  if (o.fps && !(*o.fps > 0.0)) throw std::invalid_argument(fmt::format("--fps = {} must be > 0", *o.fps));
+  std::vector<double> times;
+  if (!o.times.empty()) {
+    times = read_times(o.times);
+    if (times.size() != o.images.size())
+      throw DataError(fmt::format("{}: {} time stamps for {} images", o.times, times.size(), o.images.size()));
+    for (std::size_t i = 1; i < times.size(); ++i)
+      if (!(times[i] > times[i - 1]))
+        throw DataError(fmt::format("{}: time stamp {} ({} s) does not increase", o.times, i + 1, times[i]));
+  }
+  const double fps = o.fps.value_or(1.0);
+  std::vector<TrackRow> rows;
+  for (std::size_t i = 0; i < o.images.size(); ++i) {
+    const std::string where = fmt::format("frame {} ({})", i, o.images[i]);
+    GreyImage img = read_grey_image(o.images[i]);
+    TrackRow r;
+    r.frame = static_cast<int>(i);
+    r.time = times.empty() ? static_cast<double>(i) / fps : times[i];
+    r.dots = detect_two_dots(img, o.threshold, o.centroid, where);
+    r.distance = r.dots.distance;
+    if (!rows.empty()) {
+      // The same two dots: their sizes must not jump (a lost or a merged dot).
+      const Dot& a = rows.front().dots.first;
+      const Dot& b = r.dots.first;
+      if (std::abs(static_cast<double>(b.area - a.area)) > 0.5 * static_cast<double>(a.area))
+        throw DataError(fmt::format("{}: dot area {} px against {} px in frame 0: not the same dots", where, b.area,
+                                    a.area));
+    }
+    r.strain = rows.empty() ? 0.0 : r.distance / rows.front().distance - 1.0;
+    rows.push_back(r);
+  }
+  return rows;
+}
+
+int run_track_tool(const TrackOptions& o, std::ostream& out) {
+  if (o.output.empty()) throw std::invalid_argument("track: -o OUT.csv is required");
+  const std::vector<TrackRow> rows = track_images(o);
+  {
+    std::ofstream f(o.output);
+    if (!f) throw std::runtime_error(fmt::format("{}: cannot write", o.output));
+    f << "frame,time,distance_px,strain\n";
+    for (const auto& r : rows) f << fmt::format("{},{:.9g},{:.6f},{:.8e}\n", r.frame, r.time, r.distance, r.strain);
+  }
+  if (!o.plots_dir.empty()) {
+    fs::create_directories(o.plots_dir);
+    Plot p{"2-point tracking: axial strain (seed Appendix A1)", "time (s)", "strain (-)", {}, {}};
+    PlotSeries s{"strain", {}, {}};
+    s.markers = true;
+    for (const auto& r : rows) s.x.push_back(r.time), s.y.push_back(r.strain);
+    p.series.push_back(s);
+    write_plot(p, (fs::path(o.plots_dir) / "track_strain.svg").string());
+  }
+  const auto& f0 = rows.front().dots;
+  double smin = 0.0, smax = 0.0;
+  long filled = 0;
+  for (const auto& r : rows) {
+    smin = std::min(smin, r.strain), smax = std::max(smax, r.strain);
+    filled += r.dots.first.filled + r.dots.second.filled;
+  }
+  out << fmt::format("2-point tracking: {} images, {} centroid, threshold {} (frame 0: grey level {:.1f}, {} dots)\n",
+                     rows.size(), o.centroid, o.threshold ? "given" : "at the histogram valley", f0.threshold,
+                     f0.dark_dots ? "dark" : "bright");
+  out << fmt::format("frame 0: dots of {:.1f} and {:.1f} px diameter, {:.3f} px apart; {} hole pixels filled over all "
+                     "frames\n",
+                     f0.first.diameter, f0.second.diameter, f0.distance, filled);
+  out << fmt::format("strain from {:.6g} to {:.6g}; time from {:g} to {:g} s{}\n", smin, smax, rows.front().time,
+                     rows.back().time, o.fps || !o.times.empty() ? "" : " (no --fps or --times: 1 frame per second)");
+  out << fmt::format("written: {}{}\n", o.output,
+                     o.plots_dir.empty() ? "" : fmt::format(", {}/track_strain.svg", o.plots_dir));
+  return 0;
+}
+
+}  // namespace lamiflow::app
