@@ -4,7 +4,7 @@ file(GLOB LAMIFLOW_APP_LIB_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}
 list(REMOVE_ITEM LAMIFLOW_APP_LIB_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/main.cpp)
 # The app library holds the case-file reader and the commands so tests can call them.
 add_library(lamiflow_app STATIC ${LAMIFLOW_APP_LIB_SOURCES})
-target_link_libraries(lamiflow_app PUBLIC lamiflow_core lamiflow_reports tomlplusplus::tomlplusplus CLI11::CLI11)
+target_link_libraries(lamiflow_app PUBLIC lamiflow_core lamiflow_reports lamiflow_geometry tomlplusplus::tomlplusplus CLI11::CLI11)
 target_link_libraries(lamiflow_app PUBLIC lamiflow_optimize)
 # Material characterization (app/*_tool.cpp): image readers for `lamiflow track`, JSON output.
 find_package(VTK 9.1 REQUIRED COMPONENTS CommonCore CommonDataModel IOImage)

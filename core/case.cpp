@@ -35,12 +35,46 @@ void CylinderMeshSection::visit(Visitor& v) {
   v.end_section();
 }
 
+void ChargeMeshSection::visit(Visitor& v) {
+  v.begin_section("charge", "Charges meshed with gmsh from [[charges]] and [[layers]] (mesh.type = \"charge\").");
+  v.value({"symmetry", "-", "none, half (y >= 0, symmetry plane y = 0) or quarter (x >= 0, y >= 0); symmetry BCs are added.", -INF, INF, false, false, {"none", "half", "quarter"}}, symmetry);
+  v.value({"z0", "mm", "Bottom of the laminate; < 0: on the tray's lower flange (depth - thickness), or 0 without a tray.", -1.0, INF}, z0);
+  v.end_section();
+}
+
 void MeshSection::visit(Visitor& v) {
-  v.begin_section("mesh", "Built-in verification meshes. Node sets: block: xmin xmax ymin ymax zmin zmax all; cylinder: zmin zmax rim x0 y0 all.");
-  v.value({"type", "-", "Mesh generator.", -INF, INF, false, false, {"block", "cylinder"}}, type);
+  v.begin_section("mesh", "Charge mesh. Node sets: block: xmin xmax ymin ymax zmin zmax all; cylinder: zmin zmax rim x0 y0 all; charge: bottom top x0 y0 all.");
+  v.value({"type", "-", "Mesh generator: built-in block or cylinder, or gmsh charges.", -INF, INF, false, false, {"block", "cylinder", "charge"}}, type);
   if (type == "block" || v.all_branches()) block.visit(v);
   if (type == "cylinder" || v.all_branches()) cylinder.visit(v);
+  if (type == "charge" || v.all_branches()) charge.visit(v);
   v.end_section();
+}
+
+void TraySection::visit(Visitor& v) {
+  v.begin_section("tray", "Parametric tray molds (seed Section 4, Fig. 8); defaults give the seed's 1736 x 1240 x 73 mm battery carrier.");
+  v.value({"mold", "-", "tray: add the tools lower_mold (fixed) and upper_mold (press) from the keys below; none: no tray.", -INF, INF, false, false, {"none", "tray"}}, mold);
+  v.value({"length", "mm", "Overall length (x), flange included.", 0.0, INF, true}, length);
+  v.value({"width", "mm", "Overall width (y), flange included.", 0.0, INF, true}, width);
+  v.value({"depth", "mm", "Overall height from the pocket bottom to the top of the flange.", 0.0, INF, true}, depth);
+  v.value({"draft_angle", "deg", "Wall draft from the vertical.", 0.5, 45.0}, draft_angle);
+  v.value({"corner_radius", "mm", "Plan-view corner radius of the pocket bottom (outer surface).", 0.0, INF, true}, corner_radius);
+  v.value({"bottom_fillet", "mm", "Fillet between bottom and walls (outer surface; inner = minus thickness).", 0.0, INF, true}, bottom_fillet);
+  v.value({"flange_width", "mm", "Width of the flange around the pocket.", 0.0, INF, true}, flange_width);
+  v.value({"flange_fillet", "mm", "Fillet between wall and flange (outer surface; inner = plus thickness).", 0.0, INF}, flange_fillet);
+  v.value({"thickness", "mm", "Part thickness: the final mold gap.", 0.0, INF, true}, thickness);
+  v.value({"mesh_size", "mm", "Mold triangle size (refined on the fillets).", 0.0, INF, true}, mesh_size);
+  v.end_section();
+}
+
+void ChargeSection::visit(Visitor& v) {
+  v.value({"shape", "-", "rectangle or polygon.", -INF, INF, false, false, {"rectangle", "polygon"}}, shape);
+  v.value({"length", "mm", "Rectangle length (x before rotation).", 0.0, INF, true}, length);
+  v.value({"width", "mm", "Rectangle width (y before rotation).", 0.0, INF, true}, width);
+  v.value({"center", "mm", "Rectangle centre [x, y].", -INF, INF, false, false, {}, 2, 2}, center);
+  v.value({"rotation", "deg", "Rectangle rotation about z.", -360.0, 360.0}, rotation);
+  v.value({"points", "mm", "Polygon corners [[x, y], ...], counter-clockwise.", -INF, INF, false, false, {}, 0, 100000}, points);
+  v.value({"mesh_size", "mm", "In-plane element size (seed: 5 mm).", 0.0, INF, true}, mesh_size);
 }
 
 void LayerSection::visit(Visitor& v) {
@@ -192,6 +226,17 @@ void Case::visit(Visitor& v) {
     }
     v.end_array();
   }
+  tray.visit(v);
+  {
+    const std::size_t n = v.begin_array("charges", "Flat charges (mesh.type = \"charge\"), each with the [[layers]] stack.", charges.size());
+    charges.resize(n);
+    for (std::size_t i = 0; i < n; ++i) {
+      v.begin_item(i);
+      charges[i].visit(v);
+      v.end_item();
+    }
+    v.end_array();
+  }
   press.visit(v);
   time.visit(v);
   output.visit(v);
@@ -200,6 +245,12 @@ void Case::visit(Visitor& v) {
 // ---------------------------------------------------------------------------------------------
 
 ModelSpec build_model(const Case& c) {
+  if (c.mesh.type == "charge")
+    throw std::invalid_argument("mesh.type = \"charge\" needs the geometry library: build the model with the lamiflow app");
+  return build_model(c, Mesh{}, {});
+}
+
+ModelSpec build_model(const Case& c, Mesh external_mesh, std::vector<ToolSpec> extra_tools) {
   ModelSpec s;
   s.title = c.info.title;
   if (c.materials.empty()) throw std::invalid_argument("[materials]: at least one material is needed");
@@ -220,7 +271,9 @@ ModelSpec build_model(const Case& c) {
       throw std::invalid_argument(fmt::format("layers[{}].material = \"{}\" is not a [materials.<name>] table", i, l.material));
     ls.push_back({l.thickness, static_cast<int>(l.divisions)});
   }
-  if (c.mesh.type == "block") {
+  if (c.mesh.type == "charge") {
+    s.mesh = std::move(external_mesh);
+  } else if (c.mesh.type == "block") {
     const auto& b = c.mesh.block;
     const int axis = b.stack_axis[0] - 'x';
     double total = 0.0;
@@ -282,6 +335,16 @@ ModelSpec build_model(const Case& c) {
   }
   s.element_material.resize(s.mesh.n_elements());
   for (std::size_t e = 0; e < s.mesh.n_elements(); ++e) s.element_material[e] = s.mesh.layer[e];
+  if (c.mesh.type == "charge" && c.mesh.charge.symmetry != "none") {
+    // Symmetry planes of a half or quarter charge: zero normal velocity on x = 0 / y = 0.
+    for (const char* set : {"x0", "y0"}) {
+      if (!s.mesh.node_sets.count(set)) continue;
+      BoundaryCondition bc;
+      bc.node_set = set;
+      bc.components[set[0] - 'x'] = true;
+      s.bcs.push_back(bc);
+    }
+  }
   for (std::size_t i = 0; i < c.bcs.size(); ++i) {
     const BcSection& b = c.bcs[i];
     BoundaryCondition bc;
@@ -306,6 +369,10 @@ ModelSpec build_model(const Case& c) {
     s.bcs.push_back(bc);
   }
   bool press = false;
+  for (ToolSpec& t : extra_tools) {
+    press |= t.moving;
+    s.tools.push_back(std::move(t));
+  }
   for (std::size_t i = 0; i < c.tools.size(); ++i) {
     const ToolSection& t = c.tools[i];
     ToolSpec ts;

@@ -78,10 +78,36 @@ struct CylinderMeshSection {
   void visit(Visitor& v);
 };
 
+struct ChargeMeshSection {
+  std::string symmetry = "none";   ///< none | half (y >= 0) | quarter (x >= 0, y >= 0)
+  double z0 = -1.0;                ///< bottom of the stack, mm; < 0: on the tray's lower flange (or 0)
+  void visit(Visitor& v);
+};
+
 struct MeshSection {
   std::string type = "block";
   BlockMeshSection block;
   CylinderMeshSection cylinder;
+  ChargeMeshSection charge;
+  void visit(Visitor& v);
+};
+
+/// Parametric tray molds (geometry/tray.hpp); `mold = "tray"` adds the tools lower_mold (fixed)
+/// and upper_mold (press).
+struct TraySection {
+  std::string mold = "none";
+  double length = 1736.0, width = 1240.0, depth = 73.0, draft_angle = 3.0, corner_radius = 60.0;
+  double bottom_fillet = 15.0, flange_width = 200.0, flange_fillet = 10.0, thickness = 3.0, mesh_size = 20.0;
+  void visit(Visitor& v);
+};
+
+struct ChargeSection {
+  std::string shape = "rectangle";
+  double length = 1400.0, width = 900.0;
+  std::vector<double> center{0.0, 0.0};
+  double rotation = 0.0;
+  std::vector<std::vector<double>> points;
+  double mesh_size = 5.0;
   void visit(Visitor& v);
 };
 
@@ -167,6 +193,8 @@ struct Case {
   std::map<std::string, MaterialSection> materials;
   std::vector<BcSection> bcs;
   std::vector<ToolSection> tools;
+  TraySection tray;
+  std::vector<ChargeSection> charges;
   PressSection press;
   TimeSection time;
   OutputSection output;
@@ -175,7 +203,9 @@ struct Case {
 };
 
 /// Builds the model (mesh, materials per element, BCs, controls). Throws std::invalid_argument
-/// naming the case key on inconsistent input.
+/// naming the case key on inconsistent input. `mesh` and `extra_tools` come from the geometry
+/// library for mesh.type = "charge" (the app's make_model); core builds the built-in meshes.
 ModelSpec build_model(const Case& c);
+ModelSpec build_model(const Case& c, Mesh mesh, std::vector<ToolSpec> extra_tools);
 
 }  // namespace lamiflow

@@ -238,6 +238,33 @@ TriangleSurface read_stl(const std::string& path) {
   return s;
 }
 
+void write_stl(const TriangleSurface& s, const std::string& path) {
+  std::ofstream out(path, std::ios::binary);
+  if (!out) throw std::invalid_argument(fmt::format("{}: cannot write the STL file", path));
+  char header[80] = "lamiflow tool surface";
+  out.write(header, 80);
+  const auto n = static_cast<std::uint32_t>(s.triangles.size());
+  out.write(reinterpret_cast<const char*>(&n), 4);
+  for (const auto& t : s.triangles) {
+    const V3& a = s.vertices[t[0]];
+    const V3& b = s.vertices[t[1]];
+    const V3& c = s.vertices[t[2]];
+    V3 nrm = cross(sub(b, a), sub(c, a));
+    const double l = norm(nrm);
+    if (l > 0) for (double& x : nrm) x /= l;
+    float f[12];
+    for (int d = 0; d < 3; ++d) {
+      f[d] = static_cast<float>(nrm[d]);
+      f[3 + d] = static_cast<float>(a[d]);
+      f[6 + d] = static_cast<float>(b[d]);
+      f[9 + d] = static_cast<float>(c[d]);
+    }
+    out.write(reinterpret_cast<const char*>(f), 48);
+    const std::uint16_t attr = 0;
+    out.write(reinterpret_cast<const char*>(&attr), 2);
+  }
+}
+
 void validate_surface(const std::string& tool, const TriangleSurface& s) {
   std::map<std::pair<std::int32_t, std::int32_t>, std::vector<std::pair<std::size_t, int>>> edges;  // undirected -> (tri, dir)
   for (std::size_t t = 0; t < s.triangles.size(); ++t) {

@@ -58,6 +58,9 @@ class ToolGeometry {
 /// Reads an STL file (ASCII or binary) into a surface; throws naming the file on errors.
 TriangleSurface read_stl(const std::string& path);
 
+/// Writes a surface as binary STL.
+void write_stl(const TriangleSurface& s, const std::string& path);
+
 /// Checks a tool surface: consistent orientation of neighbouring triangles, no degenerate
 /// triangles; holes (boundary edges inside the surface) are reported with their position.
 /// Throws std::invalid_argument naming the tool, the triangle and where it is.

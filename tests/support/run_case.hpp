@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "app/case_file.hpp"
+#include "app/model_builder.hpp"
 #include "core/case.hpp"
 #include "core/simulation.hpp"
 
@@ -53,7 +54,7 @@ struct CaseRun {
 inline std::unique_ptr<CaseRun> run_scene(const std::string& name, std::vector<std::string> sets) {
   sets.push_back("output.progress_seconds=0");
   auto r = std::make_unique<CaseRun>();
-  r->sim = std::make_unique<Simulation>(build_model(app::read_case(scene(name), sets)));
+  r->sim = std::make_unique<Simulation>(app::make_model(app::read_case(scene(name), sets)));
   r->summary = r->sim->run(&r->rec);
   return r;
 }

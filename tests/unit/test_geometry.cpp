@@ -1,0 +1,126 @@
+/// gmsh geometry: tray molds, charge meshes, symmetry, and the errors for impossible input.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+
+#include "app/case_file.hpp"
+#include "app/model_builder.hpp"
+#include "geometry/tray.hpp"
+
+namespace lamiflow::geometry {
+namespace {
+
+std::string error_of(const TraySpec& t) {
+  try {
+    validate(t);
+  } catch (const std::invalid_argument& e) {
+    return e.what();
+  }
+  return "";
+}
+
+TEST(Tray, MoldsAreOrientedWatertightHeightFieldsThicknessApart) {
+  TraySpec t;
+  t.mesh_size = 80.0;  // coarse: the fillets are still refined by curvature
+  const TrayMolds m = make_tray_molds(t);
+  ASSERT_GT(m.lower.triangles.size(), 1000u);
+  ASSERT_GT(m.upper.triangles.size(), 1000u);
+  EXPECT_NO_THROW(validate_surface("lower", m.lower));  // consistent normals, no holes
+  EXPECT_NO_THROW(validate_surface("upper", m.upper));
+  double zl0 = 1e9, zl1 = -1e9, zu0 = 1e9, zu1 = -1e9;
+  for (const auto& v : m.lower.vertices) zl0 = std::min(zl0, v[2]), zl1 = std::max(zl1, v[2]);
+  for (const auto& v : m.upper.vertices) zu0 = std::min(zu0, v[2]), zu1 = std::max(zu1, v[2]);
+  EXPECT_NEAR(zl0, 0.0, 1e-9);
+  EXPECT_NEAR(zl1, t.depth - t.thickness, 1e-9);
+  EXPECT_NEAR(zu0, t.thickness, 1e-9);
+  EXPECT_NEAR(zu1, t.depth, 1e-9);
+  // Normal distance between the molds on the bottom, on a wall and on the flange: the thickness.
+  ToolSpec a, b;
+  a.name = "lower";
+  a.shape = b.shape = ToolShape::mesh;
+  a.surface = m.lower;
+  b.name = "upper";
+  b.surface = m.upper;
+  const ToolGeometry gl(a, 30.0), gu(b, 30.0);
+  const double tn = std::tan(t.draft_angle * M_PI / 180.0);
+  const double x_wall = t.length / 2 - t.flange_width - (t.depth - t.thickness - 35.0) * tn;  // outer wall at z = 35
+  const double probes[3][3] = {{100.0, 50.0, 1.5}, {x_wall - 1.5, 0.0, 35.0}, {t.length / 2 - 40.0, 0.0, t.depth - 1.5}};
+  for (const auto& p : probes) {
+    double n[3];
+    const double dl = gl.signed_distance(p, n), du = gu.signed_distance(p, n);
+    EXPECT_NEAR(dl + du, t.thickness, 0.05) << p[0] << " " << p[2];  // chordal error of the wall triangles
+  }
+}
+
+TEST(Tray, ImpossibleParametersNameTheKey) {
+  TraySpec t;
+  t.bottom_fillet = 80.0;
+  EXPECT_NE(error_of(t).find("tray.bottom_fillet = 80"), std::string::npos) << error_of(t);
+  t = TraySpec{};
+  t.flange_width = 700.0;
+  EXPECT_NE(error_of(t).find("tray.flange_width = 700"), std::string::npos) << error_of(t);
+  t = TraySpec{};
+  t.draft_angle = 0.0;
+  EXPECT_NE(error_of(t).find("tray.draft_angle"), std::string::npos);
+  t = TraySpec{};
+  t.corner_radius = 2.0;
+  EXPECT_NE(error_of(t).find("tray.corner_radius"), std::string::npos);
+}
+
+TEST(Charge, DefaultMeshReproducesTheSeedElementCountAndSymmetryQuarters) {
+  const std::vector<LayerSpec> stack{{1.0, 1}, {2.0, 2}, {1.0, 1}};
+  const Mesh full = make_charge_mesh({ChargeSpec{}}, stack, 70.0, Symmetry::none);
+  EXPECT_NEAR(static_cast<double>(full.n_elements()) / 196752.0, 1.0, 0.05);  // the seed's mesh, within 5 %
+  const Mesh q = make_charge_mesh({ChargeSpec{}}, stack, 70.0, Symmetry::quarter);
+  EXPECT_EQ(4 * q.n_elements(), full.n_elements());
+  EXPECT_FALSE(q.node_sets.at("x0").empty());
+  EXPECT_FALSE(q.node_sets.at("y0").empty());
+  // Layers share nodes at their interfaces: nodes = (nx + 1)(ny + 1)(layers' divisions + 1).
+  EXPECT_EQ(q.n_nodes(), static_cast<std::size_t>(141 * 91 * 5));
+  const auto [zmin, zmax] = std::minmax_element(q.z.begin(), q.z.end());
+  EXPECT_NEAR(*zmin, 70.0, 1e-9);
+  EXPECT_NEAR(*zmax, 74.0, 1e-9);
+  int wft = 0;
+  for (int l : q.layer) wft += l == 1;
+  EXPECT_EQ(2 * wft, static_cast<int>(q.n_elements()));  // 2 of the 4 element rows are WFT
+}
+
+TEST(Charge, PolygonChargeIsAllHexahedra) {
+  ChargeSpec c;
+  c.shape = "polygon";
+  c.points = {{0, 0}, {200, 0}, {260, 120}, {100, 180}, {-40, 90}};
+  c.mesh_size = 20.0;
+  const Mesh m = make_charge_mesh({c}, {{2.0, 2}}, 0.0, Symmetry::none);
+  EXPECT_GT(m.n_elements(), 50u);
+  EXPECT_EQ(m.hex.size(), 8 * m.n_elements());
+}
+
+TEST(Charge, ChargeOutsideTheMoldIsAnError) {
+  const std::string text = R"(
+[mesh]
+type = "charge"
+[tray]
+mold = "tray"
+mesh_size = 80.0
+[[charges]]
+length = 1400.0
+width = 900.0
+center = [400.0, 0.0]
+mesh_size = 50.0
+[[layers]]
+material = "lft"
+thickness = 4.0
+[materials.lft]
+type = "suspension"
+)";
+  try {
+    app::make_model(app::parse_case(text, "case.toml"));
+    ADD_FAILURE() << "no error";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("reaches outside the tray"), std::string::npos) << e.what();
+  }
+}
+
+}  // namespace
+}  // namespace lamiflow::geometry
