@@ -44,15 +44,15 @@ ModelSpec make_model(const Case& in) {
     upper.shape = ToolShape::mesh;
     upper.surface = molds.upper;
     upper.moving = true;
-    // The upper mold is built closed (gap = thickness): open it by the stroke.
+    // The upper mold is built closed (its bottom at z = thickness): open it to the initial gap.
     double stack = 0.0;
     for (const auto& l : c.layers) stack += l.thickness;
     const double flange = c.tray.depth - c.tray.thickness;
     const double z0 = c.mesh.charge.z0 >= 0.0 ? c.mesh.charge.z0 : flange;
     if (!(c.press.initial_gap > 0.0)) c.press.initial_gap = z0 + stack;
     if (!(c.press.final_gap > 0.0)) c.press.final_gap = c.tray.thickness;
-    const double stroke = c.press.initial_gap - c.press.final_gap;
-    for (auto& v : upper.surface.vertices) v[2] += stroke;
+    const double opening = c.press.initial_gap - c.tray.thickness;
+    for (auto& v : upper.surface.vertices) v[2] += opening;
     tools.push_back(std::move(lower));
     tools.push_back(std::move(upper));
   }

@@ -240,27 +240,59 @@ void Simulation::setup_chunks() {
     m_chunks.push_back({b, e, mat});
     b = e;
   }
-  // Greedy colouring of the chunk graph (chunks sharing a node get different colours).
+  // Greedy colouring of the chunk graph (chunks sharing a node get different colours), in
+  // chunk order. The chunks of each node are kept in CSR form, and "seen" stamps replace
+  // per-chunk sets, so that setup stays linear in the mesh size.
   const std::size_t nn = n_nodes();
-  std::vector<std::vector<std::int32_t>> node_chunks(nn);
-  for (std::size_t ci = 0; ci < m_chunks.size(); ++ci)
+  const std::size_t nc = m_chunks.size();
+  std::vector<std::int32_t> stamp(nn, -1), start(nn + 1, 0);
+  for (std::size_t ci = 0; ci < nc; ++ci)
     for (std::size_t e = m_chunks[ci].begin; e < m_chunks[ci].end; ++e)
       for (int a = 0; a < 8; ++a) {
-        auto& v = node_chunks[m_conn[8 * e + a]];
-        if (v.empty() || v.back() != static_cast<std::int32_t>(ci)) v.push_back(static_cast<std::int32_t>(ci));
+        const std::int32_t n = m_conn[8 * e + a];
+        if (stamp[n] != static_cast<std::int32_t>(ci)) {
+          stamp[n] = static_cast<std::int32_t>(ci);
+          ++start[n + 1];
+        }
       }
-  std::vector<int> color(m_chunks.size(), -1);
+  for (std::size_t i = 0; i < nn; ++i) start[i + 1] += start[i];
+  std::vector<std::int32_t> node_chunks(static_cast<std::size_t>(start[nn]));
+  {
+    std::vector<std::int32_t> fill(start.begin(), start.end() - 1);
+    std::fill(stamp.begin(), stamp.end(), -1);
+    for (std::size_t ci = 0; ci < nc; ++ci)
+      for (std::size_t e = m_chunks[ci].begin; e < m_chunks[ci].end; ++e)
+        for (int a = 0; a < 8; ++a) {
+          const std::int32_t n = m_conn[8 * e + a];
+          if (stamp[n] != static_cast<std::int32_t>(ci)) {
+            stamp[n] = static_cast<std::int32_t>(ci);
+            node_chunks[fill[n]++] = static_cast<std::int32_t>(ci);
+          }
+        }
+  }
+  std::vector<int> color(nc, -1);
+  std::vector<std::int32_t> used;  // used[c] == ci: colour c is taken by a neighbour of chunk ci
   int n_colors = 0;
-  for (std::size_t ci = 0; ci < m_chunks.size(); ++ci) {
-    std::set<int> used;
+  std::fill(stamp.begin(), stamp.end(), -1);
+  for (std::size_t ci = 0; ci < nc; ++ci) {
+    const auto me = static_cast<std::int32_t>(ci);
     for (std::size_t e = m_chunks[ci].begin; e < m_chunks[ci].end; ++e)
-      for (int a = 0; a < 8; ++a)
-        for (std::int32_t cj : node_chunks[m_conn[8 * e + a]])
-          if (color[cj] >= 0) used.insert(color[cj]);
+      for (int a = 0; a < 8; ++a) {
+        const std::int32_t n = m_conn[8 * e + a];
+        if (stamp[n] == me) continue;
+        stamp[n] = me;
+        for (std::int32_t k = start[n]; k < start[n + 1]; ++k) {
+          const int cj = color[node_chunks[k]];
+          if (cj >= 0) used[cj] = me;
+        }
+      }
     int c = 0;
-    while (used.count(c)) ++c;
+    while (c < n_colors && used[c] == me) ++c;
+    if (c == n_colors) {
+      ++n_colors;
+      used.push_back(-1);
+    }
     color[ci] = c;
-    n_colors = std::max(n_colors, c + 1);
   }
   m_colors.assign(n_colors, {});
   for (std::size_t ci = 0; ci < m_chunks.size(); ++ci) m_colors[color[ci]].push_back(ci);
@@ -521,47 +553,76 @@ void Simulation::check_failure(const StepSums& s) const {
 }
 
 void Simulation::node_pass(double dt_old, double dt_new, StepSums& sums) {
+  // Two passes, no allocation: the free DOFs of all nodes in parallel and vectorised, then
+  // the prescribed DOFs, serially per boundary condition (a small set: the reactions are
+  // summed in a fixed order, so they do not depend on the thread count).
   const std::size_t nn = n_nodes();
   const double dt_avg = 0.5 * (dt_old + dt_new);
+  const double h_old = 0.5 * dt_old, h_new = 0.5 * dt_new;
   const double t_half = m_time + 0.5 * dt_new;
-  const std::size_t nbc = m_spec.bcs.size();
-  std::vector<double> bc_value(nbc, 0.0);
-  for (std::size_t b = 0; b < nbc; ++b)
-    bc_value[b] = m_spec.bcs[b].kind == BcKind::velocity ? m_spec.bcs[b].value * m_spec.bcs[b].history(t_half) : 0.0;
-  std::fill(m_bc_reaction.begin(), m_bc_reaction.end(), 0.0);
   double w_int = 0.0, w_ext = 0.0, ke = 0.0;
-  bool finite = true;
-  double* X[3] = {m_x.data(), m_y.data(), m_z.data()};
-  double* V[3] = {m_vx.data(), m_vy.data(), m_vz.data()};
-  double* F[3] = {m_fx.data(), m_fy.data(), m_fz.data()};
-#pragma omp parallel if (m_parallel) reduction(+ : w_int, w_ext, ke) reduction(&& : finite)
+  int nonfinite = 0;
+  double* const X[3] = {m_x.data(), m_y.data(), m_z.data()};
+  double* const V[3] = {m_vx.data(), m_vy.data(), m_vz.data()};
+  double* const F[3] = {m_fx.data(), m_fy.data(), m_fz.data()};
+  const double* const mass = m_mass.data();
+  const double* const inv_mass = m_inv_mass.data();
+  const std::int32_t* const dof_bc = m_dof_bc.data();
+  // Free DOFs: a = f / m, v^(n+1/2) = v^(n-1/2) + dt_avg a, x^(n+1) = x^n + dt v^(n+1/2), the
+  // work increments with the mid-step velocity; W nodes at a time (kernel::Pack: GCC does not
+  // vectorise this loop by itself, see kernel_common.hpp). Prescribed DOFs keep their values
+  // here and are updated below.
+  const std::size_t n_packs = (nn + W - 1) / W;
+#pragma omp parallel if (m_parallel) reduction(+ : w_int, ke) reduction(| : nonfinite)
   {
-    std::vector<double> react(nbc, 0.0);
+    Pack pw = 0.0, pk = 0.0, bad = 0.0;
 #pragma omp for schedule(static)
-    for (std::size_t i = 0; i < nn; ++i) {
-      const double m = m_mass[i], im = m_inv_mass[i];
+    for (std::size_t p = 0; p < n_packs; ++p) {
+      const std::size_t i = p * W;
+      const int n = static_cast<int>(std::min<std::size_t>(W, nn - i));
+      const Pack m = load(mass + i, n), im = load(inv_mass + i, n);
+#pragma GCC unroll 3
       for (int k = 0; k < 3; ++k) {
-        const double f = F[k][i];
-        const double vo = V[k][i];
-        double vn = vo + dt_avg * f * im;
-        const std::int32_t b = m_dof_bc[3 * i + k];
-        if (b >= 0) {
-          vn = bc_value[b];
-          const double r = m * (vn - vo) / dt_avg - f;  // reaction of the support on the node
-          react[b] += r;
-          w_ext += r * (0.5 * dt_old * vo + 0.5 * dt_new * vn);
-        }
-        w_int -= f * (0.5 * dt_old * vo + 0.5 * dt_new * vn);
+        // Lanes past n (the last pack) count as prescribed: they add nothing to the sums.
+        const Mask free = negative(dof_bc + 3 * i + k, 3, n);
+        const Pack f = load(F[k] + i, n), vo = load(V[k] + i, n), x = load(X[k] + i, n);
+        const Pack vn = vo + dt_avg * f * im;
+        pw -= select(free, f * (h_old * vo + h_new * vn), 0.0);
+        pk += select(free, 0.5 * m * vn * vn, 0.0);
+        bad = select(isfinite(vn), bad, select(free, 1.0, bad));
+        store(V[k] + i, select(free, vn, vo), n);
+        store(X[k] + i, select(free, x + dt_new * vn, x), n);
+        store(F[k] + i, select(free, 0.0, f), n);
+      }
+    }
+    for (int l = 0; l < W; ++l) {
+      w_int += pw[l];
+      ke += pk[l];
+      nonfinite |= bad[l] != 0.0 ? 1 : 0;
+    }
+  }
+  // Prescribed DOFs: the velocity of the condition, and the reaction of the support.
+  for (std::size_t b = 0; b < m_spec.bcs.size(); ++b) {
+    const BoundaryCondition& bc = m_spec.bcs[b];
+    const double vn = bc.kind == BcKind::velocity ? bc.value * bc.history(t_half) : 0.0;
+    double react = 0.0;
+    for (const std::int32_t i : m_bc_nodes[b])
+      for (int k = 0; k < 3; ++k) {
+        if (dof_bc[3 * i + k] != static_cast<std::int32_t>(b)) continue;
+        const double f = F[k][i], vo = V[k][i], m = mass[i];
+        const double r = m * (vn - vo) / dt_avg - f;  // reaction of the support on the node
+        react += r;
+        w_ext += r * (h_old * vo + h_new * vn);
+        w_int -= f * (h_old * vo + h_new * vn);
         ke += 0.5 * m * vn * vn;
+        nonfinite |= std::isfinite(vn) ? 0 : 1;
         V[k][i] = vn;
         X[k][i] += dt_new * vn;
         F[k][i] = 0.0;
-        finite = finite && std::isfinite(vn);
       }
-    }
-#pragma omp critical(lamiflow_react)
-    for (std::size_t b = 0; b < nbc; ++b) m_bc_reaction[b] += react[b];
+    m_bc_reaction[b] = react;
   }
+  const bool finite = nonfinite == 0;
   m_w_int += w_int;
   m_w_ext += w_ext;
   sums.ke = ke;
@@ -723,12 +784,16 @@ void Simulation::setup_contact() {
   for (std::size_t i = 0; i < n_nodes(); ++i)
     if (on_surface[i]) m_surface_nodes.push_back(static_cast<std::int32_t>(i));
   // Search band of mesh tools: a few element sizes (nodes move far less than that per step).
+  // Search band of mesh tools: about one element size. A node farther than the band from a
+  // tool is not searched again until it (or the tool) has moved by its last known distance
+  // (m_contact_margin), so the band only bounds how far a query looks, not the motion.
   double band = m_spec.contact_band;
   if (!(band > 0.0)) {
     double vol = 0.0;
     for (double v : m_V0) vol += v;
-    band = 3.0 * std::cbrt(vol / static_cast<double>(n_elements()));
+    band = std::cbrt(vol / static_cast<double>(n_elements()));
   }
+  m_contact_band = band;
   bool any_moving = false;
   for (const ToolSpec& t : m_spec.tools) {
     if (t.shape == ToolShape::mesh) validate_surface(t.name, t.surface);
@@ -737,6 +802,7 @@ void Simulation::setup_contact() {
   }
   if (any_moving && !m_spec.press.enabled) throw std::invalid_argument("a tool has motion = \"press\" but there is no [press] section");
   m_tool_offset.assign(3 * m_tools.size(), 0.0);
+  m_contact_margin.assign(m_surface_nodes.size() * m_tools.size(), 0.0);
   m_tool_velocity.assign(3 * m_tools.size(), 0.0);
   m_tool_force.assign(3 * m_tools.size(), 0.0);
   // A charge that starts inside a tool is an input error (it would be expelled violently).
@@ -807,6 +873,17 @@ void Simulation::contact_pass(double dt_old, double dt_new, bool measure) {
       for (std::size_t k = 0; k < nt; ++k) {
         const double* u = &m_tool_offset[3 * k];
         const double* vt = &m_tool_velocity[3 * k];
+        const bool meshed = m_tools[k].spec().shape == ToolShape::mesh;
+        double& margin = m_contact_margin[static_cast<std::size_t>(s) * nt + k];
+        if (meshed && !measure) {
+          // Relative motion bound of this step; skip the search while the node stays clear.
+          const double travel = dt_new * (std::sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]) +
+                                          std::sqrt(vt[0] * vt[0] + vt[1] * vt[1] + vt[2] * vt[2]));
+          if (margin > travel) {
+            margin -= travel;
+            continue;
+          }
+        }
         if (measure) {  // penetration of the current state x^n (reported)
           const double p0[3] = {xo[0] - u[0], xo[1] - u[1], xo[2] - u[2]};
           double n0[3];
@@ -817,6 +894,7 @@ void Simulation::contact_pass(double dt_old, double dt_new, bool measure) {
         const double p[3] = {x[0] - u[0] - dt_new * vt[0], x[1] - u[1] - dt_new * vt[1], x[2] - u[2] - dt_new * vt[2]};
         double n[3];
         const double d = m_tools[k].signed_distance(p, n);
+        if (meshed) margin = std::isfinite(d) ? std::max(d, 0.0) : m_contact_band;
         if (!(d < 0.0)) continue;
         // Hard (kinematic) contact: the normal velocity change that puts the node back on the
         // surface at the end of the step; tension is never applied (only d < 0 acts).
@@ -1055,6 +1133,39 @@ RunSummary Simulation::run(OutputSink* sink) {
   sum.contact_seconds = m_contact_seconds;
   if (sink) sink->on_finish(*this, sum);
   return sum;
+}
+
+std::size_t Simulation::memory_bytes() const {
+  std::size_t b = 0;
+  const auto add = [&b](const auto& v) { b += v.capacity() * sizeof(v[0]); };
+  for (const auto* v : {&m_x, &m_y, &m_z, &m_vx, &m_vy, &m_vz, &m_fx, &m_fy, &m_fz, &m_mass, &m_inv_mass,
+                        &m_V0, &m_rho, &m_rho_phys, &m_kappa, &m_dte, &m_p, &m_jac, &m_eta, &m_bc_reaction,
+                        &m_tool_offset, &m_tool_velocity, &m_tool_force, &m_contact_force})
+    add(*v);
+  for (const auto& v : m_A) add(v);
+  for (const auto& v : m_J0inv) add(v);
+  for (const auto& v : m_c0) add(v);
+  for (const auto& v : m_khg) add(v);
+  for (const auto& v : m_sig) add(v);
+  add(m_conn);
+  add(m_dof_bc);
+  add(m_surface_nodes);
+  add(m_boundary_faces);
+  add(m_stiffness);
+  add(m_chunks);
+  for (const auto& c : m_colors) add(c);
+  for (const auto& n : m_bc_nodes) add(n);
+  // The model kept with the solver: the mesh (reference coordinates, connectivity, layers,
+  // node sets) and the per-element material index.
+  const Mesh& mesh = m_spec.mesh;
+  add(mesh.x);
+  add(mesh.y);
+  add(mesh.z);
+  add(mesh.hex);
+  add(mesh.layer);
+  for (const auto& [name, ids] : mesh.node_sets) add(ids);
+  add(m_spec.element_material);
+  return b;
 }
 
 }  // namespace lamiflow

@@ -92,6 +92,9 @@ class Simulation {
   const Mesh& mesh() const { return m_spec.mesh; }
   std::size_t n_nodes() const { return m_x.size(); }
   std::size_t n_elements() const { return m_V0.size(); }
+  /// Heap bytes held by the solver's arrays (nodes, elements, mesh copy, plan, boundary
+  /// conditions, contact node arrays; tool geometry excluded), for the memory-per-element figure.
+  std::size_t memory_bytes() const;
   double time() const { return m_time; }
   long step() const { return m_step; }
   double dt() const { return m_dt; }
@@ -209,6 +212,8 @@ class Simulation {
   std::vector<std::int32_t> m_surface_nodes;        ///< nodes on boundary faces
   std::vector<std::array<std::int32_t, 4>> m_boundary_faces;
   std::vector<double> m_contact_force;              ///< per node: normal contact force, N (last step)
+  std::vector<double> m_contact_margin;             ///< per surface node and mesh tool: distance it can move unsearched, mm
+  double m_contact_band = 0.0;                      ///< search band of the mesh tools, mm
   double m_max_penetration = 0.0;                   ///< at the last measured step, mm
   double m_contact_seconds = 0.0;                   ///< wall time in contact passes
   Press m_press;

@@ -95,7 +95,7 @@ ToolGeometry::ToolGeometry(const ToolSpec& spec, double band) : m_spec(spec), m_
     g->face_normal.push_back(l > 0 ? V3{fn[0] / l, fn[1] / l, fn[2] / l} : V3{0, 0, 1});
   }
   edge /= static_cast<double>(s.triangles.size());
-  g->h = std::max({edge, band, 1e-6});
+  g->h = std::max({edge, 0.5 * band, 1e-6});  // cells of about a triangle: few triangles per cell
   for (int d = 0; d < 3; ++d) {
     g->lo[d] = lo[d] - band - g->h;
     g->n[d] = std::max(1, static_cast<int>(std::ceil((hi[d] + band + g->h - g->lo[d]) / g->h)));

@@ -1,0 +1,73 @@
+/// A small version of the battery-carrier scene (geometry issue): a 500 x 400 x 40 mm tray,
+/// quarter model, coarse charge. The same conditions as the full-scale run: the charge is
+/// formed from flat with no inverted element, its bottom ends on the lower mold, the fibre
+/// orientation changes where it forms the walls, and the press-force history is written.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+
+#include "tests/support/run_case.hpp"
+
+namespace lamiflow::test {
+namespace {
+
+const std::vector<std::string> SMALL_TRAY = {
+    "mesh.charge.symmetry=\"quarter\"", "tray.length=500", "tray.width=400", "tray.depth=40", "tray.flange_width=80",
+    "tray.corner_radius=30", "tray.bottom_fillet=10", "tray.flange_fillet=6", "tray.mesh_size=15",
+    "charges[0].length=420", "charges[0].width=320", "charges[0].mesh_size=20", "layers[1].divisions=1",
+    "press.schedule=[[41.0, 20.0], [7.0, 20.0], [5.0, 2.0], [3.0, 2.0]]",
+    // Stop at 3.4 mm: squeezing the bonded laminate to 3 mm drives the LFT pressure far above
+    // kappa = 88.7 MPa in this coarse mesh (the run then stops on the volume check).
+    "press.final_gap=3.4", "output.frames=4"};
+
+TEST(BatteryCarrierSmall, FormsIntoTheTrayWithoutInvertedElements) {
+  auto r = run_scene("battery_carrier.toml", SMALL_TRAY);
+  const Simulation& s = *r->sim;
+  const auto& h = s.history();
+  EXPECT_NEAR(h.at("gap").back(), 3.4, 1e-9);
+  EXPECT_GT(h.at("press_force").back(), 0.0);
+  ASSERT_GE(h.at("press_force").size(), 100u);
+  const Frame& last = r->rec.frames.back();
+  // No inverted or collapsed element.
+  EXPECT_GT(*std::min_element(last.jac.begin(), last.jac.end()), 0.5);
+  // The charge's bottom lies on the lower mold where it has been pressed down: the nodes of
+  // the bottom surface on the flat pocket bottom (|x| < 120, |y| < 80: 40 mm clear of the
+  // bottom fillets and of the plan corners, where the charge wrinkles and lifts off at this
+  // gap, as the seed reports for its Fig. 10(c)-(e)) are within 0.05 mm of the mold.
+  const Mesh& m = s.mesh();
+  int n = 0, on = 0;
+  for (std::int32_t i : m.node_sets.at("bottom")) {
+    if (std::abs(last.x[i]) > 120.0 || std::abs(last.y[i]) > 80.0) continue;
+    const double p[3] = {last.x[i], last.y[i], last.z[i]};
+    double nrm[3];
+    const double d = s.tool(0).signed_distance(p, nrm);
+    ++n;
+    on += std::abs(d) < 0.05;
+    if (std::getenv("LAMIFLOW_TEST_DEBUG") && std::abs(d) >= 0.05) std::printf("node %d at (%g, %g, %g): d = %g\n", i, p[0], p[1], p[2], d);
+  }
+  ASSERT_GT(n, 15);
+  EXPECT_EQ(on, n);
+  // Fibre orientation: planar isotropic at the start; changed where the charge forms the
+  // walls and corners (A11 - A22 away from 0), unchanged on the flat bottom centre.
+  double change_max = 0.0, change_centre = 0.0;
+  for (std::size_t e = 0; e < s.n_elements(); ++e) {
+    if (m.layer[e] == 1) continue;  // WFT: no orientation
+    const double dA = std::abs(last.A[0][e] - last.A[1][e]) + 2.0 * std::abs(last.A[3][e]);
+    change_max = std::max(change_max, dA);
+    double cx = 0.0, cy = 0.0;
+    for (int a = 0; a < 8; ++a) {
+      cx += 0.125 * last.x[m.hex[8 * e + a]];
+      cy += 0.125 * last.y[m.hex[8 * e + a]];
+    }
+    if (cx < 40.0 && cy < 40.0) change_centre = std::max(change_centre, dA);
+  }
+  EXPECT_GT(change_max, 0.05);
+  EXPECT_LT(change_centre, 0.5 * change_max);
+  EXPECT_LE(std::abs(h.at("energy_error").back()) / h.at("external_work").back(), 0.01);
+}
+
+}  // namespace
+}  // namespace lamiflow::test
