@@ -289,9 +289,14 @@ double interp(const std::vector<double>& xs, const std::vector<double>& ys, doub
   return (1 - w) * ys[i - 1] + w * ys[i];
 }
 
+/// Comparisons skip the start-up transient: the first STARTUP of the run, in which an
+/// impulsively started platen (V1) sets the element moving.
+constexpr double STARTUP = 0.05;
+
 double closed_form_error(const KappaHistory& h) {
   double emax = 0.0, smax = 0.0;
   for (std::size_t k = 0; k < h.t.size(); ++k) {
+    if (h.t[k] < STARTUP * h.t.back()) continue;
     emax = std::max(emax, std::abs(h.sigma22[k] - h.sigma22_closed_form[k]));
     smax = std::max(smax, std::abs(h.sigma22_closed_form[k]));
   }
@@ -335,6 +340,7 @@ KappaResult analyze_kappa(const KappaOptions& o) {
 
   double smax = 0.0;
   for (std::size_t k = 0; k < r.adaptive.t.size(); ++k) {
+    if (r.adaptive.t[k] < STARTUP * r.adaptive.t.back()) continue;
     const double sf = interp(r.fixed.t, r.fixed.sigma22, r.adaptive.t[k]);
     r.stress_difference = std::max(r.stress_difference, std::abs(r.adaptive.sigma22[k] - sf));
     smax = std::max(smax, std::abs(r.adaptive.sigma22[k]));
@@ -427,7 +433,7 @@ int run_kappa_tool(const KappaOptions& o, std::ostream& out) {
                      "{:.4g}); the seed's representative value is 88.7 MPa for its conditions\n",
                      r.kappa_initial, r.kappa_min, r.kappa_max, r.kappa_average, r.kappa_sample_mean);
   out << fmt::format("rerun with fixed kappa = {:.4g} MPa: max |sigma22 difference| {:.3g} MPa ({:.3g} % of max "
-                     "|sigma22|)\n",
+                     "|sigma22|; here and below after the start-up, the first 5 % of the run)\n",
                      r.kappa_average, r.stress_difference, 100.0 * r.stress_difference_rel);
   out << fmt::format("volume error max |J - 1|: adaptive {:.3g} %, fixed {:.3g} % (final volume loss {:.3g} % and "
                      "{:.3g} %)\n",

@@ -55,9 +55,11 @@ struct KappaResult {
   KappaHistory adaptive, fixed;
   std::vector<double> history_t, history_kappa;  ///< dense kappa history of the adaptive run
   double kappa_initial = 0.0, kappa_average = 0.0, kappa_sample_mean = 0.0, kappa_min = 0.0, kappa_max = 0.0;
-  double stress_difference = 0.0;      ///< max |sigma22 adaptive - fixed| over the frames, MPa
+  /// max |sigma22 adaptive - fixed| over the frames after the start-up transient (the first
+  /// 5 % of the run, where an impulsively started platen sets the element moving), MPa
+  double stress_difference = 0.0;
   double stress_difference_rel = 0.0;  ///< the same / max |sigma22 adaptive|
-  double closed_form_error_adaptive = 0.0, closed_form_error_fixed = 0.0;  ///< max |sigma22 - closed form| / max |closed form|
+  double closed_form_error_adaptive = 0.0, closed_form_error_fixed = 0.0;  ///< max |sigma22 - closed form| / max |closed form|, after the start-up
   double final_volume_error_adaptive = 0.0, final_volume_error_fixed = 0.0; ///< 1 - J at the end
 };
 

@@ -40,9 +40,33 @@ int main(int argc, char** argv) {
   auto* c_help = app.add_subcommand("help", "Reference documentation: `lamiflow help case` lists every case-file key");
   c_help->add_option("topic", help_topic, "Topic: case")->required()->check(CLI::IsMember({"case"}));
 
+  std::string geo_file, geo_dir;
+  std::vector<std::string> geo_sets;
+  auto* c_geo = app.add_subcommand("geometry", "Build the charge mesh and the molds with gmsh and write them (.msh, .stl) without solving");
+  c_geo->add_option("case", geo_file, "Case file (TOML)")->required()->check(CLI::ExistingFile);
+  c_geo->add_option("-o,--output", geo_dir, "Output folder (default: results/<case name>/geometry)");
+  c_geo->add_option("--set", geo_sets, "Override a case key: key.path=value (repeatable)");
+
   std::string report_dir;
   auto* c_report = app.add_subcommand("report", "Regenerate report/ of a finished run from its results.h5");
   c_report->add_option("run_dir", report_dir, "Run output folder")->required()->check(CLI::ExistingDirectory);
+  lamiflow::reports::ReportOptions ro;
+  bool ro_no_images = false, ro_no_vtk = false;
+  c_report->add_flag("--no-images", ro_no_images, "Do not render images");
+  c_report->add_flag("--no-vtk", ro_no_vtk, "Do not write results.pvd and vtk/");
+  c_report->add_option("--gaps", ro.gaps, "Snapshot mold gaps in mm, e.g. 74,38.5,20.75 (default: the seed's Fig. 10 rule)")->delimiter(',');
+  c_report->add_option("--width", ro.image.width, "Image width (px)")->capture_default_str()->check(CLI::Range(200, 8000));
+  c_report->add_option("--height", ro.image.height, "Image height (px)")->capture_default_str()->check(CLI::Range(150, 8000));
+  c_report->add_option("--cut-y", ro.image.cut_y, "y of the xz section plane of the snapshots (mm; default: symmetry plane or centre)");
+  c_report->add_option("--fibre-layer", ro.image.fibre_layer, "Layer of the fibre and stress views (default: topmost LFT layer)");
+  c_report->add_option("--max-glyphs", ro.image.max_glyphs, "At most this many fibre glyphs")->capture_default_str();
+  c_report->add_option("--press-capacity", ro.thresholds.press_capacity, "Press capacity (N) for the verdict (default: press.capacity)");
+  c_report->add_option("--locking-angle", ro.thresholds.locking_angle, "WFT shear-locking angle (deg)")->capture_default_str();
+  c_report->add_option("--fill-required", ro.thresholds.fill_required, "Share of the lower mold to be covered")->capture_default_str();
+  c_report->add_option("--fill-tolerance", ro.thresholds.fill_tolerance, "Covered: within this fraction of the initial thickness")->capture_default_str();
+  c_report->add_option("--wrinkling-limit", ro.thresholds.wrinkling_limit, "Wrinkling indicator limit (laminate thicknesses)")->capture_default_str();
+  c_report->add_option("--min-quality", ro.thresholds.min_scaled_jacobian, "Smallest admissible scaled Jacobian")->capture_default_str();
+  c_report->add_option("--templates", ro.template_dir, "Folder with report templates replacing the built-in ones")->check(CLI::ExistingDirectory);
 
   OrientationToolOptions ot;
   auto* c_ori = app.add_subcommand("orientation", "Fibre orientation A(t) in a homogeneous flow (Eq. 9); CSV to stdout");
@@ -142,11 +166,16 @@ int main(int argc, char** argv) {
       return run_case(run);
     }
     if (*c_check) return check_case(check_file, check_sets);
+    if (*c_geo) return geometry_case(geo_file, geo_dir, geo_sets);
     if (*c_help) {
       std::cout << case_reference();
       return 0;
     }
-    if (*c_report) return report_run(report_dir);
+    if (*c_report) {
+      ro.images = !ro_no_images;
+      ro.vtk = !ro_no_vtk;
+      return report_run(report_dir, ro);
+    }
     if (*c_ori) return run_orientation_tool(ot, std::cout);
     if (*c_rh) {
       if (!rh_thickness.empty()) rh.thickness = parse_number_list(rh_thickness, "--thickness");

@@ -74,6 +74,10 @@ TensileSpecimen reduce_tensile(const CsvTable& tb, double angle, double area, do
   s.range_samples = idx.size();
   const char* what = kind == 45 ? "shear strain gamma12" : "axial strain";
   const double smax = *std::max_element(s.strain.begin(), s.strain.end());
+  if (smax < hi)
+    throw DataError(fmt::format("{}: the {} reaches only {:.4g} before the peak load (line {}): the chord range [{}, {}] "
+                                "needs data up to {}",
+                                tb.path, what, smax, tb.line[peak], lo, hi, hi));
   if (idx.size() < 3)
     throw DataError(fmt::format("{}: {} samples with {} in the chord range [{}, {}] before the peak load (line {}), "
                                 "at least 3 needed; the {} reaches {:.4g}",

@@ -289,44 +289,85 @@ DotDetection detect_two_dots(const GreyImage& img, std::optional<double> thresho
     const double bg = median_of(bgv), fg = median_of(fgv);
     if (std::abs(fg - bg) < 1.0)
       throw DataError(fmt::format("{}: dots and background have the same grey level ({:.1f})", where, fg));
-    constexpr int R_IN = 3, R_OUT = 4;
+    // Grey-level weight 0 (background) .. 1 (dot), with a dead zone of two noise sigmas at
+    // both ends so that background and dot pixels carry no noise into the centroid. Any
+    // monotonic weight of a round dot's grey level is rotationally symmetric about its centre,
+    // so the dead zone moves no centroid; it only removes noise.
+    std::vector<float> dev;
+    for (const float v : bgv) dev.push_back(std::abs(v - static_cast<float>(bg)));
+    const double noise = 1.4826 * median_of(dev);  // robust sigma of the background
+    const double dz = std::min(2.0 * noise, 0.25 * std::abs(fg - bg)) * (fg > bg ? 1.0 : -1.0);
+    const auto weight = [&](std::size_t p) {
+      return std::clamp((img.v[p] - bg - dz) / (fg - bg - 2.0 * dz), 0.0, 1.0);
+    };
     for (int k = 0; k < 2; ++k) {
       const auto& R = reg[k];
+      // The band around the region's edge must hold the whole blurred edge. Its half width
+      // follows from the transition width t_out measured outside the region (pixels above
+      // 5 % of the contrast, per unit of perimeter; about 1.6 sigma for a Gaussian blur and a
+      // threshold near the middle): band = ceil(1.8 t_out + 1) px, about 3 sigma + 1, between
+      // 3 px and a quarter diameter. Outside only, because holes inside the dot have edges of
+      // their own. In the band the grey level weights the pixel; farther inside the weight is
+      // 1 (holes included, as imfill): a band narrower than the blur would clip the edge
+      // profile where the binary edge happens to fall and bias the centroid.
+      const int r_max = std::max(3, static_cast<int>(dots[k].diameter / 4.0));
       int x0 = w, x1 = -1, y0 = h, y1 = -1;
       for (const std::size_t p : R) {
         const int x = static_cast<int>(p % w), y = static_cast<int>(p / w);
         x0 = std::min(x0, x), x1 = std::max(x1, x), y0 = std::min(y0, y), y1 = std::max(y1, y);
       }
-      std::vector<char> mine(m.size(), 0);
-      for (const std::size_t p : R) mine[p] = 1;
-      double sw = 0.0, sx = 0.0, sy = 0.0;
-      for (int y = std::max(0, y0 - R_OUT); y <= std::min(h - 1, y1 + R_OUT); ++y)
-        for (int x = std::max(0, x0 - R_OUT); x <= std::min(w - 1, x1 + R_OUT); ++x) {
-          const std::size_t p = static_cast<std::size_t>(y) * w + x;
-          // Distance class: interior (inside, no outside pixel within R_IN), band (within
-          // R_OUT of the region), or far.
-          bool near_region = mine[p] != 0, near_outside = false;
-          for (int dy = -R_OUT; dy <= R_OUT && !(near_region && near_outside); ++dy)
-            for (int dx = -R_OUT; dx <= R_OUT; ++dx) {
-              const int r2 = dx * dx + dy * dy;
-              if (r2 > R_OUT * R_OUT) continue;
-              const int X = x + dx, Y = y + dy;
-              const bool in = X >= 0 && Y >= 0 && X < w && Y < h && mine[static_cast<std::size_t>(Y) * w + X];
-              if (in) near_region = true;
-              if (!in && r2 <= R_IN * R_IN) near_outside = true;
+      const int bx0 = std::max(0, x0 - r_max), bx1 = std::min(w - 1, x1 + r_max);
+      const int by0 = std::max(0, y0 - r_max), by1 = std::min(h - 1, y1 + r_max);
+      const int bw = bx1 - bx0 + 1, bh = by1 - by0 + 1;
+      std::vector<char> mine(static_cast<std::size_t>(bw) * bh, 0);
+      for (const std::size_t p : R) {
+        const int x = static_cast<int>(p % w), y = static_cast<int>(p / w);
+        mine[static_cast<std::size_t>(y - by0) * bw + (x - bx0)] = 1;
+      }
+      // Distance (px, capped at r_max + 1) from each pixel of the box to the other phase.
+      std::vector<std::pair<int, int>> offs;
+      for (int dy = -r_max; dy <= r_max; ++dy)
+        for (int dx = -r_max; dx <= r_max; ++dx)
+          if (dx * dx + dy * dy <= r_max * r_max) offs.emplace_back(dx, dy);
+      std::sort(offs.begin(), offs.end(), [](const auto& a, const auto& b) {
+        return a.first * a.first + a.second * a.second < b.first * b.first + b.second * b.second;
+      });
+      std::vector<double> dist(mine.size(), r_max + 1.0);
+      for (int y = 0; y < bh; ++y)
+        for (int x = 0; x < bw; ++x) {
+          const char me = mine[static_cast<std::size_t>(y) * bw + x];
+          for (const auto& [dx, dy] : offs) {
+            const int X = x + dx, Y = y + dy;
+            const char other = (X >= 0 && Y >= 0 && X < bw && Y < bh) ? mine[static_cast<std::size_t>(Y) * bw + X] : 0;
+            if (other != me) {
+              dist[static_cast<std::size_t>(y) * bw + x] = std::sqrt(double(dx * dx + dy * dy));
+              break;
             }
-          if (!near_region) continue;
-          if (owner[p] >= 0 && owner[p] != k) continue;  // the other dot's band (dots far apart: never)
-          owner[p] = k;
-          double wt;
-          if (mine[p] && !near_outside) {
-            wt = 1.0;  // interior, holes included (filled as by imfill)
-          } else {
-            wt = std::clamp((img.v[p] - bg) / (fg - bg), 0.0, 1.0);
           }
+        }
+      const auto img_index = [&](int x, int y) { return static_cast<std::size_t>(y + by0) * w + (x + bx0); };
+      long n_out = 0;
+      for (int y = 0; y < bh; ++y)
+        for (int x = 0; x < bw; ++x) {
+          const std::size_t q = static_cast<std::size_t>(y) * bw + x;
+          n_out += !mine[q] && dist[q] <= r_max && (img.v[img_index(x, y)] - bg) / (fg - bg) > 0.05;
+        }
+      const double perimeter = 2.0 * std::sqrt(std::numbers::pi * static_cast<double>(R.size()));
+      const int band =
+          std::clamp(static_cast<int>(std::ceil(1.8 * static_cast<double>(n_out) / perimeter + 1.0)), 3, r_max);
+      double sw = 0.0, sx = 0.0, sy = 0.0;
+      for (int y = 0; y < bh; ++y)
+        for (int x = 0; x < bw; ++x) {
+          const std::size_t q = static_cast<std::size_t>(y) * bw + x;
+          const std::size_t p = img_index(x, y);
+          const bool inside = mine[q] != 0;
+          if (!inside && dist[q] > band) continue;
+          if (!inside && owner[p] >= 0 && owner[p] != k) continue;  // the other dot's band
+          owner[p] = k;
+          const double wt = inside && dist[q] > band ? 1.0 : weight(p);
           sw += wt;
-          sx += wt * x;
-          sy += wt * y;
+          sx += wt * (x + bx0);
+          sy += wt * (y + by0);
         }
       dots[k].x = sx / sw;
       dots[k].y = sy / sw;

@@ -1,6 +1,7 @@
 #include "optimize/squeeze_calibration.hpp"
 
 #include <cmath>
+#include <exception>
 #include <stdexcept>
 
 #include <fmt/format.h>
@@ -99,23 +100,31 @@ SqueezeFitResult fit_squeeze_viscosity(const std::vector<SqueezeSpecimen>& speci
       Problem* pb;
       const SqueezeFitOptions* o;
       bool with_ratio;
-    } ctx{&pb, &o, with_ratio};
+      std::exception_ptr error;  ///< an exception of the model, rethrown after NLopt returns
+    } ctx{&pb, &o, with_ratio, nullptr};
     opt.set_min_objective(
         [](const std::vector<double>& v, std::vector<double>&, void* data) -> double {
           auto* c = static_cast<Ctx*>(data);
-          const double eta_E = std::exp(v[0]);
-          const double ratio = c->with_ratio ? std::exp(v[1]) : c->o->ratio;
-          return c->pb->sum_sq(eta_E, eta_E / ratio);
+          try {
+            const double eta_E = std::exp(v[0]);
+            const double ratio = c->with_ratio ? std::exp(v[1]) : c->o->ratio;
+            return c->pb->sum_sq(eta_E, eta_E / ratio);
+          } catch (...) {
+            c->error = std::current_exception();
+            throw nlopt::forced_stop();
+          }
         },
         &ctx);
     double f = 0.0;
-    nlopt::result r;
+    nlopt::result r = nlopt::FAILURE;
     try {
       r = opt.optimize(x, f);
     } catch (const std::exception& e) {
-      throw std::runtime_error(fmt::format("squeeze fit: NLopt {} failed: {}", opt.get_algorithm_name(), e.what()));
+      if (ctx.error) std::rethrow_exception(ctx.error);
+      throw std::runtime_error(fmt::format("squeeze fit: NLopt LN_BOBYQA failed: {}", e.what()));
     }
-    res.algorithm = opt.get_algorithm_name();
+    if (ctx.error) std::rethrow_exception(ctx.error);
+    res.algorithm = "NLopt LN_BOBYQA";
     res.stop_reason = nlopt_reason(r);
     return x;
   };

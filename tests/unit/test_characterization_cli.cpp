@@ -1,0 +1,152 @@
+/// The characterization commands end to end on the shipped example data (templates/data/), and
+/// the generator of that data (a disabled test: run it to rewrite the examples).
+#include <gtest/gtest.h>
+
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <unistd.h>
+
+#include "app/csv_table.hpp"
+#include "characterization_data.hpp"
+
+namespace fs = std::filesystem;
+using namespace lamiflow;
+
+namespace {
+
+struct Cmd {
+  int rc;
+  std::string out;
+};
+
+Cmd run(const std::string& args) {
+  const fs::path log = fs::temp_directory_path() / ("lamiflow_char_cli_" + std::to_string(::getpid()) + ".log");
+  const std::string cmd = std::string(LAMIFLOW_BINARY) + " " + args + " > " + log.string() + " 2>&1";
+  const int status = std::system(cmd.c_str());
+  std::ifstream in(log);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return {WEXITSTATUS(status), ss.str()};
+}
+
+std::string data(const std::string& rel) { return std::string(LAMIFLOW_SOURCE_DIR) + "/templates/data/" + rel; }
+
+fs::path fresh(const std::string& name) {
+  const fs::path d = fs::temp_directory_path() / ("lamiflow_char_cli_" + name);
+  fs::remove_all(d);
+  fs::create_directories(d);
+  return d;
+}
+
+}  // namespace
+
+TEST(CharacterizationCli, EveryCommandHasHelp) {
+  for (const char* c : {"rheology", "tensile", "track", "kappa"}) {
+    const Cmd h = run(std::string(c) + " --help");
+    EXPECT_EQ(h.rc, 0) << c;
+    EXPECT_NE(h.out.find("Usage"), std::string::npos) << c;
+  }
+}
+
+TEST(CharacterizationCli, RheologyJsonHasTheRequiredKeys) {
+  const fs::path d = fresh("rheology");
+  const Cmd c = run(fmt::format("rheology {} {} {} --calibrate iiso --json --plots {}", data("rheometer/specimen_1.csv"),
+                                data("rheometer/specimen_2.csv"), data("rheometer/specimen_3.csv"), d.string()));
+  ASSERT_EQ(c.rc, 0) << c.out;
+  for (const char* k : {"\"eta_E_apparent\"", "\"eta_S\"", "\"window\"", "\"eta_E_model\"", "\"window_clipped\": true"})
+    EXPECT_NE(c.out.find(k), std::string::npos) << k << "\n" << c.out;
+  EXPECT_TRUE(fs::exists(d / "rheology_stress_strain.svg"));
+  EXPECT_TRUE(fs::exists(d / "rheology_strain_rate.svg"));
+  EXPECT_TRUE(fs::exists(d / "specimen_1_reduced.csv"));
+}
+
+TEST(CharacterizationCli, TensileWritesTheMaterialBlock) {
+  const fs::path d = fresh("tensile");
+  const Cmd c = run(fmt::format("tensile {} {} {} {} -o {}", data("tensile/wft_0deg_1.csv"), data("tensile/wft_0deg_2.csv"),
+                                data("tensile/wft_45deg_1.csv"), data("tensile/wft_45deg_2.csv"), (d / "wft.toml").string()));
+  ASSERT_EQ(c.rc, 0) << c.out;
+  std::ifstream in(d / "wft.toml");
+  std::stringstream ss;
+  ss << in.rdbuf();
+  for (const char* k : {"[materials.wft]", "type = \"orthotropic\"", "E1 = ", "E2 = ", "nu12 = ", "G12 = "})
+    EXPECT_NE(ss.str().find(k), std::string::npos) << k << "\n" << ss.str();
+}
+
+TEST(CharacterizationCli, TrackOnTheExampleImages) {
+  const fs::path d = fresh("track");
+  std::string imgs;
+  for (int k = 0; k < 6; ++k) imgs += " " + data(fmt::format("track/frame_{:03d}.png", k));
+  const Cmd c = run(fmt::format("track{} --fps 1 -o {}", imgs, (d / "strain.csv").string()));
+  ASSERT_EQ(c.rc, 0) << c.out;
+  const app::CsvTable t = app::read_csv((d / "strain.csv").string());
+  ASSERT_EQ(t.rows(), 6u);
+  // Generated with 0.2 % strain per frame (templates/data/README.md).
+  for (std::size_t k = 0; k < 6; ++k) EXPECT_NEAR(t.column("strain")[k], 0.002 * k, 2e-4) << k;
+}
+
+TEST(CharacterizationCli, KappaOnTheExampleCase) {
+  const Cmd c = run(fmt::format("kappa {} --json", data("kappa/charge_press.toml")));
+  ASSERT_EQ(c.rc, 0) << c.out;
+  for (const char* k : {"\"kappa_average\"", "\"stress_difference\"", "\"volume_error_fixed\"", "\"history\""})
+    EXPECT_NE(c.out.find(k), std::string::npos) << k;
+}
+
+TEST(CharacterizationCli, BadDataExitsTwoNamingTheFile) {
+  const fs::path d = fresh("bad");
+  std::ofstream(d / "bad.csv") << "# diameter = 100\n# thickness = 9.5\ntime,displacement\n0,0\n1,0.1\n";
+  const Cmd c = run("rheology " + (d / "bad.csv").string());
+  EXPECT_EQ(c.rc, 2);
+  EXPECT_NE(c.out.find("bad.csv: missing column 'force'"), std::string::npos) << c.out;
+}
+
+// Writes templates/data/ (run explicitly: --gtest_also_run_disabled_tests
+// --gtest_filter=CharacterizationExamples.*). Parameters are documented in
+// templates/data/README.md.
+TEST(CharacterizationExamples, DISABLED_WriteExampleData) {
+  const fs::path root = fs::path(LAMIFLOW_SOURCE_DIR) / "templates" / "data";
+  fs::create_directories(root / "rheometer");
+  const double eta[3] = {15.6, 15.93, 16.3}, h0[3] = {9.4, 9.5, 9.6};
+  for (int i = 0; i < 3; ++i) {
+    test::RheometerSpec s;
+    s.eta_E = eta[i];
+    s.h0 = h0[i];
+    s.force_noise = 0.01;
+    s.force_offset = 1.0;
+    s.displacement_noise = 0.001;
+    s.seed = static_cast<unsigned>(i + 1);
+    std::ofstream(root / "rheometer" / fmt::format("specimen_{}.csv", i + 1)) << test::rheometer_csv(s);
+  }
+  fs::create_directories(root / "tensile");
+  const double E1[2] = {3950.0, 4050.0}, G12[2] = {295.0, 305.0};
+  for (int i = 0; i < 2; ++i) {
+    test::TensileSpec s0;
+    s0.E1 = s0.E2 = E1[i];
+    s0.transverse = false;  // the seed's 0-degree specimens: 2-point tracking, axial strain only
+    s0.strain_noise = 1e-5;
+    s0.force_noise = 0.05;
+    s0.seed = static_cast<unsigned>(10 + i);
+    std::ofstream(root / "tensile" / fmt::format("wft_0deg_{}.csv", i + 1)) << test::tensile_csv(s0);
+    test::TensileSpec s45;
+    s45.angle = 45.0;
+    s45.G12 = G12[i];
+    s45.peak_strain = 0.012;
+    s45.strain_noise = 1e-5;
+    s45.force_noise = 0.05;
+    s45.seed = static_cast<unsigned>(20 + i);
+    std::ofstream(root / "tensile" / fmt::format("wft_45deg_{}.csv", i + 1)) << test::tensile_csv(s45);
+  }
+  fs::create_directories(root / "track");
+  for (int k = 0; k < 6; ++k) {
+    test::DotImageSpec s;
+    s.width = 480;
+    s.height = 100;
+    const double cx = 240.0, half = 180.0 * (1.0 + 0.002 * k);
+    s.x1 = cx - half + 0.4 * k;
+    s.x2 = cx + half + 0.4 * k;
+    s.y1 = s.y2 = 50.0 + 0.1 * k;
+    s.seed = static_cast<unsigned>(100 + k);
+    app::write_grey_image(test::dot_image(s), (root / "track" / fmt::format("frame_{:03d}.png", k)).string());
+  }
+}
