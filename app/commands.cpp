@@ -1,7 +1,9 @@
 #include "app/commands.hpp"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <ctime>
 #include <filesystem>
 #include <fstream>
 
@@ -9,8 +11,10 @@
 #include <omp.h>
 
 #include "app/case_file.hpp"
+#include "app/model_builder.hpp"
 #include "core/case.hpp"
 #include "core/simulation.hpp"
+#include "geometry/tray.hpp"
 #include "reports/html_report.hpp"
 #include "reports/results_file.hpp"
 
@@ -168,7 +172,7 @@ int run_case(const RunOptions& o) {
   ModelSpec spec;
   try {
     c = read_case(o.case_file, o.sets);
-    spec = build_model(c);
+    spec = make_model(c);
   } catch (const std::exception& e) {
     fmt::print(stderr, "error: {}\n", e.what());
     return 2;
@@ -213,8 +217,12 @@ int run_case(const RunOptions& o) {
   }
   if (o.report) {
     try {
-      reports::write_report(dir);
-      if (!o.quiet) fmt::print(stderr, "report: {}\n", (fs::path(dir) / "report" / "index.html").string());
+      const reports::ReportSummary r = reports::write_report(dir);
+      if (!o.quiet) {
+        if (!r.images_note.empty()) fmt::print(stderr, "note: no images: {}\n", r.images_note);
+        fmt::print(stderr, "report: {} ({}; {} images, {} VTK frames, {:.2f} s)\n", r.index_html,
+                   r.feasible ? "feasible" : "not feasible", r.images, r.vtk_frames, r.seconds);
+      }
     } catch (const std::exception& e) {
       fmt::print(stderr, "warning: report not written: {}\n", e.what());
     }
@@ -226,9 +234,32 @@ int run_case(const RunOptions& o) {
 int check_case(const std::string& case_file, const std::vector<std::string>& sets) {
   try {
     Case c = read_case(case_file, sets);
-    Simulation sim(build_model(c));
+    Simulation sim(make_model(c));
     print_model(sim, case_file);
     fmt::print(stderr, "ok: {} is valid\n", case_file);
+    return 0;
+  } catch (const std::exception& e) {
+    fmt::print(stderr, "error: {}\n", e.what());
+    return 2;
+  }
+}
+
+int geometry_case(const std::string& case_file, const std::string& output_dir, const std::vector<std::string>& sets) {
+  try {
+    const Case c = read_case(case_file, sets);
+    const auto t0 = std::chrono::steady_clock::now();
+    const ModelSpec spec = make_model(c);
+    const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    const std::string dir = output_dir.empty() ? (fs::path("results") / fs::path(case_file).stem() / "geometry").string() : output_dir;
+    fs::create_directories(dir);
+    geometry::write_msh(spec.mesh, (fs::path(dir) / "charge.msh").string());
+    for (const ToolSpec& t : spec.tools) {
+      if (t.shape != ToolShape::mesh) continue;
+      geometry::write_surface_msh(t.surface, (fs::path(dir) / (t.name + ".msh")).string());
+      write_stl(t.surface, (fs::path(dir) / (t.name + ".stl")).string());
+    }
+    fmt::print(stderr, "{}: charge {} hexahedra, {} nodes; {} tools; built in {:.2f} s; written to {}\n", case_file,
+               spec.mesh.n_elements(), spec.mesh.n_nodes(), spec.tools.size(), seconds, dir);
     return 0;
   } catch (const std::exception& e) {
     fmt::print(stderr, "error: {}\n", e.what());
@@ -247,7 +278,7 @@ int bench_squeeze(const SqueezeBenchOptions& o, const std::string& scene) {
           "materials.lft.kappa=1e3", fmt::format("mesh.cylinder.core_divisions={}", 2 * n),
           fmt::format("mesh.cylinder.ring_divisions={}", 2 * n), fmt::format("layers[0].divisions={}", n),
           fmt::format("time.target_dt={}", dt), "output.progress_seconds=0", "output.write_frames=false"};
-      Simulation sim(build_model(read_case(scene, sets)));
+      Simulation sim(make_model(read_case(scene, sets)));
       // Meshed (polygonal) quarter area: sum of the reference volumes / h0 is not exposed,
       // so use the closed form of the polygon inscribed in the circle, 4 n segments per quarter.
       const int segs = 4 * n;
@@ -273,10 +304,13 @@ int bench_squeeze(const SqueezeBenchOptions& o, const std::string& scene) {
   return 0;
 }
 
-int report_run(const std::string& run_dir) {
+int report_run(const std::string& run_dir, const reports::ReportOptions& options) {
   try {
-    reports::write_report(run_dir);
-    fmt::print(stderr, "report: {}\n", (fs::path(run_dir) / "report" / "index.html").string());
+    const reports::ReportSummary r = reports::write_report(run_dir, options);
+    if (!r.images_note.empty() && options.images) fmt::print(stderr, "warning: no images: {}\n", r.images_note);
+    fmt::print(stderr, "report: {} ({}; {} images, {} VTK frames in {:.2f} s: read {:.2f}, metrics {:.2f}, VTK {:.2f}, images {:.2f})\n",
+               r.index_html, r.feasible ? "feasible" : "not feasible", r.images, r.vtk_frames, r.seconds, r.read_seconds,
+               r.metrics_seconds, r.vtk_seconds, r.image_seconds);
     return 0;
   } catch (const std::exception& e) {
     fmt::print(stderr, "error: {}\n", e.what());
@@ -322,18 +356,41 @@ int bench_kernel(const BenchOptions& o) {
     sim.set_node_velocity(i, rate * (x + 0.1 * z), rate * y, -2.0 * rate * z);
   }
   sim.advance_steps(2);  // warm-up
+  // Each step timed on its own as well: on a shared machine the median step is a steadier
+  // figure than the total (which is the official one).
+  std::vector<double> step_seconds(static_cast<std::size_t>(std::max(o.steps, 0L)));
+  const auto cpu_now = [] {
+    timespec ts{};
+    clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+    return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
+  };
+  const double cpu0 = cpu_now();
   const auto t0 = std::chrono::steady_clock::now();
-  sim.advance_steps(o.steps);
-  const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  const double cycles = static_cast<double>(sim.n_elements()) * static_cast<double>(o.steps);
+  auto t_prev = t0;
+  for (double& ts : step_seconds) {
+    sim.advance_steps(1);
+    const auto t = std::chrono::steady_clock::now();
+    ts = std::chrono::duration<double>(t - t_prev).count();
+    t_prev = t;
+  }
+  const double wall = std::chrono::duration<double>(t_prev - t0).count();
+  const double cpu = cpu_now() - cpu0;
+  std::sort(step_seconds.begin(), step_seconds.end());
+  const double median = step_seconds.empty() ? 0.0 : step_seconds[step_seconds.size() / 2];
+  const double ne = static_cast<double>(sim.n_elements());
+  const double cycles = ne * static_cast<double>(o.steps);
   const double per_s = cycles / wall;
   const double ns = 1e9 * wall * threads / cycles;
-  fmt::print(stderr, "{} elements x {} steps on {} threads: {:.3f} s\n", sim.n_elements(), o.steps, threads, wall);
-  fmt::print("{{\"element_cycles_per_s\": {:.6g}, \"ns_per_element_cycle_per_core\": {:.4g}, \"threads\": {}, "
-             "\"elements\": {}, \"steps\": {}, \"material\": \"{}\", \"viscosity\": \"{}\", \"closure\": \"{}\", "
-             "\"wall_seconds\": {:.4g}, \"bytes_per_element\": {:.0f}}}\n",
-             per_s, ns, threads, sim.n_elements(), o.steps, o.material, o.viscosity, o.closure, wall,
-             0.0);
+  fmt::print(stderr, "{} elements x {} steps on {} threads: {:.3f} s (median step {:.3f} ms)\n", sim.n_elements(),
+             o.steps, threads, wall, 1e3 * median);
+  fmt::print("{{\"element_cycles_per_s\": {:.6g}, \"ns_per_element_cycle_per_core\": {:.4g}, "
+             "\"ns_per_element_cycle_per_core_median_step\": {:.4g}, \"cpu_ns_per_element_cycle\": {:.4g}, "
+             "\"threads\": {}, \"elements\": {}, \"nodes\": {}, \"steps\": {}, \"material\": \"{}\", "
+             "\"viscosity\": \"{}\", \"closure\": \"{}\", \"wall_seconds\": {:.4g}, \"cpu_seconds\": {:.4g}, "
+             "\"bytes_per_element\": {:.0f}}}\n",
+             per_s, ns, 1e9 * median * threads / ne, 1e9 * cpu / cycles, threads, sim.n_elements(), sim.n_nodes(),
+             o.steps, o.material, o.viscosity, o.closure, wall, cpu,
+             static_cast<double>(sim.memory_bytes()) / ne);
   return 0;
 }
 

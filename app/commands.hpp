@@ -5,6 +5,8 @@
 #include <string>
 #include <vector>
 
+#include "reports/html_report.hpp"
+
 namespace lamiflow::app {
 
 struct RunOptions {
@@ -40,7 +42,11 @@ struct SqueezeBenchOptions {
 /// force error against the inertia-free closed form for several mass scalings and meshes.
 int bench_squeeze(const SqueezeBenchOptions& o, const std::string& scene);
 
-/// `lamiflow report RUN_DIR`: regenerates report/index.html from results.h5.
-int report_run(const std::string& run_dir);
+/// `lamiflow geometry CASE.toml -o DIR`: builds the charge mesh and the molds and writes them
+/// (charge.msh, <tool>.msh, <tool>.stl) without solving.
+int geometry_case(const std::string& case_file, const std::string& output_dir, const std::vector<std::string>& sets);
+
+/// `lamiflow report RUN_DIR`: regenerates report/ (and results.pvd, vtk/) from results.h5.
+int report_run(const std::string& run_dir, const reports::ReportOptions& options = {});
 
 }  // namespace lamiflow::app

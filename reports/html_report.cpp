@@ -1,98 +1,427 @@
 #include "reports/html_report.hpp"
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <map>
+#include <set>
 #include <stdexcept>
 
 #include <fmt/format.h>
 
+#include "reports/report_templates.hpp"
 #include "reports/results_file.hpp"
+#include "reports/vtk_export.hpp"
 
 namespace lamiflow::reports {
+namespace fs = std::filesystem;
 namespace {
+
+using Clock = std::chrono::steady_clock;
+double seconds_since(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
 
 std::string esc(const std::string& s) {
   std::string o;
+  o.reserve(s.size());
   for (char c : s) {
     if (c == '<') o += "&lt;";
     else if (c == '>') o += "&gt;";
     else if (c == '&') o += "&amp;";
+    else if (c == '"') o += "&quot;";
     else o += c;
   }
   return o;
 }
 
+std::string num(double v, const char* unit = "", int digits = 4) {
+  if (std::isnan(v)) return "-";
+  return fmt::format("{:.{}g}{}{}", v, digits, *unit ? " " : "", unit);
+}
+
+/// Key-value table.
+struct Table {
+  std::string html = "<table>\n";
+  void row(const std::string& k, const std::string& v_html) { html += "<tr><th>" + esc(k) + "</th><td>" + v_html + "</td></tr>\n"; }
+  std::string done() { return html + "</table>\n"; }
+};
+
+std::string figure(const std::string& png, const std::string& caption) {
+  return fmt::format("<figure><img src=\"{}\" alt=\"{}\" loading=\"eager\"><figcaption>{}</figcaption></figure>\n", esc(png),
+                     esc(caption), esc(caption));
+}
+
+std::string replace_all(std::string s, const std::string& key, const std::string& value) {
+  const std::string k = "{{" + key + "}}";
+  for (std::size_t p = s.find(k); p != std::string::npos; p = s.find(k, p + value.size())) s.replace(p, k.size(), value);
+  return s;
+}
+
+void write_history_csv(const ResultsReader& r, const fs::path& file, std::map<std::string, std::vector<double>>& series) {
+  const auto names = r.history_names();
+  std::ofstream csv(file);
+  std::size_t rows = 0;
+  for (std::size_t i = 0; i < names.size(); ++i) {
+    csv << (i ? "," : "") << names[i];
+    series[names[i]] = r.history(names[i]);
+    rows = std::max(rows, series[names[i]].size());
+  }
+  csv << "\n";
+  std::string line;
+  for (std::size_t k = 0; k < rows; ++k) {
+    line.clear();
+    for (std::size_t i = 0; i < names.size(); ++i) {
+      const auto& v = series[names[i]];
+      if (i) line += ',';
+      if (k < v.size()) line += fmt::format("{:.9g}", v[k]);
+    }
+    csv << line << "\n";
+  }
+}
+
+/// report_data.js: the plotted history series, decimated to about 1500 samples.
+std::string report_data_js(const std::map<std::string, std::vector<double>>& series) {
+  std::string js = "// Written by lamiflow report: history series for the plots (history.csv has every sample).\n"
+                   "window.LAMIFLOW_REPORT = {\"series\": {\n";
+  const auto t = series.find("time");
+  const std::size_t n = t == series.end() ? 0 : t->second.size();
+  const std::size_t stride = std::max<std::size_t>(1, (n + 1499) / 1500);
+  bool first = true;
+  for (const auto& [name, v] : series) {
+    const bool wanted = name == "time" || name == "gap" || name == "press_force" || name.rfind("tool_force_", 0) == 0 ||
+                        name == "kinetic_energy" || name == "internal_energy" || name == "external_work" ||
+                        name == "viscous_dissipation" || name == "hourglass_energy" || name == "dt" ||
+                        name == "added_mass_ratio" || name == "energy_error";
+    if (!wanted || v.size() != n) continue;
+    js += first ? "" : ",\n";
+    first = false;
+    js += "\"" + name + "\": [";
+    for (std::size_t i = 0; i < n; i += stride) {
+      const std::size_t k = (i + stride >= n) ? n - 1 : i;
+      if (i) js += ',';
+      js += std::isfinite(v[k]) ? fmt::format("{:.7g}", v[k]) : std::string("null");
+      if (k == n - 1) break;
+    }
+    js += "]";
+  }
+  js += "\n}};\n";
+  return js;
+}
+
+std::string status_cell(CheckStatus s) {
+  switch (s) {
+    case CheckStatus::pass: return "<span class=\"pass\">pass</span>";
+    case CheckStatus::fail: return "<span class=\"fail\">FAIL</span>";
+    default: return "<span class=\"na\">n/a</span>";
+  }
+}
+
+/// report/ is regenerated as a whole (old images go); vtk/ only when it is written again.
+void remove_previous_outputs(const fs::path& report, const fs::path& vtk, bool rewrite_vtk) {
+  std::error_code ec;
+  if (fs::exists(report, ec))
+    for (const auto& e : fs::directory_iterator(report, ec))
+      if (e.path().extension() == ".png") fs::remove(e.path(), ec);
+  if (rewrite_vtk && fs::exists(vtk, ec))
+    for (const auto& e : fs::directory_iterator(vtk, ec))
+      if (e.path().extension() == ".vtu" || e.path().extension() == ".vtp") fs::remove(e.path(), ec);
+}
+
 }  // namespace
 
-void write_report(const std::string& run_dir) {
-  namespace fs = std::filesystem;
-  const fs::path h5 = fs::path(run_dir) / "results.h5";
-  ResultsReader r(h5.string());
-  const fs::path out = fs::path(run_dir) / "report";
+std::vector<double> seed_snapshot_gaps(double g_start, double g_end) {
+  std::vector<double> gaps;
+  for (int k = 0; k < 5; ++k) gaps.push_back(g_end + (g_start - g_end) / std::pow(2.0, k));
+  gaps.push_back(g_end);
+  return gaps;
+}
+
+std::vector<int> snapshot_frames(const std::vector<double>& frame_gap, std::vector<double> gaps) {
+  const int n = static_cast<int>(frame_gap.size());
+  std::set<int> picked;
+  const bool have_gap = n > 0 && std::none_of(frame_gap.begin(), frame_gap.end(), [](double g) { return std::isnan(g); });
+  if (!have_gap) {
+    for (int k = 0; k < 6 && n > 0; ++k) picked.insert(static_cast<int>(std::lround(k * (n - 1) / 5.0)));
+    return {picked.begin(), picked.end()};
+  }
+  if (gaps.empty()) gaps = seed_snapshot_gaps(frame_gap.front(), frame_gap.back());
+  for (double g : gaps) {
+    int best = 0;
+    for (int k = 1; k < n; ++k)
+      if (std::abs(frame_gap[k] - g) < std::abs(frame_gap[best] - g)) best = k;
+    picked.insert(best);
+  }
+  return {picked.begin(), picked.end()};
+}
+
+ReportSummary write_report(const std::string& run_dir, const ReportOptions& o) {
+  const auto t_start = Clock::now();
+  ReportSummary sum;
+  const fs::path dir(run_dir);
+  ResultsReader r((dir / "results.h5").string());
+  const fs::path out = dir / "report";
   fs::create_directories(out);
-  const auto names = r.history_names();
-  // history.csv: every history series, one row per sample.
+  remove_previous_outputs(out, dir / "vtk", o.vtk && r.frame_count() > 0);
+  std::map<std::string, std::vector<double>> series;
+  write_history_csv(r, out / "history.csv", series);
+  const RunContext c = make_run_context(r);
+  const int n = r.frame_count();
+  std::vector<double> frame_time(static_cast<std::size_t>(n)), frame_gap(static_cast<std::size_t>(n));
+  for (int k = 0; k < n; ++k) {
+    frame_time[k] = r.frame_time(k);
+    frame_gap[k] = gap_at(c, frame_time[k]);
+  }
+  const std::vector<int> snaps = snapshot_frames(frame_gap, o.gaps);
+  sum.read_seconds += seconds_since(t_start);
+
+  // One pass over the frames: metrics, VTK files, images.
+  std::unique_ptr<ImageRenderer> img;
+  if (n == 0) sum.images_note = "the run wrote no frames (output.frames = 0 or output.write_frames = false)";
+  else if (!o.images) sum.images_note = "images were not requested (--no-images)";
+  if (o.images && n > 0) {
+    const auto t0 = Clock::now();
+    const FrameData first = read_frame(r, c, 0, false), last = read_frame(r, c, n - 1, false);
+    img = std::make_unique<ImageRenderer>(c, o.image, first, last);
+    if (!img->available()) {
+      sum.images_note = "offscreen rendering is not available: " + img->why_not();
+      img.reset();
+    }
+    sum.image_seconds += seconds_since(t0);
+  }
+  std::unique_ptr<VtkSeriesWriter> vtk;
+  if (o.vtk && n > 0) vtk = std::make_unique<VtkSeriesWriter>(c, run_dir);
+  RunMetrics& m = sum.metrics;
+  FillResult fill;
+  std::vector<std::string> snapshot_html, fibre_html, map_html;
+  const auto caption = [&](const FrameData& f) {
+    return std::isnan(f.gap) ? fmt::format("t = {:.4g} s (frame {})", f.time, f.index)
+                             : fmt::format("h = {:.4g} mm, t = {:.4g} s (frame {})", f.gap, f.time, f.index);
+  };
+  for (int k = 0; k < n; ++k) {
+    const bool is_last = k == n - 1;
+    const bool is_snap = std::find(snaps.begin(), snaps.end(), k) != snaps.end();
+    auto t0 = Clock::now();
+    const FrameData f = read_frame(r, c, k, vtk != nullptr || is_last);
+    sum.read_seconds += seconds_since(t0);
+    t0 = Clock::now();
+    const FrameMetrics fm = frame_metrics(c, f);
+    accumulate(m, f, fm);
+    if (is_last) fill = frame_fill(c, f, o.thresholds);
+    sum.metrics_seconds += seconds_since(t0);
+    if (vtk) {
+      t0 = Clock::now();
+      vtk->write_frame(f, fm, is_last ? &fill : nullptr);
+      ++sum.vtk_frames;
+      sum.vtk_seconds += seconds_since(t0);
+    }
+    if (!img) continue;
+    t0 = Clock::now();
+    const auto draw = [&](const std::string& png, const std::string& cap, std::vector<std::string>& into, auto&& fn) {
+      fn((out / png).string());
+      if (fs::exists(out / png)) {
+        into.push_back(figure(png, cap));
+        ++sum.images;
+      }
+    };
+    if (is_snap) {
+      const std::string cap = caption(f);
+      draw(fmt::format("deformation_{:06d}.png", k), "Deformation, " + cap, snapshot_html,
+           [&](const std::string& p) { img->deformation(f, "Deformation, " + cap, p); });
+      if (img->fibre_layer() >= 0)
+        draw(fmt::format("fibres_{:06d}.png", k), "Fibre orientation, " + cap, fibre_html,
+             [&](const std::string& p) { img->fibre(f, fm, "Fibre orientation (layer " + std::to_string(img->fibre_layer()) + "), " + cap, p); });
+    }
+    if (is_last) {
+      const std::string cap = caption(f);
+      static const std::pair<int, const char*> comps[] = {{0, "xx"}, {1, "yy"}, {3, "xy"}};
+      if (img->fibre_layer() >= 0)
+        for (const auto& [comp, name] : comps)
+          draw(fmt::format("stress_{}.png", name), fmt::format("sigma_{} with fibre directions, {}", name, cap), map_html,
+               [&](const std::string& p) { img->stress(f, fm, comp, fmt::format("sigma_{} (layer {}), {}", name, img->fibre_layer(), cap), p); });
+      draw("thickness.png", "Formed thickness, " + cap, map_html, [&](const std::string& p) { img->thickness(f, fm, "Thickness, " + cap, p); });
+      draw("contact.png", "Contact pressure on the bottom skin, " + cap, map_html,
+           [&](const std::string& p) { img->contact(f, "Contact pressure (bottom skin), " + cap, p); });
+      if (!std::isnan(fill.fraction))
+        draw("fill.png", fmt::format("Lower mold covered by the charge ({:.1f} %), {}", 100 * fill.fraction, cap), map_html,
+             [&](const std::string& p) { img->fill(f, fill, fmt::format("Fill of the lower mold: {:.1f} %, {}", 100 * fill.fraction, cap), p); });
+      if (!fm.shear_angle.empty())
+        draw("wft_shear.png", "WFT in-plane shear angle, " + cap, map_html,
+             [&](const std::string& p) { img->shear(f, fm, o.thresholds.locking_angle, "WFT shear angle, " + cap, p); });
+    }
+    sum.image_seconds += seconds_since(t0);
+  }
+  if (vtk) {
+    const auto t0 = Clock::now();
+    vtk->finish();
+    sum.vtk_seconds += seconds_since(t0);
+  }
+  m.fill = fill.fraction;
+  m.fill_note = n == 0 ? "no frames written" : c.fill_note;
+  add_history_metrics(m, r, c);
+  sum.verdict = judge(m, o.thresholds);
+  sum.feasible = sum.verdict.feasible;
+
+  // ---- HTML
+  const std::string title = r.attribute("title").empty() ? "lamiflow run" : r.attribute("title");
+  std::string verdict = fmt::format("<p><span class=\"banner {}\">{}</span></p>\n", sum.feasible ? "ok" : "bad",
+                                    sum.feasible ? "FEASIBLE: every applicable check passes" : "NOT FEASIBLE");
+  verdict += "<table>\n<tr><th>check</th><th>result</th><th>value</th><th>limit</th><th>reason</th></tr>\n";
+  for (const VerdictItem& it : sum.verdict.items)
+    verdict += fmt::format("<tr><td>{}</td><td>{}</td><td class=\"num\">{}</td><td>{}</td><td>{}</td></tr>\n", esc(it.name),
+                           status_cell(it.status), esc(it.value), esc(it.limit), esc(it.reason));
+  verdict += "</table>\n";
+  const Thresholds& th = o.thresholds;
+  verdict += fmt::format(
+      "<p class=\"note\">Thresholds: full fill {:.3g} % of the lower mold, covered where the charge lies within {:.3g} "
+      "of its initial thickness ({:.3g} mm) of the mold; press capacity {}; WFT locking angle {:.3g}&deg;; wrinkling "
+      "indicator {:.3g}; scaled Jacobian &ge; {:.3g}. Report defaults unless given to <code>lamiflow report</code> "
+      "(README &ldquo;Results, images and the report&rdquo; defines each metric).</p>\n",
+      100 * th.fill_required, th.fill_tolerance, th.fill_tolerance * c.topo.initial_thickness,
+      th.press_capacity > 0 ? fmt::format("{:.4g} N (given)", th.press_capacity)
+                            : (c.info.capacity > 0 ? fmt::format("{:.4g} N (press.capacity of the case)", c.info.capacity)
+                                                   : std::string("none (press.capacity = 0)")),
+      th.locking_angle, th.wrinkling_limit, th.min_scaled_jacobian);
+
+  const CaseInfo& ci = c.info;
+  Table cs;
+  cs.row("Title", esc(title));
+  cs.row("Status", m.completed ? "completed" : "<span class=\"fail\">stopped: " + esc(m.failure) + "</span>");
+  cs.row("Mesh", esc(ci.mesh_type.empty() ? "-" : ci.mesh_type) + fmt::format(", {} layers", ci.layers.size()));
+  if (m.has_press) {
+    cs.row("Mold gap", fmt::format("{} &rarr; {} (target {})", num(m.initial_gap, "mm"), num(m.final_gap, "mm"), num(m.target_gap, "mm")));
+    cs.row("Press", fmt::format("speed {} mm/s, schedule {}, ramp {} s, dwell {} s, capacity {}", num(ci.press_speed),
+                                esc(ci.press_schedule), num(ci.ramp_time), num(ci.dwell),
+                                ci.capacity > 0 ? num(ci.capacity, "N") : std::string("unlimited")));
+  }
+  if (!c.tools.empty()) {
+    std::string tl = "<table><tr><th>tool</th><th>shape</th><th>motion</th><th>triangles</th></tr>";
+    for (std::size_t k = 0; k < c.tools.size(); ++k) {
+      std::string shape = "-";
+      for (const ToolInfo& t : ci.tools)
+        if (t.name == c.tools[k]) shape = t.shape + (t.file.empty() ? "" : " (" + t.file + ")");
+      tl += fmt::format("<tr><td>{}</td><td>{}</td><td>{}</td><td class=\"num\">{}</td></tr>", esc(c.tools[k]), esc(shape),
+                        c.tool_moving[k] ? "press" : "fixed", c.tool_triangles[k].size() / 3);
+    }
+    cs.row("Tools", tl + "</table>");
+  }
+  cs.row("Time integration", fmt::format("mass scaling {}, target dt {} s, end time {}", esc(ci.mass_scaling.empty() ? "-" : ci.mass_scaling),
+                                         num(ci.target_dt), ci.end_time > 0 ? num(ci.end_time, "s") : std::string("until the press has closed")));
+  cs.row("Frames", fmt::format("{} written ({} requested)", n, ci.frames));
+
+  // Materials and mesh.
+  std::map<int, std::size_t> per_layer;
+  for (auto l : c.layer) ++per_layer[l];
+  std::string mats = "<h3>Laminate (bottom to top)</h3>\n<table><tr><th>layer</th><th>material</th><th>type</th><th>thickness</th>"
+                     "<th>divisions</th><th>angle / A0</th><th>elements</th></tr>\n";
+  for (std::size_t i = 0; i < ci.layers.size(); ++i) {
+    const LayerInfo& l = ci.layers[i];
+    const auto it = ci.materials.find(l.material);
+    const std::string type = it == ci.materials.end() ? "?" : it->second.type;
+    std::string extra;
+    if (type == "orthotropic") extra = fmt::format("warp at {:.4g}&deg; from x", (it == ci.materials.end() ? 0.0 : it->second.angle) + l.angle);
+    else if (!l.A0.empty()) extra = "A0 = " + fmt::format("[{:.3g}]", fmt::join(l.A0, ", "));
+    else extra = "the material's A0";
+    mats += fmt::format("<tr><td>{}</td><td>{}</td><td>{}</td><td class=\"num\">{} mm</td><td class=\"num\">{}</td><td>{}</td><td class=\"num\">{}</td></tr>\n", i,
+                        esc(l.material), esc(type), num(l.thickness), l.divisions, extra, per_layer[static_cast<int>(i)]);
+  }
+  mats += "</table>\n";
+  for (const auto& [name, mi] : ci.materials) {
+    mats += fmt::format("<h3>Material {} ({})</h3>\n<table>", esc(name), esc(mi.type));
+    std::string row_k, row_v;
+    for (const auto& [k, v] : mi.params) {
+      if (k == "type") continue;
+      row_k += "<th>" + esc(k) + "</th>";
+      row_v += "<td>" + esc(v) + "</td>";
+    }
+    mats += "<tr>" + row_k + "</tr><tr>" + row_v + "</tr></table>\n";
+  }
+  Table mesh;
+  std::string params;
+  for (const auto& [k, v] : ci.mesh_params) params += (params.empty() ? "" : ", ") + esc(k) + " = " + esc(v);
+  mesh.row("Generator", esc(ci.mesh_type.empty() ? "-" : ci.mesh_type) + (params.empty() ? "" : " (" + params + ")"));
+  mesh.row("Elements / nodes", fmt::format("{} / {} (8-node hexahedra, one-point integration)", c.n_elements(), c.n_nodes()));
+  mesh.row("Through-thickness columns / stacks", fmt::format("{} / {}", c.topo.n_columns(), c.topo.n_stacks()));
+  mesh.row("Element size", fmt::format("{} in plane (mean edge), laminate {} thick along {}", num(c.topo.element_size, "mm"),
+                                       num(c.topo.initial_thickness, "mm"), "xyz"[c.topo.stack_axis]));
+  mesh.row("Reference bounding box", fmt::format("[{:.4g}, {:.4g}] x [{:.4g}, {:.4g}] x [{:.4g}, {:.4g}] mm", c.topo.bbox_min[0], c.topo.bbox_max[0],
+                                                 c.topo.bbox_min[1], c.topo.bbox_max[1], c.topo.bbox_min[2], c.topo.bbox_max[2]));
+  mats += "<h3>Mesh</h3>\n" + mesh.done();
+
+  // Run statistics.
+  Table st;
+  st.row("Elements / nodes", fmt::format("{} / {}", c.n_elements(), c.n_nodes()));
+  st.row("Steps", esc(r.attribute("steps").empty() ? "-" : r.attribute("steps")));
+  const std::string wall = r.attribute("wall_seconds");
+  st.row("Wall time of the run", esc(wall.empty() || wall == "-" ? std::string("-") : wall + " s"));
+  st.row("Simulated time", num(series.count("time") && !series["time"].empty() ? series["time"].back() : NaN, "s"));
+  st.row("Added mass (mass scaling)", num(m.added_mass_ratio, "", 4) + " &times; the physical mass");
+  st.row("Energy-balance error", num(100 * m.energy_error, "%", 3) + " of the external work (" + num(m.external_work, "mJ") + ")");
+  st.row("Volume error max |J - 1|", num(m.max_volume_error, "", 3));
+  st.row("Quasi-static: max KE / W_ext", num(m.max_ke_ratio, "", 3));
+  if (m.has_press) {
+    st.row("Final gap", num(m.final_gap, "mm"));
+    st.row("Maximum press force", num(m.max_press_force, "N"));
+  }
+  st.row("Formed thickness (final frame)", fmt::format("{} to {}", num(m.min_thickness, "mm"), num(m.max_thickness, "mm")));
+  st.row("Fill of the lower mold", std::isnan(m.fill) ? esc(m.fill_note.empty() ? "-" : "not evaluated: " + m.fill_note) : num(100 * m.fill, "%"));
+  st.row("Max WFT shear angle", std::isnan(m.max_shear) ? std::string("- (no woven layer)") : num(m.max_shear, "deg", 3));
+  st.row("Wrinkling indicator (final / max)", num(m.wrinkling_final, "", 3) + " / " + num(m.wrinkling_max, "", 3));
+  st.row("Min scaled Jacobian", num(m.min_quality, "", 3));
+  if (!m.completed) st.row("Failure", "<span class=\"fail\">" + esc(m.failure) + "</span>");
+
+  const auto gallery = [&](const std::vector<std::string>& figs, const std::string& intro) {
+    if (figs.empty()) return "<p class=\"note\">No images: " + esc(sum.images_note.empty() ? "not applicable to this run" : sum.images_note) + ".</p>\n";
+    std::string h = intro.empty() ? "" : "<p class=\"note\">" + intro + "</p>\n";
+    h += "<div class=\"gallery\">\n";
+    for (const auto& f : figs) h += f;
+    return h + "</div>\n";
+  };
+  const std::string snapshots = gallery(
+      snapshot_html, o.gaps.empty() ? "Frames closest to the gaps of the seed's Fig. 10 rule (halving the distance to the final gap); "
+                                      "half model cut through the xz-plane, upper mold hidden, layers coloured (blue: LFT, orange: WFT)."
+                                    : "Frames closest to the requested gaps; half model cut through the xz-plane, upper mold hidden.");
+  const std::string fibres = gallery(
+      fibre_html, "One line per element of the top of the fibre layer along the first eigenvector of A; length and colour "
+                  "by the first eigenvalue: a blue dot is planar random (0.5), a long red line aligned (1), as the seed's Fig. 11.");
+  const std::string maps = gallery(map_html, "Final frame. Stress maps of the fibre layer with its fibre directions in black (seed Fig. 12); "
+                                             "colour limits at the 99th percentile.");
+
+  std::string files = "<ul>\n<li><code>results.h5</code>: every field (README &ldquo;Results file&rdquo;)</li>\n";
+  if (sum.vtk_frames > 0)
+    files += fmt::format("<li><code>results.pvd</code> with <code>vtk/</code>: {} frames of the charge (.vtu) and its tools (.vtp), for ParaView</li>\n", sum.vtk_frames);
+  files += "<li><a href=\"history.csv\">history.csv</a>: every history series</li>\n"
+           "<li><code>summary.json</code>, <code>resolved.toml</code> next to this folder</li>\n</ul>\n";
+
+  sum.seconds = seconds_since(t_start);
+  std::string html = template_text("index.html", o.template_dir);
+  html = replace_all(html, "title", esc(title));
+  html = replace_all(html, "run_status", m.completed ? std::string("run completed") : "run stopped: " + esc(m.failure));
+  html = replace_all(html, "verdict", verdict);
+  html = replace_all(html, "case_summary", cs.done());
+  html = replace_all(html, "materials", mats);
+  html = replace_all(html, "statistics", st.done());
+  html = replace_all(html, "snapshots", snapshots);
+  html = replace_all(html, "fibres", fibres);
+  html = replace_all(html, "maps", maps);
+  html = replace_all(html, "files", files);
+  html = replace_all(html, "footer", fmt::format("lamiflow 0.1.0, regenerated from results.h5 by <code>lamiflow report</code>: {} images, {} VTK frames, {:.2f} s.",
+                                                 sum.images, sum.vtk_frames, sum.seconds));
+  html = replace_all(html, "resolved_case", esc(r.attribute("resolved_case")));
   {
-    std::ofstream csv(out / "history.csv");
-    std::vector<std::vector<double>> cols;
-    std::size_t rows = 0;
-    for (std::size_t i = 0; i < names.size(); ++i) {
-      csv << (i ? "," : "") << names[i];
-      cols.push_back(r.history(names[i]));
-      rows = std::max(rows, cols.back().size());
-    }
-    csv << "\n";
-    for (std::size_t k = 0; k < rows; ++k) {
-      for (std::size_t i = 0; i < cols.size(); ++i)
-        csv << (i ? "," : "") << (k < cols[i].size() ? fmt::format("{:.9g}", cols[i][k]) : "");
-      csv << "\n";
-    }
+    std::ofstream f(out / "index.html");
+    f << html;
+    if (!f) throw std::runtime_error("cannot write " + (out / "index.html").string());
   }
-  const auto last = [&](const std::string& n) {
-    if (std::find(names.begin(), names.end(), n) == names.end()) return std::nan("");
-    const auto v = r.history(n);
-    return v.empty() ? std::nan("") : v.back();
-  };
-  const auto maxabs = [&](const std::string& n) {
-    if (std::find(names.begin(), names.end(), n) == names.end()) return std::nan("");
-    double m = 0.0;
-    for (double x : r.history(n)) m = std::max(m, std::abs(x));
-    return m;
-  };
-  const std::size_t n_nodes = r.mesh_nodes().size() / 3;
-  const std::size_t n_elem = r.mesh_hexahedra().size() / 8;
-  const double wext = last("external_work");
-  std::string rows;
-  const auto row = [&](const std::string& k, const std::string& v) {
-    rows += fmt::format("<tr><th>{}</th><td>{}</td></tr>\n", esc(k), esc(v));
-  };
-  row("Title", r.attribute("title"));
-  row("Elements / nodes", fmt::format("{} / {}", n_elem, n_nodes));
-  row("Frames", std::to_string(r.frame_count()));
-  row("Simulated time", fmt::format("{:.6g} s", last("time")));
-  row("Steps", r.attribute("steps"));
-  row("Wall time", r.attribute("wall_seconds") + " s");
-  row("Added mass (mass scaling)", fmt::format("{:.4g} x physical mass", last("added_mass_ratio")));
-  row("External work", fmt::format("{:.6g} mJ", wext));
-  row("Energy balance error", fmt::format("{:.3g} % of the external work", 100.0 * std::abs(last("energy_error")) / std::max(std::abs(wext), 1e-300)));
-  row("Max volume error |J - 1|", fmt::format("{:.3g}", maxabs("max_volume_error")));
-  if (!std::isnan(last("press_force"))) {
-    row("Final gap", fmt::format("{:.6g} mm", last("gap")));
-    row("Maximum press force", fmt::format("{:.6g} N", maxabs("press_force")));
+  std::ofstream(out / "report_data.js") << report_data_js(series);
+  for (const std::string& name : template_names()) {
+    if (name == "index.html") continue;
+    std::ofstream f(out / name, std::ios::binary);
+    f << template_text(name, o.template_dir);
   }
-  std::string status = r.has_failure() ? "FAILED: " + r.failure().message : "completed";
-  std::ofstream html(out / "index.html");
-  html << "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><title>lamiflow report: "
-       << esc(r.attribute("title")) << "</title>\n<style>body{font-family:sans-serif;margin:2em;max-width:60em}"
-       << "table{border-collapse:collapse}th,td{border:1px solid #ccc;padding:4px 8px;text-align:left}"
-       << "pre{background:#f4f4f4;padding:1em;overflow:auto}</style></head><body>\n"
-       << "<h1>" << esc(r.attribute("title")) << "</h1>\n<p>Status: <b>" << esc(status) << "</b></p>\n"
-       << "<h2>Run statistics</h2>\n<table>\n" << rows << "</table>\n"
-       << "<p>History series (all samples): <a href=\"history.csv\">history.csv</a>. Results: "
-       << "<code>results.h5</code> (layout in the README).</p>\n"
-       << "<h2>Resolved case</h2>\n<pre>" << esc(r.attribute("resolved_case")) << "</pre>\n</body></html>\n";
+  sum.index_html = (out / "index.html").string();
+  sum.seconds = seconds_since(t_start);
+  return sum;
 }
 
 }  // namespace lamiflow::reports

@@ -755,6 +755,22 @@ std::vector<std::int32_t> ResultsReader::mesh_int(const std::string& name) const
   return read_dataset<std::int32_t>(group.get(), name, H5T_NATIVE_INT32, nullptr, where);
 }
 
+std::vector<std::string> ResultsReader::material_names() const {
+  ErrorSilencer silencer;
+  const Where where = m_impl->where(std::string("/") + k_mesh_group);
+  Handle group = open_group(m_impl->m_file.get(), k_mesh_group, where);
+  if (H5Aexists(group.get(), "material_names") <= 0) return {};
+  const std::string all = read_string_attribute(group.get(), "material_names", where);
+  std::vector<std::string> names;
+  std::size_t start = 0;
+  while (!all.empty() && start <= all.size()) {
+    const std::size_t comma = std::min(all.find(',', start), all.size());
+    names.push_back(all.substr(start, comma - start));
+    start = comma + 1;
+  }
+  return names;
+}
+
 bool ResultsReader::has_failure() const {
   ErrorSilencer silencer;
   return link_exists(m_impl->m_file.get(), k_failure_group, m_impl->where("/"));

@@ -99,6 +99,7 @@ class ResultsReader {
   std::vector<double> mesh_nodes() const;              ///< N*3
   std::vector<std::int64_t> mesh_hexahedra() const;    ///< M*8
   std::vector<std::int32_t> mesh_int(const std::string& name) const; ///< material / layer
+  std::vector<std::string> material_names() const;  ///< attribute /mesh/material_names, by material id
   bool has_failure() const;
   FailureInfo failure() const;
   std::string attribute(const std::string& name) const; ///< root string attribute, "" if absent

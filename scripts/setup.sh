@@ -8,7 +8,8 @@ PKGS=(
   libhdf5-dev libnlopt-cxx-dev libnlopt-dev libgmsh-dev gmsh
   libvtk9-dev libosmesa6-dev xvfb
   libgtest-dev libgmock-dev libbenchmark-dev
-  python3-numpy python3-h5py
+  python3-numpy python3-h5py python3-vtk9
+  chromium
 )
 missing=()
 for p in "${PKGS[@]}"; do

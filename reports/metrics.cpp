@@ -1,0 +1,727 @@
+#include "reports/metrics.hpp"
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <numeric>
+#include <stdexcept>
+
+#include <Eigen/Dense>
+#include <fmt/format.h>
+
+#include "reports/results_file.hpp"
+
+namespace lamiflow::reports {
+namespace {
+
+using Vec3 = std::array<double, 3>;
+
+Vec3 sub(const Vec3& a, const Vec3& b) { return {a[0] - b[0], a[1] - b[1], a[2] - b[2]}; }
+Vec3 cross(const Vec3& a, const Vec3& b) {
+  return {a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]};
+}
+double dot(const Vec3& a, const Vec3& b) { return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]; }
+double norm(const Vec3& a) { return std::sqrt(dot(a, a)); }
+Vec3 point(std::span<const double> x, std::int64_t i) { return {x[3 * i], x[3 * i + 1], x[3 * i + 2]}; }
+
+/// Local node coordinates of the VTK hexahedron (signs of xi, eta, zeta).
+constexpr int HEX_SIGN[8][3] = {{-1, -1, -1}, {1, -1, -1}, {1, 1, -1}, {-1, 1, -1},
+                                {-1, -1, 1},  {1, -1, 1},  {1, 1, 1},  {-1, 1, 1}};
+/// The three edge neighbours of each corner, right-handed for a positive element (Verdict order).
+constexpr int HEX_CORNER[8][3] = {{1, 3, 4}, {2, 0, 5}, {3, 1, 6}, {0, 2, 7},
+                                  {7, 5, 0}, {4, 6, 1}, {5, 7, 2}, {6, 4, 3}};
+/// The four edges along each parametric direction.
+constexpr int HEX_EDGES[3][4][2] = {{{0, 1}, {3, 2}, {4, 5}, {7, 6}},
+                                    {{0, 3}, {1, 2}, {4, 7}, {5, 6}},
+                                    {{0, 4}, {1, 5}, {2, 6}, {3, 7}}};
+
+struct UnionFind {
+  std::vector<std::int64_t> parent;
+  explicit UnionFind(std::size_t n) : parent(n) { std::iota(parent.begin(), parent.end(), 0); }
+  std::int64_t find(std::int64_t a) {
+    while (parent[a] != a) a = parent[a] = parent[parent[a]];
+    return a;
+  }
+  void unite(std::int64_t a, std::int64_t b) {
+    a = find(a);
+    b = find(b);
+    if (a != b) parent[std::max(a, b)] = std::min(a, b);
+  }
+};
+
+/// Jacobian dx/dxi at the centroid, columns = parametric directions.
+Eigen::Matrix3d centroid_jacobian(std::span<const double> x, const std::int64_t* hex) {
+  Eigen::Matrix3d j = Eigen::Matrix3d::Zero();
+  for (int a = 0; a < 8; ++a)
+    for (int r = 0; r < 3; ++r)
+      for (int c = 0; c < 3; ++c) j(r, c) += x[3 * hex[a] + r] * HEX_SIGN[a][c] * 0.125;
+  return j;
+}
+
+}  // namespace
+
+ChargeTopology build_topology(std::span<const double> nodes, std::span<const std::int64_t> hex) {
+  ChargeTopology t;
+  const std::size_t n = nodes.size() / 3, m = hex.size() / 8;
+  if (n == 0 || m == 0) return t;
+  for (int d = 0; d < 3; ++d) {
+    t.bbox_min[d] = std::numeric_limits<double>::infinity();
+    t.bbox_max[d] = -std::numeric_limits<double>::infinity();
+  }
+  for (std::size_t i = 0; i < n; ++i)
+    for (int d = 0; d < 3; ++d) {
+      t.bbox_min[d] = std::min(t.bbox_min[d], nodes[3 * i + d]);
+      t.bbox_max[d] = std::max(t.bbox_max[d], nodes[3 * i + d]);
+    }
+  int ax = 0;
+  for (int d = 1; d < 3; ++d)
+    if (t.bbox_max[d] - t.bbox_min[d] < t.bbox_max[ax] - t.bbox_min[ax]) ax = d;
+  t.stack_axis = ax;
+  t.initial_thickness = t.bbox_max[ax] - t.bbox_min[ax];
+  // Through-thickness direction of each element: the parametric direction whose edges are the
+  // most aligned with the stack axis; their edges join nodes into columns.
+  UnionFind uf(n);
+  std::vector<std::int8_t> dir(m);
+  double in_plane = 0.0;
+  std::size_t n_in_plane = 0;
+  for (std::size_t e = 0; e < m; ++e) {
+    const std::int64_t* h = &hex[8 * e];
+    double best = -1.0;
+    for (int d = 0; d < 3; ++d) {
+      double along = 0.0, len = 0.0;
+      for (const auto& ed : HEX_EDGES[d]) {
+        const Vec3 v = sub(point(nodes, h[ed[1]]), point(nodes, h[ed[0]]));
+        along += std::abs(v[ax]);
+        len += norm(v);
+      }
+      const double c = len > 0 ? along / len : 0.0;
+      if (c > best) best = c, dir[e] = static_cast<std::int8_t>(d);
+    }
+    for (const auto& ed : HEX_EDGES[dir[e]]) uf.unite(h[ed[0]], h[ed[1]]);
+    for (int d = 0; d < 3; ++d) {
+      if (d == dir[e]) continue;
+      for (const auto& ed : HEX_EDGES[d]) in_plane += norm(sub(point(nodes, h[ed[1]]), point(nodes, h[ed[0]])));
+      n_in_plane += 4;
+    }
+  }
+  t.element_size = n_in_plane ? in_plane / static_cast<double>(n_in_plane) : 0.0;
+  // Columns: renumber the union-find roots, nodes sorted by the reference stack coordinate.
+  t.node_column.assign(n, -1);
+  std::int32_t n_col = 0;
+  std::vector<std::int32_t> root_id(n, -1);
+  for (std::size_t i = 0; i < n; ++i) {
+    const std::int64_t r = uf.find(static_cast<std::int64_t>(i));
+    if (root_id[r] < 0) root_id[r] = n_col++;
+    t.node_column[i] = root_id[r];
+  }
+  t.column_offsets.assign(static_cast<std::size_t>(n_col) + 1, 0);
+  for (std::size_t i = 0; i < n; ++i) ++t.column_offsets[t.node_column[i] + 1];
+  std::partial_sum(t.column_offsets.begin(), t.column_offsets.end(), t.column_offsets.begin());
+  t.column_nodes.resize(n);
+  {
+    std::vector<std::int64_t> fill(t.column_offsets.begin(), t.column_offsets.end() - 1);
+    for (std::size_t i = 0; i < n; ++i) t.column_nodes[fill[t.node_column[i]]++] = static_cast<std::int64_t>(i);
+  }
+  for (std::int32_t c = 0; c < n_col; ++c)
+    std::sort(t.column_nodes.begin() + t.column_offsets[c], t.column_nodes.begin() + t.column_offsets[c + 1],
+              [&](std::int64_t a, std::int64_t b) { return nodes[3 * a + ax] < nodes[3 * b + ax]; });
+  // Stacks: elements on the same (sorted) set of columns.
+  std::vector<std::array<std::int32_t, 4>> keys(m);
+  for (std::size_t e = 0; e < m; ++e) {
+    const std::int64_t* h = &hex[8 * e];
+    std::array<std::int32_t, 8> cols;
+    for (int a = 0; a < 8; ++a) cols[a] = t.node_column[h[a]];
+    std::sort(cols.begin(), cols.end());
+    const auto end = std::unique(cols.begin(), cols.end());
+    std::array<std::int32_t, 4> k{-1, -1, -1, -1};
+    for (auto it = cols.begin(); it != end && it - cols.begin() < 4; ++it) k[it - cols.begin()] = *it;
+    keys[e] = k;
+  }
+  std::vector<std::int64_t> order(m);
+  std::iota(order.begin(), order.end(), 0);
+  std::sort(order.begin(), order.end(), [&](std::int64_t a, std::int64_t b) { return keys[a] < keys[b]; });
+  t.element_stack.assign(m, -1);
+  std::int32_t n_stack = 0;
+  for (std::size_t i = 0; i < m; ++i) {
+    if (i > 0 && keys[order[i]] != keys[order[i - 1]]) ++n_stack;
+    t.element_stack[order[i]] = n_stack;
+  }
+  ++n_stack;
+  std::vector<double> centre(m, 0.0);
+  for (std::size_t e = 0; e < m; ++e)
+    for (int a = 0; a < 8; ++a) centre[e] += nodes[3 * hex[8 * e + a] + ax] / 8.0;
+  t.stack_offsets.assign(static_cast<std::size_t>(n_stack) + 1, 0);
+  for (std::size_t e = 0; e < m; ++e) ++t.stack_offsets[t.element_stack[e] + 1];
+  std::partial_sum(t.stack_offsets.begin(), t.stack_offsets.end(), t.stack_offsets.begin());
+  t.stack_elements.resize(m);
+  {
+    std::vector<std::int64_t> fill(t.stack_offsets.begin(), t.stack_offsets.end() - 1);
+    for (std::size_t e = 0; e < m; ++e) t.stack_elements[fill[t.element_stack[e]]++] = static_cast<std::int64_t>(e);
+  }
+  for (std::int32_t s = 0; s < n_stack; ++s)
+    std::sort(t.stack_elements.begin() + t.stack_offsets[s], t.stack_elements.begin() + t.stack_offsets[s + 1],
+              [&](std::int64_t a, std::int64_t b) { return centre[a] < centre[b]; });
+  // Column neighbours: columns that share an element.
+  std::vector<std::pair<std::int32_t, std::int32_t>> pairs;
+  pairs.reserve(12 * static_cast<std::size_t>(n_stack));
+  for (std::int32_t s = 0; s < n_stack; ++s) {
+    const auto& k = keys[t.stack_elements[t.stack_offsets[s]]];
+    for (int a = 0; a < 4; ++a)
+      for (int b = 0; b < 4; ++b)
+        if (a != b && k[a] >= 0 && k[b] >= 0) pairs.emplace_back(k[a], k[b]);
+  }
+  std::sort(pairs.begin(), pairs.end());
+  pairs.erase(std::unique(pairs.begin(), pairs.end()), pairs.end());
+  t.neighbour_offsets.assign(static_cast<std::size_t>(n_col) + 1, 0);
+  for (const auto& p : pairs) ++t.neighbour_offsets[p.first + 1];
+  std::partial_sum(t.neighbour_offsets.begin(), t.neighbour_offsets.end(), t.neighbour_offsets.begin());
+  t.neighbours.resize(pairs.size());
+  for (std::size_t i = 0; i < pairs.size(); ++i) t.neighbours[i] = pairs[i].second;
+  // Top and bottom faces of each element: of the two faces across its through-thickness
+  // direction, the one with the larger reference stack coordinate is the top.
+  t.top_face.resize(m);
+  t.bottom_face.resize(m);
+  for (std::size_t e = 0; e < m; ++e) {
+    const int f0 = 2 * dir[e], f1 = f0 + 1;
+    double c0 = 0, c1 = 0;
+    for (int a = 0; a < 4; ++a) {
+      c0 += nodes[3 * hex[8 * e + HEX_FACES[f0][a]] + ax];
+      c1 += nodes[3 * hex[8 * e + HEX_FACES[f1][a]] + ax];
+    }
+    t.top_face[e] = static_cast<std::int8_t>(c1 >= c0 ? f1 : f0);
+    t.bottom_face[e] = static_cast<std::int8_t>(c1 >= c0 ? f0 : f1);
+  }
+  // Boundary faces: faces of exactly one element (sorted node quadruples).
+  std::vector<std::array<std::int64_t, 4>> fk(6 * m);
+  for (std::size_t e = 0; e < m; ++e)
+    for (int f = 0; f < 6; ++f) {
+      std::array<std::int64_t, 4> k;
+      for (int a = 0; a < 4; ++a) k[a] = hex[8 * e + HEX_FACES[f][a]];
+      std::sort(k.begin(), k.end());
+      fk[6 * e + f] = k;
+    }
+  std::vector<std::int64_t> fo(6 * m);
+  std::iota(fo.begin(), fo.end(), 0);
+  std::sort(fo.begin(), fo.end(), [&](std::int64_t a, std::int64_t b) { return fk[a] < fk[b] || (fk[a] == fk[b] && a < b); });
+  for (std::size_t i = 0; i < fo.size();) {
+    std::size_t j = i + 1;
+    while (j < fo.size() && fk[fo[j]] == fk[fo[i]]) ++j;
+    if (j - i == 1) {
+      const std::int64_t e = fo[i] / 6;
+      const int f = static_cast<int>(fo[i] % 6);
+      const std::int64_t* h = &hex[8 * e];
+      const Vec3 nrm = cross(sub(point(nodes, h[HEX_FACES[f][2]]), point(nodes, h[HEX_FACES[f][0]])),
+                             sub(point(nodes, h[HEX_FACES[f][3]]), point(nodes, h[HEX_FACES[f][1]])));
+      const double len = norm(nrm);
+      const double c = len > 0 ? nrm[ax] / len : 0.0;
+      t.boundary_element.push_back(e);
+      t.boundary_face.push_back(static_cast<std::int8_t>(f));
+      t.boundary_skin.push_back(static_cast<std::int8_t>(c > 0.7 ? 1 : (c < -0.7 ? -1 : 0)));
+    }
+    i = j;
+  }
+  return t;
+}
+
+PrincipalFibre principal_fibre(std::span<const double> a) {
+  const std::size_t m = a.size() / 6;
+  PrincipalFibre p;
+  p.lambda1.resize(m);
+  p.direction.resize(3 * m);
+#pragma omp parallel for schedule(static) if (m > 20000)
+  for (std::size_t e = 0; e < m; ++e) {
+    const double* v = &a[6 * e];
+    Eigen::Matrix3d A;
+    A << v[0], v[3], v[4], v[3], v[1], v[5], v[4], v[5], v[2];
+    Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es;
+    es.computeDirect(A);
+    Eigen::Vector3d d = es.eigenvectors().col(2);
+    const double tol = 1e-9;
+    const double s = std::abs(d[0]) > tol ? d[0] : (std::abs(d[1]) > tol ? d[1] : d[2]);
+    if (s < 0) d = -d;
+    p.lambda1[e] = es.eigenvalues()[2];
+    for (int k = 0; k < 3; ++k) p.direction[3 * e + k] = d[k];
+  }
+  return p;
+}
+
+std::vector<double> column_thickness(const ChargeTopology& t, std::span<const double> x) {
+  std::vector<double> th(t.n_columns(), 0.0);
+  for (std::size_t c = 0; c < t.n_columns(); ++c)
+    for (std::int64_t i = t.column_offsets[c] + 1; i < t.column_offsets[c + 1]; ++i)
+      th[c] += norm(sub(point(x, t.column_nodes[i]), point(x, t.column_nodes[i - 1])));
+  return th;
+}
+
+std::vector<double> wrinkling(const ChargeTopology& t, std::span<const double> x, std::span<const double> cp) {
+  const std::size_t nc = t.n_columns();
+  std::vector<Vec3> mid(nc, Vec3{0, 0, 0});
+  for (std::size_t c = 0; c < nc; ++c) {
+    const double k = static_cast<double>(t.column_offsets[c + 1] - t.column_offsets[c]);
+    for (std::int64_t i = t.column_offsets[c]; i < t.column_offsets[c + 1]; ++i)
+      for (int d = 0; d < 3; ++d) mid[c][d] += x[3 * t.column_nodes[i] + d] / k;
+  }
+  std::vector<double> w(nc, NaN);
+  const double t0 = t.initial_thickness > 0 ? t.initial_thickness : 1.0;
+  for (std::size_t c = 0; c < nc; ++c) {
+    const std::int64_t bottom = t.column_nodes[t.column_offsets[c]];
+    const std::int64_t top = t.column_nodes[t.column_offsets[c + 1] - 1];
+    if (!cp.empty() && cp[bottom] > 0.0 && cp[top] > 0.0) continue;  // clamped by the molds
+    const std::int64_t nb0 = t.neighbour_offsets[c], nb1 = t.neighbour_offsets[c + 1];
+    if (nb1 == nb0 || bottom == top) continue;
+    Vec3 n = sub(point(x, top), point(x, bottom));
+    const double len = norm(n);
+    if (len <= 0) continue;
+    for (double& v : n) v /= len;
+    Vec3 avg{0, 0, 0};
+    for (std::int64_t i = nb0; i < nb1; ++i)
+      for (int d = 0; d < 3; ++d) avg[d] += mid[t.neighbours[i]][d] / static_cast<double>(nb1 - nb0);
+    w[c] = std::abs(dot(n, sub(mid[c], avg))) / t0;
+  }
+  return w;
+}
+
+std::vector<double> scaled_jacobian(std::span<const std::int64_t> hex, std::span<const double> x) {
+  const std::size_t m = hex.size() / 8;
+  std::vector<double> q(m);
+#pragma omp parallel for schedule(static) if (m > 20000)
+  for (std::size_t e = 0; e < m; ++e) {
+    const std::int64_t* h = &hex[8 * e];
+    double worst = std::numeric_limits<double>::infinity();
+    for (int a = 0; a < 8; ++a) {
+      const Vec3 p = point(x, h[a]);
+      const Vec3 e1 = sub(point(x, h[HEX_CORNER[a][0]]), p), e2 = sub(point(x, h[HEX_CORNER[a][1]]), p),
+                 e3 = sub(point(x, h[HEX_CORNER[a][2]]), p);
+      const double l = norm(e1) * norm(e2) * norm(e3);
+      worst = std::min(worst, l > 0 ? dot(cross(e1, e2), e3) / l : -1.0);
+    }
+    q[e] = worst;
+  }
+  return q;
+}
+
+std::vector<double> wft_shear_angle(std::span<const double> X, std::span<const std::int64_t> hex,
+                                    std::span<const double> x, std::span<const double> warp) {
+  const std::size_t m = hex.size() / 8;
+  std::vector<double> g(m, NaN);
+  constexpr double DEG = 180.0 / M_PI;
+#pragma omp parallel for schedule(static) if (m > 20000)
+  for (std::size_t e = 0; e < m; ++e) {
+    if (std::isnan(warp[e])) continue;
+    const Eigen::Matrix3d j0 = centroid_jacobian(X, &hex[8 * e]);
+    const Eigen::Matrix3d j = centroid_jacobian(x, &hex[8 * e]);
+    const Eigen::Matrix3d F = j * j0.inverse();
+    const double th = warp[e] / DEG;
+    const Eigen::Vector3d a = F * Eigen::Vector3d(std::cos(th), std::sin(th), 0.0);
+    const Eigen::Vector3d b = F * Eigen::Vector3d(-std::sin(th), std::cos(th), 0.0);
+    const double c = a.dot(b) / (a.norm() * b.norm());
+    g[e] = std::asin(std::clamp(c, -1.0, 1.0)) * DEG;  // = 90 deg - angle(a, b)
+  }
+  return g;
+}
+
+FillResult mold_fill(const ChargeTopology& t, std::span<const std::int64_t> hex, std::span<const double> x,
+                     std::span<const double> tv, std::span<const std::int64_t> tt, double tol,
+                     const std::vector<HalfSpace>& region) {
+  FillResult r;
+  const std::size_t nt = tt.size() / 3, nf = t.boundary_element.size();
+  r.triangle_covered.assign(nt, NaN);
+  if (nt == 0 || nf == 0) return r;
+  // Uniform grid of the charge's boundary faces (bounding boxes inflated by the tolerance).
+  double lo[3], hi[3];
+  for (int d = 0; d < 3; ++d) lo[d] = std::numeric_limits<double>::infinity(), hi[d] = -lo[d];
+  std::vector<std::array<std::int64_t, 4>> quad(nf);
+  for (std::size_t f = 0; f < nf; ++f) {
+    for (int a = 0; a < 4; ++a) {
+      quad[f][a] = hex[8 * t.boundary_element[f] + HEX_FACES[t.boundary_face[f]][a]];
+      for (int d = 0; d < 3; ++d) {
+        lo[d] = std::min(lo[d], x[3 * quad[f][a] + d]);
+        hi[d] = std::max(hi[d], x[3 * quad[f][a] + d]);
+      }
+    }
+  }
+  double cell = std::max({2.0 * t.element_size, 2.0 * tol, 1e-9});
+  for (int d = 0; d < 3; ++d) lo[d] -= tol, hi[d] += tol;
+  long dims[3];
+  for (;;) {
+    for (int d = 0; d < 3; ++d) dims[d] = std::max(1L, static_cast<long>(std::ceil((hi[d] - lo[d]) / cell)));
+    if (static_cast<double>(dims[0]) * dims[1] * dims[2] <= 4e6) break;
+    cell *= 1.5;
+  }
+  const auto cell_of = [&](int d, double v) {
+    return std::clamp(static_cast<long>(std::floor((v - lo[d]) / cell)), 0L, dims[d] - 1);
+  };
+  std::vector<std::int64_t> cell_start(static_cast<std::size_t>(dims[0] * dims[1] * dims[2]) + 1, 0);
+  std::vector<std::array<long, 6>> range(nf);
+  for (std::size_t f = 0; f < nf; ++f) {
+    for (int d = 0; d < 3; ++d) {
+      double a = std::numeric_limits<double>::infinity(), b = -a;
+      for (int k = 0; k < 4; ++k) a = std::min(a, x[3 * quad[f][k] + d]), b = std::max(b, x[3 * quad[f][k] + d]);
+      range[f][2 * d] = cell_of(d, a - tol);
+      range[f][2 * d + 1] = cell_of(d, b + tol);
+    }
+  }
+  const auto lin = [&](long i, long j, long k) { return static_cast<std::size_t>((k * dims[1] + j) * dims[0] + i); };
+  const auto for_cells = [&](std::size_t f, auto&& visit) {
+    for (long k = range[f][4]; k <= range[f][5]; ++k)
+      for (long j = range[f][2]; j <= range[f][3]; ++j)
+        for (long i = range[f][0]; i <= range[f][1]; ++i) visit(lin(i, j, k));
+  };
+  for (std::size_t f = 0; f < nf; ++f) for_cells(f, [&](std::size_t cid) { ++cell_start[cid + 1]; });
+  std::partial_sum(cell_start.begin(), cell_start.end(), cell_start.begin());
+  std::vector<std::int64_t> items(static_cast<std::size_t>(cell_start.back()));
+  {
+    std::vector<std::int64_t> next(cell_start.begin(), cell_start.end() - 1);
+    for (std::size_t f = 0; f < nf; ++f)
+      for_cells(f, [&](std::size_t cid) { items[next[cid]++] = static_cast<std::int64_t>(f); });
+  }
+  // Sampling of each mold triangle: ns x ns sub-triangles, ns from the longest edge.
+  const double spacing = std::max(t.element_size, 1e-9);
+  r.subdivisions.resize(nt);
+  r.sample_offsets.assign(nt + 1, 0);
+  for (std::size_t tri = 0; tri < nt; ++tri) {
+    const Vec3 p0 = point(tv, tt[3 * tri]), p1 = point(tv, tt[3 * tri + 1]), p2 = point(tv, tt[3 * tri + 2]);
+    const double longest = std::max({norm(sub(p1, p0)), norm(sub(p2, p0)), norm(sub(p2, p1))});
+    r.subdivisions[tri] = static_cast<std::int16_t>(std::clamp(static_cast<int>(std::ceil(longest / spacing)), 1, 64));
+    r.sample_offsets[tri + 1] = r.sample_offsets[tri] + static_cast<std::int64_t>(r.subdivisions[tri]) * r.subdivisions[tri];
+  }
+  r.sample_state.assign(static_cast<std::size_t>(r.sample_offsets.back()), 2);
+  double covered = 0.0, area = 0.0;
+#pragma omp parallel for schedule(dynamic, 64) reduction(+ : covered, area)
+  for (std::size_t tri = 0; tri < nt; ++tri) {
+    const Vec3 p0 = point(tv, tt[3 * tri]), p1 = point(tv, tt[3 * tri + 1]), p2 = point(tv, tt[3 * tri + 2]);
+    const Vec3 e1 = sub(p1, p0), e2 = sub(p2, p0);
+    Vec3 nrm = cross(e1, e2);
+    const double a2 = norm(nrm);
+    if (a2 <= 0) continue;
+    for (double& v : nrm) v /= a2;
+    const int ns = r.subdivisions[tri];
+    const double sub_area = 0.5 * a2 / (static_cast<double>(ns) * ns);
+    double tri_cov = 0.0, tri_area = 0.0;
+    std::int64_t sample = r.sample_offsets[tri] - 1;
+    for (int i = 0; i < ns; ++i)
+      for (int j = 0; i + j < ns; ++j)
+        for (int up = 0; up < 2; ++up) {
+          if (up == 1 && i + j + 1 >= ns) continue;
+          ++sample;
+          // Centroid of the sub-triangle, in barycentric grid units along e1 and e2.
+          const double u = up ? (i + 2.0 / 3.0) : (i + 1.0 / 3.0);
+          const double v = up ? (j + 2.0 / 3.0) : (j + 1.0 / 3.0);
+          Vec3 s;
+          for (int d = 0; d < 3; ++d) s[d] = p0[d] + (u * e1[d] + v * e2[d]) / ns;
+          bool inside = true;
+          for (const HalfSpace& h : region)
+            if ((s[h.axis] - h.value) * h.side < -1e-9) inside = false;
+          if (!inside) continue;
+          tri_area += sub_area;
+          const std::size_t cid = lin(cell_of(0, s[0]), cell_of(1, s[1]), cell_of(2, s[2]));
+          bool hit = false;
+          for (std::int64_t it = cell_start[cid]; it < cell_start[cid + 1] && !hit; ++it) {
+            const auto& q = quad[items[it]];
+            // The line s + lambda n against the face's two triangles (Moller-Trumbore).
+            for (int half = 0; half < 2 && !hit; ++half) {
+              const Vec3 a = point(x, q[0]), b = point(x, q[half ? 2 : 1]), cc = point(x, q[half ? 3 : 2]);
+              const Vec3 ab = sub(b, a), ac = sub(cc, a);
+              const Vec3 pv = cross(nrm, ac);
+              const double det = dot(ab, pv);
+              if (std::abs(det) < 1e-12 * (norm(ab) * norm(ac) + 1e-300)) continue;
+              const Vec3 sa = sub(s, a);
+              const double bu = dot(sa, pv) / det;
+              if (bu < -1e-9 || bu > 1 + 1e-9) continue;
+              const Vec3 qv = cross(sa, ab);
+              const double bv = dot(nrm, qv) / det;
+              if (bv < -1e-9 || bu + bv > 1 + 1e-9) continue;
+              const double lambda = dot(ac, qv) / det;
+              if (std::abs(lambda) <= tol) hit = true;
+            }
+          }
+          if (hit) tri_cov += sub_area;
+          r.sample_state[sample] = hit ? 1 : 0;
+        }
+    if (tri_area > 0) r.triangle_covered[tri] = tri_cov / tri_area;
+    covered += tri_cov;
+    area += tri_area;
+  }
+  r.covered_area = covered;
+  r.area = area;
+  r.fraction = area > 0 ? covered / area : NaN;
+  return r;
+}
+
+// ------------------------------------------------------------------------------------------
+
+bool RunContext::has_orthotropic() const {
+  return std::find(material_types.begin(), material_types.end(), "orthotropic") != material_types.end();
+}
+bool RunContext::has_suspension() const {
+  return std::find(material_types.begin(), material_types.end(), "suspension") != material_types.end();
+}
+
+RunContext make_run_context(const ResultsReader& r) {
+  RunContext c;
+  c.info = parse_case_info(r.attribute("resolved_case"));
+  c.reference = r.mesh_nodes();
+  c.hexahedra = r.mesh_hexahedra();
+  c.material = r.mesh_int("material");
+  c.layer = r.mesh_int("layer");
+  c.material_names = r.material_names();
+  const std::size_t m = c.n_elements();
+  if (c.material.size() != m) c.material.assign(m, 0);
+  if (c.layer.size() != m) c.layer.assign(m, 0);
+  std::int32_t n_mat = 0;
+  for (auto id : c.material) n_mat = std::max(n_mat, id + 1);
+  c.material_names.resize(std::max<std::size_t>(c.material_names.size(), static_cast<std::size_t>(n_mat)));
+  c.material_types.assign(c.material_names.size(), "");
+  for (std::size_t i = 0; i < c.material_names.size(); ++i) {
+    const auto it = c.info.materials.find(c.material_names[i]);
+    c.material_types[i] = it == c.info.materials.end() ? "suspension" : it->second.type;
+  }
+  c.topo = build_topology(c.reference, c.hexahedra);
+  c.warp_angle.assign(m, NaN);
+  for (std::size_t e = 0; e < m; ++e) {
+    if (c.material_types[c.material[e]] != "orthotropic") continue;
+    const auto it = c.info.materials.find(c.material_names[c.material[e]]);
+    double a = it == c.info.materials.end() ? 0.0 : it->second.angle;
+    if (c.layer[e] >= 0 && static_cast<std::size_t>(c.layer[e]) < c.info.layers.size()) a += c.info.layers[c.layer[e]].angle;
+    c.warp_angle[e] = a;
+  }
+  // Symmetry planes at the reference bounding box (a node set named "...max" at the largest
+  // coordinate, any other at the smallest): the modelled part is on the charge's side.
+  for (const SymmetryInfo& s : c.info.symmetry) {
+    const bool at_max = s.nodes.size() >= 3 && s.nodes.compare(s.nodes.size() - 3, 3, "max") == 0;
+    c.region.push_back({s.axis, at_max ? c.topo.bbox_max[s.axis] : c.topo.bbox_min[s.axis], at_max ? -1 : 1});
+  }
+  // Charges meshed with mesh.charge.symmetry add their symmetry planes x = 0, y = 0 themselves.
+  const auto add_plane = [&](int axis) {
+    if (std::none_of(c.region.begin(), c.region.end(), [&](const HalfSpace& h) { return h.axis == axis; }))
+      c.region.push_back({axis, 0.0, 1});
+  };
+  if (c.info.charge_symmetry == "half" || c.info.charge_symmetry == "quarter") add_plane(1);
+  if (c.info.charge_symmetry == "quarter") add_plane(0);
+  c.tools = r.tool_names();
+  for (const auto& t : c.tools) {
+    c.tool_moving.push_back(r.tool_moving(t));
+    c.tool_vertices.push_back(r.tool_vertices(t));
+    c.tool_triangles.push_back(r.tool_triangles(t));
+  }
+  for (std::size_t k = 0; k < c.tools.size(); ++k)
+    if (!c.tool_moving[k]) {
+      c.lower_tool = static_cast<int>(k);
+      break;
+    }
+  if (c.lower_tool < 0) {
+    c.fill_note = c.tools.empty() ? "no rigid tools (platens are prescribed faces)" : "no fixed (lower) mold";
+  } else {
+    for (const ToolInfo& ti : c.info.tools)
+      if (ti.name == c.tools[c.lower_tool] && ti.shape == "plane")
+        c.fill_note = fmt::format("the lower mold '{}' is an infinite plane (its stored patch is only a drawing aid)", ti.name);
+  }
+  const auto names = r.history_names();
+  const auto has = [&](const char* n) { return std::find(names.begin(), names.end(), n) != names.end(); };
+  if (has("time")) c.history_time = r.history("time");
+  if (has("gap")) c.history_gap = r.history("gap");
+  return c;
+}
+
+double gap_at(const RunContext& c, double t) {
+  const auto& ts = c.history_time;
+  const auto& g = c.history_gap;
+  if (g.empty() || ts.size() != g.size()) return NaN;
+  if (t <= ts.front()) return g.front();
+  if (t >= ts.back()) return g.back();
+  const auto it = std::upper_bound(ts.begin(), ts.end(), t);
+  const std::size_t i = static_cast<std::size_t>(it - ts.begin());
+  const double w = (t - ts[i - 1]) / std::max(ts[i] - ts[i - 1], 1e-300);
+  return g[i - 1] + w * (g[i] - g[i - 1]);
+}
+
+FrameData read_frame(const ResultsReader& r, const RunContext& c, int k, bool all_fields) {
+  FrameData f;
+  f.index = k;
+  f.time = r.frame_time(k);
+  f.gap = gap_at(c, f.time);
+  const auto get = [&](const char* name, std::vector<double>& v) {
+    if (r.has_frame_field(k, name)) v = r.frame_field(k, name);
+  };
+  get("positions", f.positions);
+  get("orientation", f.orientation);
+  get("contact_pressure", f.contact_pressure);
+  get("tool_offsets", f.tool_offsets);
+  if (all_fields) {
+    get("velocities", f.velocities);
+    get("stress", f.stress);
+    get("pressure", f.pressure);
+    get("jacobian", f.jacobian);
+    get("viscosity", f.viscosity);
+  }
+  if (f.positions.size() != c.reference.size())
+    throw std::runtime_error(fmt::format("frame {}: positions have {} values, the mesh {} nodes", k, f.positions.size(),
+                                         c.n_nodes()));
+  return f;
+}
+
+FrameMetrics frame_metrics(const RunContext& c, const FrameData& f) {
+  FrameMetrics fm;
+  if (f.orientation.size() == 6 * c.n_elements()) fm.fibre = principal_fibre(f.orientation);
+  fm.thickness = column_thickness(c.topo, f.positions);
+  fm.wrinkling = wrinkling(c.topo, f.positions, f.contact_pressure);
+  fm.scaled_jacobian = scaled_jacobian(c.hexahedra, f.positions);
+  if (c.has_orthotropic()) fm.shear_angle = wft_shear_angle(c.reference, c.hexahedra, f.positions, c.warp_angle);
+  const auto fold = [](const std::vector<double>& v, double& lo, double& hi, bool absolute) {
+    for (double x : v) {
+      if (std::isnan(x)) continue;
+      if (absolute) x = std::abs(x);
+      lo = std::isnan(lo) ? x : std::min(lo, x);
+      hi = std::isnan(hi) ? x : std::max(hi, x);
+    }
+  };
+  fold(fm.thickness, fm.min_thickness, fm.max_thickness, false);
+  double ignored = NaN;
+  fold(fm.wrinkling, ignored, fm.max_wrinkling, false);
+  ignored = NaN;
+  fold(fm.scaled_jacobian, fm.min_quality, ignored, false);
+  ignored = NaN;
+  fold(fm.shear_angle, ignored, fm.max_shear, true);
+  return fm;
+}
+
+FillResult frame_fill(const RunContext& c, const FrameData& f, const Thresholds& t) {
+  if (c.lower_tool < 0 || !c.fill_note.empty()) return {};
+  std::vector<double> v = c.tool_vertices[c.lower_tool];
+  if (f.tool_offsets.size() >= 3 * c.tools.size())
+    for (std::size_t i = 0; i < v.size() / 3; ++i)
+      for (int d = 0; d < 3; ++d) v[3 * i + d] += f.tool_offsets[3 * c.lower_tool + d];
+  return mold_fill(c.topo, c.hexahedra, f.positions, v, c.tool_triangles[c.lower_tool],
+                   t.fill_tolerance * c.topo.initial_thickness, c.region);
+}
+
+void accumulate(RunMetrics& m, const FrameData& f, const FrameMetrics& fm) {
+  ++m.frames;
+  m.final_time = f.time;
+  if (!std::isnan(fm.max_shear) && !(fm.max_shear <= m.max_shear)) m.max_shear = fm.max_shear, m.max_shear_frame = f.index;
+  m.final_max_shear = fm.max_shear;
+  const double w = std::isnan(fm.max_wrinkling) ? 0.0 : fm.max_wrinkling;  // every column clamped: flat
+  if (!(w <= m.wrinkling_max)) m.wrinkling_max = w, m.wrinkling_max_frame = f.index;
+  m.wrinkling_final = w;
+  if (!std::isnan(fm.min_quality) && !(fm.min_quality >= m.min_quality))
+    m.min_quality = fm.min_quality, m.min_quality_frame = f.index;
+  m.min_thickness = fm.min_thickness;
+  m.max_thickness = fm.max_thickness;
+}
+
+void add_history_metrics(RunMetrics& m, const ResultsReader& r, const RunContext& c) {
+  m.completed = !r.has_failure();
+  if (!m.completed) m.failure = r.failure().message;
+  const auto names = r.history_names();
+  const auto series = [&](const char* n) {
+    return std::find(names.begin(), names.end(), n) == names.end() ? std::vector<double>{} : r.history(n);
+  };
+  const auto gap = series("gap"), force = series("press_force");
+  m.has_press = !gap.empty();
+  if (m.has_press) {
+    m.initial_gap = gap.front();
+    m.final_gap = gap.back();
+    // The press's final gap: press.final_gap, else a tray's thickness; none when the case
+    // ends on time (a prescribed-face press without final_gap).
+    if (c.info.final_gap > 0) m.target_gap = c.info.final_gap;
+    else if (c.info.tray && c.info.tray_thickness > 0) m.target_gap = c.info.tray_thickness;
+  }
+  for (double v : force) m.max_press_force = std::isnan(m.max_press_force) ? v : std::max(m.max_press_force, v);
+  m.capacity = c.info.capacity;
+  const auto added = series("added_mass_ratio"), err = series("energy_error"), wext = series("external_work"),
+             vol = series("max_volume_error"), ke = series("kinetic_energy");
+  if (!added.empty()) m.added_mass_ratio = added.back();
+  if (!wext.empty()) m.external_work = wext.back();
+  if (!err.empty() && !wext.empty()) m.energy_error = std::abs(err.back()) / std::max(std::abs(wext.back()), 1e-300);
+  for (double v : vol) m.max_volume_error = std::isnan(m.max_volume_error) ? std::abs(v) : std::max(m.max_volume_error, std::abs(v));
+  // Quasi-static check: the largest KE / W_ext once the work is 1 % of its final value.
+  if (ke.size() == wext.size() && !wext.empty()) {
+    const double w_end = std::abs(wext.back());
+    for (std::size_t i = 0; i < ke.size(); ++i)
+      if (std::abs(wext[i]) > 0.01 * w_end && w_end > 0) {
+        const double q = ke[i] / std::abs(wext[i]);
+        m.max_ke_ratio = std::isnan(m.max_ke_ratio) ? q : std::max(m.max_ke_ratio, q);
+      }
+  }
+}
+
+RunMetrics evaluate_run(const ResultsReader& r, const Thresholds& t) {
+  const RunContext c = make_run_context(r);
+  RunMetrics m;
+  const int n = r.frame_count();
+  for (int k = 0; k < n; ++k) {
+    const FrameData f = read_frame(r, c, k, false);
+    accumulate(m, f, frame_metrics(c, f));
+    if (k == n - 1) m.fill = frame_fill(c, f, t).fraction;
+  }
+  m.fill_note = n == 0 ? "no frames written" : c.fill_note;
+  add_history_metrics(m, r, c);
+  return m;
+}
+
+Feasibility judge(const RunMetrics& m, const Thresholds& t) {
+  Feasibility out;
+  const auto item = [&](std::string name, CheckStatus s, std::string value, std::string limit, std::string reason) {
+    out.items.push_back({std::move(name), s, std::move(value), std::move(limit), std::move(reason)});
+  };
+  const auto pass = [](bool ok) { return ok ? CheckStatus::pass : CheckStatus::fail; };
+  item("Run completed", pass(m.completed), m.completed ? "yes" : "no", "no instability",
+       m.completed ? "the solver reached the end of the schedule" : "the run stopped: " + m.failure);
+  if (m.has_press && !std::isnan(m.target_gap)) {
+    const double tol = t.gap_tolerance + 1e-3 * std::abs(m.initial_gap - m.target_gap);
+    const bool ok = m.final_gap <= m.target_gap + tol;
+    item("Mold closed", pass(ok), fmt::format("{:.4g} mm", m.final_gap), fmt::format("<= {:.4g} mm", m.target_gap + tol),
+         ok ? "the press reached the final gap" : fmt::format("the press stopped {:.3g} mm short of the final gap", m.final_gap - m.target_gap));
+  } else {
+    item("Mold closed", CheckStatus::not_applicable, m.has_press ? fmt::format("{:.4g} mm", m.final_gap) : "-", "-",
+         m.has_press ? "the case sets no press.final_gap (the run ends on time)" : "no press");
+  }
+  if (!std::isnan(m.fill)) {
+    const bool ok = m.fill >= t.fill_required;
+    item("Full fill", pass(ok), fmt::format("{:.2f} %", 100 * m.fill), fmt::format(">= {:.3g} %", 100 * t.fill_required),
+         ok ? "the charge covers the lower mold at the final frame"
+            : fmt::format("{:.2f} % of the lower mold is not covered at the final frame", 100 * (1 - m.fill)));
+  } else {
+    item("Full fill", CheckStatus::not_applicable, "-", fmt::format(">= {:.3g} %", 100 * t.fill_required),
+         m.fill_note.empty() ? "not evaluated" : m.fill_note);
+  }
+  const double cap = t.press_capacity > 0 ? t.press_capacity : m.capacity;
+  if (std::isnan(m.max_press_force)) {
+    item("Press force", CheckStatus::not_applicable, "-", "-", "no press force recorded");
+  } else if (cap <= 0) {
+    item("Press force", CheckStatus::not_applicable, fmt::format("{:.4g} N", m.max_press_force), "-",
+         "no press capacity: press.capacity = 0 in the case (set it, or --press-capacity)");
+  } else {
+    const bool ok = m.max_press_force <= cap * (1 + t.press_force_allowance);
+    item("Press force", pass(ok), fmt::format("{:.4g} N", m.max_press_force),
+         fmt::format("<= {:.4g} N ({} capacity + {:.3g} %)", cap * (1 + t.press_force_allowance),
+                     t.press_capacity > 0 ? "given" : "case", 100 * t.press_force_allowance),
+         ok ? fmt::format("{:.1f} % of the capacity", 100 * m.max_press_force / cap)
+            : fmt::format("the force exceeds the capacity by {:.1f} %", 100 * (m.max_press_force / cap - 1)));
+  }
+  if (std::isnan(m.max_shear)) {
+    item("WFT shear angle", CheckStatus::not_applicable, "-", fmt::format("<= {:.3g} deg", t.locking_angle),
+         m.frames == 0 ? "no frames written" : "no woven (orthotropic) layer");
+  } else {
+    const bool ok = m.max_shear <= t.locking_angle;
+    item("WFT shear angle", pass(ok), fmt::format("{:.3g} deg", m.max_shear), fmt::format("<= {:.3g} deg (locking)", t.locking_angle),
+         fmt::format("largest in-plane shear over all frames (frame {}){}", m.max_shear_frame,
+                     ok ? "" : ": the fabric locks and wrinkles"));
+  }
+  if (m.frames == 0) {
+    item("Wrinkling", CheckStatus::not_applicable, "-", "-", "no frames written");
+    item("Element quality", CheckStatus::not_applicable, "-", "-", "no frames written");
+  } else {
+    const bool ok = m.wrinkling_final <= t.wrinkling_limit;
+    item("Wrinkling", pass(ok), fmt::format("{:.3g}", m.wrinkling_final), fmt::format("<= {:.3g}", t.wrinkling_limit),
+         fmt::format("largest kink at the final frame, in laminate thicknesses (over all frames {:.3g}, frame {})",
+                     m.wrinkling_max, m.wrinkling_max_frame));
+    const bool q = m.min_quality >= t.min_scaled_jacobian;
+    item("Element quality", pass(q), fmt::format("{:.3g}", m.min_quality), fmt::format(">= {:.3g}", t.min_scaled_jacobian),
+         fmt::format("smallest scaled Jacobian over all frames (frame {})", m.min_quality_frame));
+  }
+  out.feasible = std::none_of(out.items.begin(), out.items.end(), [](const VerdictItem& i) { return i.status == CheckStatus::fail; });
+  return out;
+}
+
+}  // namespace lamiflow::reports

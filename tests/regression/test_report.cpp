@@ -1,0 +1,363 @@
+/// Results, images and the report end to end (README "Results, images and the report"): a
+/// small rheometer run, its VTK files read back by VTK's own XML readers (/usr/bin/python3 with
+/// python3-vtk9), the report loaded by headless Chromium, a hybrid LFT/WFT/LFT laminate on a
+/// disk mold (shear angle, fill, verdict), and a run without frames (no images, no VTK files).
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <regex>
+#include <set>
+#include <sstream>
+#include <string>
+#include <unistd.h>
+#include <vector>
+
+#include "reports/html_report.hpp"
+#include "reports/results_file.hpp"
+
+namespace fs = std::filesystem;
+namespace rp = lamiflow::reports;
+
+namespace {
+
+struct Cmd {
+  int rc;
+  std::string out;
+};
+
+std::string slurp(const fs::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+Cmd shell(const std::string& cmd) {
+  const fs::path log = fs::temp_directory_path() / ("lamiflow_report_" + std::to_string(::getpid()) + ".log");
+  const int status = std::system((cmd + " > " + log.string() + " 2>&1").c_str());
+  Cmd c{WEXITSTATUS(status), slurp(log)};
+  fs::remove(log);
+  return c;
+}
+
+Cmd run_lamiflow(const std::string& args) { return shell("env -u DISPLAY " + std::string(LAMIFLOW_BINARY) + " " + args); }
+
+std::string scene(const std::string& n) { return std::string(LAMIFLOW_SOURCE_DIR) + "/templates/scenes/" + n; }
+
+std::vector<fs::path>& created_dirs() {
+  static std::vector<fs::path> dirs;
+  return dirs;
+}
+
+/// Removes this process's folders at the end unless a test failed (they are kept to look at).
+class CleanUp : public ::testing::Environment {
+ public:
+  void TearDown() override {
+    if (::testing::UnitTest::GetInstance()->failed_test_count() > 0) return;
+    for (const auto& d : created_dirs()) fs::remove_all(d);
+  }
+};
+const auto* const clean_up = ::testing::AddGlobalTestEnvironment(new CleanUp);
+
+/// A fresh folder of this process (ctest runs the tests of this file in parallel processes).
+fs::path fresh_dir(const std::string& name) {
+  const fs::path d = fs::temp_directory_path() / ("lamiflow_report_" + std::to_string(::getpid()) + "_" + name);
+  fs::remove_all(d);
+  created_dirs().push_back(d);
+  return d;
+}
+
+const std::string SMALL_RHEOMETER = " --set layers[0].divisions=2 --set mesh.cylinder.core_divisions=2 --set mesh.cylinder.ring_divisions=2";
+
+/// The small rheometer run shared by the tests below (once per process).
+const fs::path& rheometer_run() {
+  static const fs::path dir = [] {
+    const fs::path d = fresh_dir("rheometer");
+    const Cmd c = run_lamiflow("run " + scene("rheometer.toml") + " -o " + d.string() + " -q" + SMALL_RHEOMETER);
+    EXPECT_EQ(c.rc, 0) << c.out;
+    return d;
+  }();
+  return dir;
+}
+
+std::size_t count_files(const fs::path& dir, const std::string& ext) {
+  std::size_t n = 0;
+  if (fs::exists(dir))
+    for (const auto& e : fs::directory_iterator(dir)) n += e.path().extension() == ext;
+  return n;
+}
+
+bool have(const std::string& program) { return shell("command -v " + program).rc == 0; }
+
+}  // namespace
+
+TEST(Report, RunWritesVtkSeriesImagesAndAnOfflineReport) {
+  const fs::path& d = rheometer_run();
+  rp::ResultsReader r((d / "results.h5").string());
+  const int frames = r.frame_count();
+  ASSERT_EQ(frames, 11);
+  EXPECT_TRUE(fs::exists(d / "results.pvd"));
+  EXPECT_EQ(count_files(d / "vtk", ".vtu"), static_cast<std::size_t>(frames));
+  EXPECT_EQ(count_files(d / "vtk", ".vtp"), static_cast<std::size_t>(2 * frames));  // two platens
+  const std::string pvd = slurp(d / "results.pvd");
+  const std::regex dataset("<DataSet timestep=\"([^\"]+)\" group=\"\" part=\"([0-9]+)\" name=\"([^\"]+)\" file=\"([^\"]+)\"/>");
+  int entries = 0;
+  for (auto it = std::sregex_iterator(pvd.begin(), pvd.end(), dataset); it != std::sregex_iterator(); ++it, ++entries)
+    EXPECT_TRUE(fs::exists(d / (*it)[4].str())) << (*it)[4].str();
+  EXPECT_EQ(entries, 3 * frames);
+  // Deformation and fibre snapshots, three stress maps, thickness and contact.
+  const fs::path rep = d / "report";
+  EXPECT_GE(count_files(rep, ".png"), 10u);
+  for (const char* f : {"stress_xx.png", "stress_yy.png", "stress_xy.png", "thickness.png", "contact.png", "deformation_000000.png",
+                        "fibres_000010.png"})
+    EXPECT_TRUE(fs::exists(rep / f)) << f;
+  // Every file the page refers to lies in its folder; nothing is fetched from a network.
+  const std::string html = slurp(rep / "index.html");
+  const std::regex ref("(?:src|href)=\"([^\"#]+)\"");
+  std::set<std::string> refs;
+  for (auto it = std::sregex_iterator(html.begin(), html.end(), ref); it != std::sregex_iterator(); ++it) refs.insert((*it)[1].str());
+  EXPECT_GE(refs.size(), 15u);
+  for (const auto& f : refs) {
+    EXPECT_EQ(f.find(':'), std::string::npos) << "not a local file: " << f;
+    EXPECT_EQ(f.find('/'), std::string::npos) << "not in the report folder: " << f;
+    EXPECT_TRUE(fs::exists(rep / f)) << f;
+  }
+  for (const char* s : {"Feasibility verdict", "Run completed", "Full fill", "Press force", "WFT shear angle", "Wrinkling",
+                        "Element quality", "Materials and mesh", "Run statistics", "Energy-balance error"})
+    EXPECT_NE(html.find(s), std::string::npos) << s;
+  // Plane platens: fill is not defined on an infinite plane, and the case has no capacity.
+  EXPECT_NE(html.find("is an infinite plane"), std::string::npos);
+  EXPECT_NE(html.find("no press capacity"), std::string::npos);
+}
+
+TEST(Report, VtkFilesReadBackWithVtksXmlReaders) {
+  if (shell("/usr/bin/python3 -c 'import vtk, h5py, numpy'").rc != 0)
+    GTEST_SKIP() << "/usr/bin/python3 cannot import vtk, h5py and numpy (python3-vtk9, python3-h5py); VTK files not read back";
+  const fs::path& d = rheometer_run();
+  const fs::path script = d / "check_vtk.py";
+  std::ofstream(script) << R"PY(
+import sys, os, xml.etree.ElementTree as ET
+import numpy as np, h5py, vtk
+from vtk.util.numpy_support import vtk_to_numpy as np_of
+run = sys.argv[1]
+h5 = h5py.File(os.path.join(run, 'results.h5'), 'r')
+n_nodes, n_elem = h5['mesh/nodes'].shape[0], h5['mesh/hexahedra'].shape[0]
+frames = sorted(h5['frames'].keys())
+tools = h5['tools'].attrs['order']
+tools = (tools.decode() if isinstance(tools, bytes) else str(tools)).split(',')
+sets = ET.parse(os.path.join(run, 'results.pvd')).getroot().find('Collection').findall('DataSet')
+assert len(sets) == len(frames) * (1 + len(tools)), len(sets)
+def read(path):
+    r = vtk.vtkXMLUnstructuredGridReader() if path.endswith('.vtu') else vtk.vtkXMLPolyDataReader()
+    r.SetFileName(path); r.Update(); return r.GetOutput()
+checked = 0
+for ds in sets:
+    part, k = int(ds.get('part')), None
+    f = os.path.join(run, ds.get('file'))
+    k = frames.index('%06d' % int(f[-10:-4]))
+    g = h5['frames'][frames[k]]
+    out = read(f)
+    if part == 0:
+        assert out.GetNumberOfPoints() == n_nodes and out.GetNumberOfCells() == n_elem
+        pd, cd = out.GetPointData(), out.GetCellData()
+        for name, comps in [('displacement', 3), ('velocity', 3), ('contact_pressure', 1), ('thickness', 1), ('wrinkling', 1)]:
+            a = pd.GetArray(name); assert a is not None and a.GetNumberOfComponents() == comps, name
+        for name, comps in [('orientation', 6), ('stress', 6), ('pressure', 1), ('jacobian', 1), ('viscosity', 1),
+                            ('fibre_direction', 3), ('fibre_lambda1', 1), ('material', 1), ('layer', 1), ('scaled_jacobian', 1)]:
+            a = cd.GetArray(name); assert a is not None and a.GetNumberOfComponents() == comps, name
+        x = np_of(out.GetPoints().GetData())
+        assert np.abs(x - g['positions'][:]).max() == 0.0
+        assert np.abs(np_of(cd.GetArray('stress')) - g['stress'][:]).max() == 0.0
+        assert np.abs(np_of(cd.GetArray('orientation')) - g['orientation'][:]).max() == 0.0
+        assert np.abs(np_of(pd.GetArray('contact_pressure')) - g['contact_pressure'][:]).max() == 0.0
+        u = np_of(pd.GetArray('displacement'))
+        assert np.abs(u - (g['positions'][:] - h5['mesh/nodes'][:])).max() < 1e-12
+        if k == 0: assert np.abs(u).max() < 1e-12
+        lam = np_of(cd.GetArray('fibre_lambda1')); v = np_of(cd.GetArray('fibre_direction'))
+        assert lam.min() >= 1.0 / 3.0 - 1e-9 and lam.max() <= 1.0 + 1e-9, (lam.min(), lam.max())
+        assert np.abs(np.linalg.norm(v, axis=1) - lam).max() < 1e-9
+        A = g['orientation'][:]
+        assert np.abs(lam - np.array([np.linalg.eigvalsh([[a[0], a[3], a[4]], [a[3], a[1], a[5]], [a[4], a[5], a[2]]])[-1] for a in A])).max() < 1e-9
+        layer = np_of(cd.GetArray('layer')); assert (layer == h5['mesh/layer'][:]).all()
+        q = np_of(cd.GetArray('scaled_jacobian')); assert q.min() > 0.0 and q.max() <= 1.0 + 1e-12
+        th = np_of(pd.GetArray('thickness'))
+        assert th.min() > 5.9 and th.max() < 9.6, (th.min(), th.max())
+    else:
+        name = tools[part - 1]
+        assert ds.get('name') == name
+        assert out.GetNumberOfCells() == h5['tools'][name]['triangles'].shape[0]
+        x = np_of(out.GetPoints().GetData())
+        assert np.abs(x - (h5['tools'][name]['vertices'][:] + g['tool_offsets'][part - 1])).max() < 1e-12
+    checked += 1
+print('checked', checked)
+)PY";
+  const Cmd c = shell("/usr/bin/python3 " + script.string() + " " + d.string());
+  EXPECT_EQ(c.rc, 0) << c.out;
+  EXPECT_NE(c.out.find("checked 33"), std::string::npos) << c.out;
+}
+
+TEST(Report, HeadlessChromiumLoadsTheReportWithoutErrors) {
+  std::string chromium;
+  for (const char* p : {"chromium", "chromium-browser"})
+    if (have(p)) chromium = p;
+  if (chromium.empty())
+    GTEST_SKIP() << "chromium is not installed (apt-get install chromium; scripts/setup.sh installs it): the report was not "
+                    "checked in a browser";
+  const fs::path& d = rheometer_run();
+  const fs::path profile = fresh_dir("chromium_profile"), shot = d / "report_screenshot.png";
+  fs::create_directories(profile);
+  const std::string flags = " --headless --no-sandbox --disable-gpu --disable-quic --no-first-run --disable-background-networking "
+                            "--disable-component-update --disable-sync --user-data-dir=" + profile.string();
+  const std::string url = " file://" + fs::absolute(d / "report" / "index.html").string();
+  const fs::path dom = d / "report_dom.html", log = d / "report_console.log";
+  const int rc = std::system(("timeout 90 " + chromium + flags + " --enable-logging=stderr --v=0 --dump-dom" + url + " > " +
+                              dom.string() + " 2> " + log.string()).c_str());
+  ASSERT_EQ(WEXITSTATUS(rc), 0) << slurp(log);
+  const std::string html = slurp(dom);
+  // The page's own check (templates/report/index.html): every image decoded, no script or
+  // console error, every chart drawn.
+  std::smatch body;
+  ASSERT_TRUE(std::regex_search(html, body, std::regex("<body[^>]*>"))) << html.substr(0, 2000);
+  const std::string tag = body.str();
+  EXPECT_NE(tag.find("data-report-status=\"ok\""), std::string::npos) << tag << "\n" << html.substr(0, 3000);
+  EXPECT_NE(tag.find("data-broken-images=\"0\""), std::string::npos) << tag;
+  EXPECT_NE(tag.find("data-charts=\"5\""), std::string::npos) << tag;
+  std::smatch images;
+  ASSERT_TRUE(std::regex_search(tag, images, std::regex("data-images=\"([0-9]+)\"")));
+  EXPECT_EQ(std::stoul(images[1].str()), count_files(d / "report", ".png"));
+  // Chromium logs every console message (errors, warnings, uncaught exceptions) as CONSOLE.
+  std::istringstream lines(slurp(log));
+  for (std::string line; std::getline(lines, line);) EXPECT_EQ(line.find(":CONSOLE"), std::string::npos) << line;
+  fs::remove(shot);
+  const Cmd s = shell("timeout 90 " + chromium + flags + " --hide-scrollbars --window-size=1280,2400 --screenshot=" + shot.string() + url);
+  EXPECT_EQ(s.rc, 0) << s.out;
+  ASSERT_TRUE(fs::exists(shot)) << s.out;
+  EXPECT_GT(fs::file_size(shot), 50'000u);  // a blank page is a few kB
+}
+
+TEST(Report, HybridLaminateOnADiskMoldGetsShearFillAndVerdict) {
+  // LFT / WFT (warp at 30 deg) / LFT on a fixed disk mold larger than the charge, quarter
+  // model: the fill is the charge's share of the quarter disk.
+  const fs::path d = fresh_dir("hybrid");
+  fs::create_directories(d);
+  std::ofstream(d / "hybrid.toml") << R"(
+[case]
+title = "Hybrid laminate on a disk mold"
+[mesh]
+type = "block"
+[mesh.block]
+size = [20.0, 15.0, 3.0]
+divisions = [8, 6, 3]
+[[layers]]
+material = "lft"
+[[layers]]
+material = "wft"
+angle = 30.0
+[[layers]]
+material = "lft"
+[materials.lft]
+type = "suspension"
+[materials.wft]
+type = "orthotropic"
+[[tools]]
+name = "lower_mold"
+shape = "disk"
+radius = 40.0
+[[tools]]
+name = "upper_mold"
+point = [0.0, 0.0, 3.0]
+normal = [0.0, 0.0, -1.0]
+motion = "press"
+[press]
+speed = 2.0
+final_gap = 2.7
+ramp_time = 0.02
+capacity = 1.0e9
+[[bc]]
+type = "symmetry"
+nodes = "xmin"
+components = ["x"]
+[[bc]]
+type = "symmetry"
+nodes = "ymin"
+components = ["y"]
+[time]
+mass_scaling = "dynamic"
+target_dt = 2e-4
+[output]
+frames = 4
+)";
+  const Cmd c = run_lamiflow("run " + (d / "hybrid.toml").string() + " -o " + d.string() + " -q --no-report");
+  ASSERT_EQ(c.rc, 0) << c.out;
+  rp::ReportOptions o;
+  o.vtk = false;
+  o.thresholds.locking_angle = 30.0;
+  const rp::ReportSummary s = rp::write_report(d.string(), o);
+  EXPECT_EQ(s.images_note, "");
+  EXPECT_EQ(s.vtk_frames, 0);
+  EXPECT_FALSE(fs::exists(d / "results.pvd"));
+  for (const char* f : {"wft_shear.png", "fill.png", "stress_xy.png", "thickness.png"}) EXPECT_TRUE(fs::exists(d / "report" / f)) << f;
+  // Charge area 20 x 15 x (3 / 2.7) (volume kept) over the quarter disk pi 40^2 / 4.
+  const double expected = 300.0 * 3.0 / 2.7 / (M_PI * 1600.0 / 4.0);
+  EXPECT_NEAR(s.metrics.fill, expected, 0.03) << s.metrics.fill_note;
+  EXPECT_GE(s.metrics.max_shear, 0.0);
+  EXPECT_LT(s.metrics.max_shear, 30.0);
+  EXPECT_GT(s.metrics.min_quality, 0.2);
+  bool saw_shear = false, saw_fill = false;
+  for (const auto& i : s.verdict.items) {
+    if (i.name == "WFT shear angle") {
+      saw_shear = true;
+      EXPECT_EQ(i.status, rp::CheckStatus::pass) << i.reason;
+    }
+    if (i.name == "Full fill") {
+      saw_fill = true;
+      EXPECT_EQ(i.status, rp::CheckStatus::fail) << i.reason;
+    }
+    if (i.name == "Press force") {
+      EXPECT_EQ(i.status, rp::CheckStatus::pass) << i.reason;
+    }
+    if (i.name == "Mold closed") {
+      EXPECT_EQ(i.status, rp::CheckStatus::pass) << i.reason;
+    }
+  }
+  EXPECT_TRUE(saw_shear && saw_fill);
+  EXPECT_FALSE(s.feasible);  // the disk is not filled
+  EXPECT_NE(slurp(d / "report" / "index.html").find("warp at 30"), std::string::npos);
+}
+
+TEST(Report, NoFramesMeansNoImagesAndNoVtkFiles) {
+  const fs::path d = fresh_dir("noframes");
+  const Cmd c = run_lamiflow("run " + scene("rheometer.toml") + " -o " + d.string() + " -q" + SMALL_RHEOMETER +
+                         " --set output.write_frames=false");
+  ASSERT_EQ(c.rc, 0) << c.out;
+  EXPECT_TRUE(fs::exists(d / "report" / "index.html"));
+  EXPECT_EQ(count_files(d / "report", ".png"), 0u);
+  EXPECT_FALSE(fs::exists(d / "results.pvd"));
+  EXPECT_FALSE(fs::exists(d / "vtk"));
+  const rp::ReportSummary s = rp::write_report(d.string());
+  EXPECT_EQ(s.images, 0);
+  EXPECT_EQ(s.vtk_frames, 0);
+  EXPECT_EQ(s.image_seconds, 0.0);  // the renderer was never started
+  EXPECT_EQ(s.vtk_seconds, 0.0);
+  EXPECT_NE(s.images_note.find("no frames"), std::string::npos) << s.images_note;
+  // Without frames the frame-based checks are not applicable.
+  for (const auto& i : s.verdict.items)
+    if (i.name == "Element quality" || i.name == "Wrinkling") {
+      EXPECT_EQ(i.status, rp::CheckStatus::not_applicable);
+    }
+  // `lamiflow report` options: no images, no VTK files, thresholds.
+  const fs::path copy = fresh_dir("options");
+  const Cmd plain = run_lamiflow("run " + scene("rheometer.toml") + " -o " + copy.string() + " -q --no-report" + SMALL_RHEOMETER);
+  ASSERT_EQ(plain.rc, 0) << plain.out;
+  EXPECT_FALSE(fs::exists(copy / "report"));
+  const Cmd r = run_lamiflow("report " + copy.string() + " --no-images --no-vtk --gaps 9,7 --locking-angle 20 --press-capacity 1e3");
+  ASSERT_EQ(r.rc, 0) << r.out;
+  EXPECT_EQ(count_files(copy / "report", ".png"), 0u);
+  EXPECT_FALSE(fs::exists(copy / "results.pvd"));
+  const std::string html = slurp(copy / "report" / "index.html");
+  EXPECT_NE(html.find("1000 N (given)"), std::string::npos);
+  EXPECT_NE(html.find("images were not requested"), std::string::npos);
+}
