@@ -335,8 +335,10 @@ ResultsWriter::ResultsWriter(const std::string& path) : m_impl(std::make_unique<
   ErrorSilencer silencer;
   m_impl->m_path = path;
   const Where root = m_impl->where("/");
-  m_impl->m_deflate = H5Zfilter_avail(H5Z_FILTER_DEFLATE) > 0;
-  m_impl->m_shuffle = H5Zfilter_avail(H5Z_FILTER_SHUFFLE) > 0;
+  // No compression: gzip + shuffle saved only ~25 % of a frame's size and made a 200,000-element
+  // frame take 0.5-0.8 s instead of 0.04 s on this machine.
+  m_impl->m_deflate = false;
+  m_impl->m_shuffle = false;
   m_impl->m_file = root.own(H5Fcreate(path.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT),
                             H5Fclose, "cannot create file");
   m_impl->m_frames = create_group(m_impl->m_file.get(), k_frames_group, root.child(k_frames_group));
