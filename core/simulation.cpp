@@ -148,9 +148,19 @@ void Simulation::setup_elements() {
   m_jac.assign(ne, 1.0);
   m_eta.assign(ne, 0.0);
   m_stiffness.resize(m_spec.materials.size());
+  m_wave_modulus.assign(m_spec.materials.size(), 0.0);
   for (std::size_t k = 0; k < m_spec.materials.size(); ++k)
-    if (const auto* o = std::get_if<OrthotropicParams>(&m_spec.materials[k].law))
+    if (const auto* o = std::get_if<OrthotropicParams>(&m_spec.materials[k].law)) {
       m_stiffness[k] = stiffness_global(*o);
+      // P-wave modulus bound of the stable step: the largest eigenvalue of the normal-stress
+      // block [C11 C12 C13; C12 C22 C23; C13 C23 C33] (a free element's in-plane dilatation
+      // mode is stiffer than max C_ii by sqrt(1 + C12/C11); V6 review).
+      const auto& C = m_stiffness[k];
+      const Sym3<double> blk{C[0], C[7], C[14], C[1], C[2], C[8]};
+      double lam[3], vec[3][3];
+      orientation::eigen_sym(blk, lam, vec);
+      m_wave_modulus[k] = lam[0];
+    }
 
   for (std::size_t e = 0; e < ne; ++e) {
     const std::int32_t* c = m_conn.data() + 8 * e;
@@ -330,7 +340,7 @@ void Simulation::setup_bcs() {
 /// P-wave modulus M, viscous modulus E_v and characteristic length L = V / A_max of element e
 /// in the current configuration (no bulk viscosity: used for the step estimate and mass scaling).
 static void element_limits(const Simulation& sim, const std::vector<std::int32_t>& conn,
-                           const std::vector<std::array<double, 36>>& stiff, const std::vector<double>& kappa,
+                           const std::vector<double>& wave, const std::vector<double>& kappa,
                            std::size_t e, double& M, double& Ev, double& L) {
   double x[8], y[8], z[8];
   for (int a = 0; a < 8; ++a) {
@@ -345,8 +355,7 @@ static void element_limits(const Simulation& sim, const std::vector<std::int32_t
     M = kappa[e];
     Ev = viscous_modulus_bound(*s);
   } else {
-    const auto& C = stiff[sim.element_material(e)];
-    M = std::max({C[0], C[7], C[14]});
+    M = wave[sim.element_material(e)];
     Ev = 0.0;
   }
 }
@@ -358,7 +367,7 @@ void Simulation::setup_mass() {
   double wave = 1e300, visc = 1e300, comb = 1e300;
   for (std::size_t e = 0; e < ne; ++e) {
     double M, Ev, L;
-    element_limits(*this, m_conn, m_stiffness, m_kappa, e, M, Ev, L);
+    element_limits(*this, m_conn, m_wave_modulus, m_kappa, e, M, Ev, L);
     const double rho = m_rho_phys[e];
     wave = std::min(wave, L / std::sqrt(M / rho));
     if (Ev > 0.0) visc = std::min(visc, rho * L * L / (2.0 * Ev));
@@ -391,7 +400,7 @@ void Simulation::setup_mass() {
   double used = 1e300;
   for (std::size_t e = 0; e < ne; ++e) {
     double M, Ev, L;
-    element_limits(*this, m_conn, m_stiffness, m_kappa, e, M, Ev, L);
+    element_limits(*this, m_conn, m_wave_modulus, m_kappa, e, M, Ev, L);
     used = std::min(used, element_stable_dt(M, Ev, m_rho[e], L));
   }
   m_dt = tc.dt > 0.0 ? tc.dt : tc.safety * used;
@@ -405,7 +414,7 @@ void Simulation::apply_dynamic_mass_scaling() {
   for (std::size_t e = 0; e < n_elements(); ++e) {
     if (m_dte[e] >= tc.target_dt / tc.safety) continue;
     double M, Ev, L;
-    element_limits(*this, m_conn, m_stiffness, m_kappa, e, M, Ev, L);
+    element_limits(*this, m_conn, m_wave_modulus, m_kappa, e, M, Ev, L);
     const double need = density_for_stable_dt(M, Ev, L, target);
     if (need > m_rho[e]) {
       const double dm = 0.125 * (need - m_rho[e]) * m_V0[e];
@@ -501,7 +510,7 @@ Simulation::StepSums Simulation::element_pass(bool store, bool energy) {
 #undef LAMIFLOW_SUSP
         } else {
           const auto& C = m_stiffness[ch.material];
-          const double mwave = std::max({C[0], C[7], C[14]});
+          const double mwave = m_wave_modulus[ch.material];
           orthotropic_chunk(in, C, mwave, od, ch.begin, ch.end, fx, fy, fz, loc.p_int, loc.p_visc,
                             loc.e_hg_stored, loc.e_stored, loc.max_vol_err, bad);
         }

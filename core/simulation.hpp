@@ -190,6 +190,7 @@ class Simulation {
   // Element outputs (filled at store steps).
   std::vector<double> m_sig[6], m_p, m_jac, m_eta;
   std::vector<std::array<double, 36>> m_stiffness;  ///< per material (orthotropic)
+  std::vector<double> m_wave_modulus;               ///< per material: largest eigenvalue of the normal block of C, MPa
   // Execution plan.
   std::vector<Chunk> m_chunks;
   std::vector<std::vector<std::size_t>> m_colors;   ///< chunk ids per colour

@@ -660,9 +660,12 @@ long run_bar_at(double dt_factor, long n_steps, double* estimate) {
 
 TEST(V9Orthotropic, StableBelowAndFailsCleanlyAboveTheCriticalStep) {
   double est = 0.0;
-  // The estimate L / c_P equals the exact limit h / c_P of this mesh.
+  // The estimate uses the largest eigenvalue of the normal block of C (a free element's
+  // in-plane dilatation mode is stiffer than C11), so on this laterally held bar, whose exact
+  // limit is h / c_P with c_P from C11, it is conservative by sqrt(C11 / lambda_max) = 0.950.
   EXPECT_EQ(run_bar_at(0.98, 3000, &est), 3000);
-  EXPECT_NEAR(est, 1.0, 1e-12);
+  EXPECT_LE(est, 1.0);
+  EXPECT_GT(est, 0.94);
   bool threw = false;
   try {
     run_bar_at(1.05, 3000, &est);
