@@ -1067,6 +1067,7 @@ RunSummary Simulation::run(OutputSink* sink) {
       double dt_new = dt_est;
       if (!press_ends && !last && m_time + dt_new > t_end) dt_new = std::max(t_end - m_time, 1e-3 * dt_est);
       if (m_spec.press.enabled) {
+        m_press.observe(press_force());
         m_press_speed = m_press.speed(press_force(), m_time);
         const double to_close = m_press.max_step(m_press_speed);  // land exactly on the final gap
         if (to_close < dt_new) dt_new = std::max(to_close, 1e-9 * dt_est);

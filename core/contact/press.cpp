@@ -40,8 +40,14 @@ double Press::speed(double last_force, double time) const {
         }
   }
   if (m_spec.ramp_time > 0.0 && time < m_spec.ramp_time) v *= time / m_spec.ramp_time;
-  if (m_spec.capacity > 0.0 && last_force > m_spec.capacity) v *= m_spec.capacity / last_force;  // hold the capacity
-  return v;
+  (void)last_force;
+  return v * m_factor;
+}
+
+void Press::observe(double force) {
+  if (!(m_spec.capacity > 0.0)) return;
+  const double ratio = force > 0.0 ? m_spec.capacity / force : 2.0;
+  m_factor = std::clamp(m_factor * std::pow(std::clamp(ratio, 0.5, 2.0), 0.05), 1e-6, 1.0);
 }
 
 double Press::max_step(double speed) const {

@@ -27,8 +27,14 @@ class Press {
   Press() = default;
   explicit Press(const PressSpec& spec);
 
-  /// Speed for the next step (mm/s) given the last press force (N) and the time.
+  /// Speed for the next step (mm/s): the schedule times the capacity factor (see observe()).
   double speed(double last_force, double time) const;
+  /// Capacity control: the speed factor follows (capacity / force)^0.05 per step, so the force
+  /// settles at the capacity without the bang-bang chatter of a per-step switch (the force of a
+  /// mass-scaled run includes inertia that reacts to every speed change). Without a capacity,
+  /// or below it, the factor returns to 1.
+  void observe(double force);
+  double capacity_factor() const { return m_factor; }
   /// Largest step that does not overshoot the final gap at `speed` (or +inf).
   double max_step(double speed) const;
   /// Advance by dt at `speed`: travel, gap, dwell.
@@ -42,7 +48,7 @@ class Press {
 
  private:
   PressSpec m_spec;
-  double m_gap = 0.0, m_travel = 0.0, m_dwell_left = 0.0;
+  double m_gap = 0.0, m_travel = 0.0, m_dwell_left = 0.0, m_factor = 1.0;
   bool m_closed = false;
 };
 

@@ -222,3 +222,33 @@ TEST(V7Contact, CoulombFrictionGivesMuTimesNormalForceWhileSliding) {
 
 }  // namespace
 }  // namespace lamiflow::test
+
+namespace lamiflow::test {
+namespace {
+
+TEST(Press, CapacityIsHeldBySlowingDown) {
+  // Without a capacity the rheometer force rises to ~50 N at 6 mm (35.5 s). With a 40 N press
+  // the speed drops once 40 N is reached (at about 8 mm) and the force stays at the capacity:
+  // measured peak 40.006 N after the first crossing. 2 % allows the inertia of the mass scaling.
+  auto r = run_scene("rheometer.toml", {"layers[0].divisions=2", "press.capacity=40", "time.end_time=60"});
+  const auto& h = r->sim->history();
+  const auto& f = h.at("press_force");
+  std::size_t first = 0;
+  while (first < f.size() && f[first] <= 40.0) ++first;
+  ASSERT_LT(first, f.size()) << "the capacity was never reached";
+  double peak = 0.0;
+  for (std::size_t i = first; i < f.size(); ++i) peak = std::max(peak, f[i]);
+  EXPECT_LE(peak, 40.0 * 1.02);
+  EXPECT_NEAR(h.at("gap").back(), 6.0, 1e-9);
+  // Slower than the 0.1 mm/s schedule: the last 2 mm take longer than 20 s.
+  double t_cross = h.at("time")[first], t_close = 0.0;
+  for (std::size_t i = 0; i < f.size(); ++i)
+    if (h.at("gap")[i] <= 6.0 + 1e-9) {
+      t_close = h.at("time")[i];
+      break;
+    }
+  EXPECT_GT(t_close - t_cross, 25.0);
+}
+
+}  // namespace
+}  // namespace lamiflow::test
