@@ -167,22 +167,91 @@ template <class T>
   return best;
 }
 
-/// Nodal forces f_a = -P g_a - sum_alpha h_a^alpha r^alpha (3 components per node).
+// The eight nodal sign patterns 1, xi, eta, zeta, xi eta, eta zeta, zeta xi, xi eta zeta are
+// the rows of an 8x8 Walsh-Hadamard matrix (node a <-> the bits xi_a > 0, eta_a > 0,
+// zeta_a > 0). All sums sum_a s_a q_a of a nodal field then take the 24 additions of a fast
+// Walsh-Hadamard transform instead of 7 x 8 multiply-adds, and the nodal forces, a sum of
+// patterns, take the 24 of the inverse. Same sums, other order: results agree to round-off.
+
+/// Pattern sums of one nodal component q (VTK order): s_xi = sum_a xi_a q_a, s_eta, s_zeta
+/// likewise, s_h[alpha] = h^alpha . q (alpha in the order of H).
+template <class T>
+[[gnu::always_inline]] inline void walsh_sums(const T (&q)[8], T& s_xi, T& s_eta, T& s_zeta, T (&s_h)[4]) {
+  // xi: VTK pairs (0,1), (3,2), (4,5), (7,6) are (xi-, xi+) at fixed eta, zeta.
+  const T a0 = q[1] + q[0], a1 = q[1] - q[0];  // eta-, zeta-
+  const T a2 = q[2] + q[3], a3 = q[2] - q[3];  // eta+, zeta-
+  const T a4 = q[5] + q[4], a5 = q[5] - q[4];  // eta-, zeta+
+  const T a6 = q[6] + q[7], a7 = q[6] - q[7];  // eta+, zeta+
+  // eta: (1, xi) parts of eta- and eta+.
+  const T b0 = a2 + a0, b2 = a2 - a0, b1 = a3 + a1, b3 = a3 - a1;  // zeta-: 1, eta, xi, xi eta
+  const T b4 = a6 + a4, b6 = a6 - a4, b5 = a7 + a5, b7 = a7 - a5;  // zeta+
+  // zeta.
+  s_zeta = b4 - b0;
+  s_xi = b5 + b1;
+  s_eta = b6 + b2;
+  s_h[0] = b7 + b3;  // xi eta
+  s_h[1] = b6 - b2;  // eta zeta
+  s_h[2] = b5 - b1;  // zeta xi
+  s_h[3] = b7 - b3;  // xi eta zeta
+}
+
+/// Row i of dq/dxi (as parametric_gradient) and column i of h^alpha . q (as hourglass_moments)
+/// for component i of a vector field, in one transform.
+template <class T>
+[[gnu::always_inline]] inline void gradient_and_moments_row(const T (&q)[8], int i, Mat3<T>& grad,
+                                                            T (&hq)[4][3]) {
+  T sx, se, sz, sh[4];
+  walsh_sums(q, sx, se, sz, sh);
+  grad.m[i][0] = T(0.125) * sx;
+  grad.m[i][1] = T(0.125) * se;
+  grad.m[i][2] = T(0.125) * sz;
+#pragma GCC unroll 4
+  for (int al = 0; al < 4; ++al) hq[al][i] = sh[al];
+}
+
+/// dq/dxi and h^alpha . q of a vector field with one Walsh-Hadamard transform per component.
+template <class T>
+[[gnu::always_inline]] inline void gradient_and_moments(const T (&qx)[8], const T (&qy)[8], const T (&qz)[8],
+                                                        Mat3<T>& grad, T (&hq)[4][3]) {
+  gradient_and_moments_row(qx, 0, grad, hq);
+  gradient_and_moments_row(qy, 1, grad, hq);
+  gradient_and_moments_row(qz, 2, grad, hq);
+}
+
+/// The nodal values f_a = c_xi xi_a + c_eta eta_a + c_zeta zeta_a + sum_alpha c_h[alpha] h_a^alpha
+/// (the inverse of walsh_sums without the constant pattern), VTK order.
+template <class T>
+[[gnu::always_inline]] inline void walsh_nodal(T c_xi, T c_eta, T c_zeta, const T (&c_h)[4], T (&f)[8]) {
+  // zeta-: coefficients of 1, xi, eta, xi eta; zeta+ likewise.
+  const T b0 = -c_zeta, b1 = c_xi - c_h[2], b2 = c_eta - c_h[1], b3 = c_h[0] - c_h[3];
+  const T b4 = c_zeta, b5 = c_xi + c_h[2], b6 = c_eta + c_h[1], b7 = c_h[0] + c_h[3];
+  // eta- and eta+: coefficients of 1 and xi.
+  const T a0 = b0 - b2, a1 = b1 - b3, a2 = b0 + b2, a3 = b1 + b3;  // zeta-
+  const T a4 = b4 - b6, a5 = b5 - b7, a6 = b4 + b6, a7 = b5 + b7;  // zeta+
+  f[0] = a0 - a1;
+  f[1] = a0 + a1;
+  f[2] = a2 + a3;
+  f[3] = a2 - a3;
+  f[4] = a4 - a5;
+  f[5] = a4 + a5;
+  f[6] = a6 + a7;
+  f[7] = a6 - a7;
+}
+
+/// Component i of the nodal forces f_a = -P g_a - sum_alpha h_a^alpha r^alpha.
+template <class T>
+[[gnu::always_inline]] inline void assemble_forces_row(const Mat3<T>& p, const T (&r)[4][3], int i, T (&f)[8]) {
+  const T c_h[4] = {-r[0][i], -r[1][i], -r[2][i], -r[3][i]};
+  walsh_nodal(T(-0.125) * p.m[i][0], T(-0.125) * p.m[i][1], T(-0.125) * p.m[i][2], c_h, f);
+}
+
+/// Nodal forces f_a = -P g_a - sum_alpha h_a^alpha r^alpha (3 components per node), by the
+/// inverse Walsh-Hadamard transform (g_a = (xi_a, eta_a, zeta_a) / 8).
 template <class T>
 [[gnu::always_inline]] inline void assemble_forces(const Mat3<T>& p, const T (&r)[4][3], T (&fx)[8], T (&fy)[8], T (&fz)[8]) {
-#pragma GCC unroll 8
-  for (int a = 0; a < 8; ++a) {
-    const T g0 = T(0.125 * XI[a]), g1 = T(0.125 * ETA[a]), g2 = T(0.125 * ZETA[a]);
-    T f[3];
-#pragma GCC unroll 8
-    for (int i = 0; i < 3; ++i) {
-      f[i] = -(p.m[i][0] * g0 + p.m[i][1] * g1 + p.m[i][2] * g2) -
-             (T(H[0][a]) * r[0][i] + T(H[1][a]) * r[1][i] + T(H[2][a]) * r[2][i] + T(H[3][a]) * r[3][i]);
-    }
-    fx[a] = f[0];
-    fy[a] = f[1];
-    fz[a] = f[2];
-  }
+  assemble_forces_row(p, r, 0, fx);
+  assemble_forces_row(p, r, 1, fy);
+  assemble_forces_row(p, r, 2, fz);
 }
 
 }  // namespace lamiflow::hex8

@@ -6,6 +6,7 @@
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
+#include <cstring>
 #include <limits>
 #include <utility>
 
@@ -15,12 +16,14 @@ namespace lamiflow::kernel {
 
 constexpr int NB = 16;  ///< elements per batch (force buffer and scatter-add)
 
-/// Elements per SIMD pack: one AVX2 register of doubles (the project builds for x86-64-v3;
-/// with AVX-512 enabled a pack fills a zmm register).
+/// Elements per SIMD pack: one vector register of doubles. The project builds for x86-64-v3
+/// (AVX2: 4 doubles); the other widths keep the code correct, and ABI-clean, elsewhere.
 #if defined(__AVX512F__)
 constexpr int W = 8;
-#else
+#elif defined(__AVX__)
 constexpr int W = 4;
+#else
+constexpr int W = 2;
 #endif
 static_assert(NB % W == 0, "a batch holds whole packs");
 
@@ -31,12 +34,14 @@ struct Mask {
   friend Mask operator&(Mask a, Mask b) { return {a.m & b.m}; }
 };
 
-/// W doubles processed by the same instructions: one lane per element. The laws are templates
-/// on the scalar (STYLE.md 3) and run unchanged on packs, which is how the kernels vectorise:
-/// GCC 12 does not vectorise the element loops under `#pragma omp simd` for x86-64-v3 (every
-/// conditional or local array in the ~1500-flop body stops it), while GCC vector extensions
-/// compile one-to-one to packed instructions. Arithmetic is IEEE, lane by lane, exactly as
-/// the scalar code (contraction into FMA aside); branches become selects.
+/// W doubles processed by the same instructions: one lane per element (or node). The laws are
+/// templates on the scalar (STYLE.md 3) and run unchanged on packs, which is how the kernels
+/// vectorise. GCC 12 leaves the element loop scalar under `#pragma omp simd` for x86-64-v3:
+/// local arrays passed by reference become per-lane arrays in memory ("not suitable for
+/// scatter store"), and arithmetic under any condition blocks if-conversion (with the default
+/// -ftrapping-math, AVX2 has no masked arithmetic). GCC vector extensions compile one-to-one to
+/// packed instructions instead. Arithmetic is IEEE, lane by lane, as in the scalar code
+/// (contraction into FMA aside); branches become selects.
 struct Pack {
   using V = double __attribute__((vector_size(W * sizeof(double))));
   V v;
@@ -81,7 +86,6 @@ struct Pack {
 
 /// Lane-wise `m ? a : b`.
 inline Pack select(Mask m, Pack a, Pack b) { return Pack::raw(m.m ? a.v : b.v); }
-inline double select(bool m, double a, double b) { return m ? a : b; }
 
 /// `a > b ? a : b` lane by lane (NaN in a gives b), for double and Pack alike.
 inline Pack larger(Pack a, Pack b) { return select(a > b, a, b); }
@@ -127,17 +131,32 @@ inline Spin<double> lane(const Spin<Pack>& w, int i) { return {w.w12[i], w.w13[i
 /// Element data p[e0 .. e0+n) as a pack (n <= W). Lanes past n repeat the last element, so
 /// that they compute finite values; their results are never stored.
 inline Pack load(const double* p, int n) {
-  std::int32_t idx[W];
-  for (int i = 0; i < W; ++i) idx[i] = i < n ? i : n - 1;
-  return Pack::gather(p, idx);
+  Pack r;
+  if (n == W) {
+    std::memcpy(&r.v, p, sizeof(r.v));
+    return r;
+  }
+  for (int i = 0; i < W; ++i) r.v[i] = p[i < n ? i : n - 1];
+  return r;
+}
+/// Lanes where the strided integers q[0], q[stride], ... are negative (n <= W of them; lanes
+/// past n are false).
+inline Mask negative(const std::int32_t* q, int stride, int n) {
+  Pack r = 0.0;
+  if (n == W) {
+    for (int i = 0; i < W; ++i) r.v[i] = q[stride * i];
+  } else {
+    for (int i = 0; i < n; ++i) r.v[i] = q[stride * i];
+  }
+  return r < 0.0;
 }
 /// Store the first n lanes of v to p[0 .. n).
 inline void store(double* p, Pack v, int n) {
   if (n == W) {
-    for (int i = 0; i < W; ++i) p[i] = v.v[i];
-  } else {
-    for (int i = 0; i < n; ++i) p[i] = v.v[i];
+    std::memcpy(p, &v.v, sizeof(v.v));
+    return;
   }
+  for (int i = 0; i < n; ++i) p[i] = v.v[i];
 }
 
 /// Per-batch scratch: nodal forces of the batch before the scatter-add.

@@ -55,7 +55,7 @@ inline void suspension_pack(const StepIn& in, const SuspensionParams& mp, const 
 #pragma GCC unroll 8
     for (int a = 0; a < 8; ++a) c[a][i] = ce[a];
   }
-  P x[8], y[8], z[8], vx[8], vy[8], vz[8], xm[8], ym[8], zm[8];
+  P x[8], y[8], z[8], vx[8], vy[8], vz[8];
 #pragma GCC unroll 8
   for (int a = 0; a < 8; ++a) {
     x[a] = P::gather(in.x, c[a]);
@@ -64,13 +64,23 @@ inline void suspension_pack(const StepIn& in, const SuspensionParams& mp, const 
     vx[a] = P::gather(in.vx, c[a]);
     vy[a] = P::gather(in.vy, c[a]);
     vz[a] = P::gather(in.vz, c[a]);
-    xm[a] = x[a] - 0.5 * dt * vx[a];
-    ym[a] = y[a] - 0.5 * dt * vy[a];
-    zm[a] = z[a] - 0.5 * dt * vz[a];
   }
-  // Velocity gradient at the mid-step configuration, L = (dv/dxi)(dx/dxi)^-1 (A2.1).
-  const Mat3<P> gv = hex8::parametric_gradient(vx, vy, vz);
-  const Mat3<P> jm = hex8::parametric_gradient(xm, ym, zm);
+  // Parametric gradients and hourglass moments of x (end of step) and v.
+  Mat3<P> je, gv;
+  P hx[4][3], hv[4][3];
+  hex8::gradient_and_moments(x, y, z, je, hx);
+  hex8::gradient_and_moments(vx, vy, vz, gv, hv);
+  // Largest face (characteristic length V / A_max) while the nodal coordinates are at hand:
+  // the nodal fields are not used after this point (GCC does not reorder for register
+  // pressure on x86, so the order of the source decides how much is spilled).
+  const P amax = sqrt(hex8::max_face_area_sq(x, y, z));
+  // Velocity gradient at the mid-step configuration, L = (dv/dxi)(dx/dxi)^-1 (A2.1), with
+  // dx/dxi at mid-step = J - dt/2 dv/dxi (the gradient is linear in the nodal positions).
+  Mat3<P> jm;
+#pragma GCC unroll 3
+  for (int i = 0; i < 3; ++i)
+#pragma GCC unroll 3
+    for (int j = 0; j < 3; ++j) jm.m[i][j] = je.m[i][j] - 0.5 * dt * gv.m[i][j];
   const P detm = det(jm);
   const Mat3<P> lgrad = hex8::matmul(gv, hex8::inverse(jm, detm));
   Sym3<P> dfull;
@@ -79,13 +89,11 @@ inline void suspension_pack(const StepIn& in, const SuspensionParams& mp, const 
   const P trd = trace(dfull);
   const Sym3<P> dd = dev(dfull);
   // End-of-step configuration: volume, J = V / V0, gradients for the nodal forces.
-  const Mat3<P> je = hex8::parametric_gradient(x, y, z);
   const P dete = det(je);
   const P vol = 8.0 * dete;
   const P V0 = load(d.V0 + e, n);
   const P jac = vol / V0;
   const Mat3<P> jinv = hex8::inverse(je, dete);
-  const P amax = sqrt(hex8::max_face_area_sq(x, y, z));
   const P lc = vol / amax;
   // Orientation and viscosity.
   const Sym3<P> A{load(d.A[0] + e, n), load(d.A[1] + e, n), load(d.A[2] + e, n),
@@ -144,9 +152,7 @@ inline void suspension_pack(const StepIn& in, const SuspensionParams& mp, const 
   for (int i = 0; i < 3; ++i)
 #pragma GCC unroll 3
     for (int j = 0; j < 3; ++j) pm.m[i][j] *= vol;
-  P hx[4][3], hv[4][3], cc[4][3], r[4][3];
-  hex8::hourglass_moments(x, y, z, hx);
-  hex8::hourglass_moments(vx, vy, vz, hv);
+  P cc[4][3], r[4][3];
   hex8::hourglass_c(jinv, hx, cc);
   const P nu = k.chg * eta * sqrt(amax);
   P hg_pow = 0.0;
@@ -166,13 +172,21 @@ inline void suspension_pack(const StepIn& in, const SuspensionParams& mp, const 
       pm.m[i][j] -= r[0][i] * cc[0][j] + r[1][i] * cc[1][j] + r[2][i] * cc[2][j] + r[3][i] * cc[3][j];
   P fxl[8], fyl[8], fzl[8];
   hex8::assemble_forces(pm, r, fxl, fyl, fzl);
-  P pw = 0.0;
 #pragma GCC unroll 8
   for (int a = 0; a < 8; ++a) {
     store(&b.f[3 * a][l], fxl[a], W);
     store(&b.f[3 * a + 1][l], fyl[a], W);
     store(&b.f[3 * a + 2][l], fzl[a], W);
-    pw -= fxl[a] * vx[a] + fyl[a] * vy[a] + fzl[a] * vz[a];
+  }
+  // Internal power -sum_a f_a . v_a = P : dv/dxi + sum_alpha r^alpha . (h^alpha . v), the same
+  // sum by the orthogonality of the Walsh-Hadamard patterns, without the nodal velocities.
+  P pw = 0.0;
+#pragma GCC unroll 3
+  for (int i = 0; i < 3; ++i) {
+#pragma GCC unroll 3
+    for (int j = 0; j < 3; ++j) pw += pm.m[i][j] * gv.m[i][j];
+#pragma GCC unroll 4
+    for (int al = 0; al < 4; ++al) pw += r[al][i] * hv[al][i];
   }
   store(s.p_int + l, pw, W);
   store(s.p_visc + l, (ddot(tau, dd) - q * trd) * vol, W);
