@@ -28,6 +28,7 @@ double TimeFunction::operator()(double time) const {
 namespace {
 constexpr std::size_t CHUNK = 512;   ///< elements per scheduling chunk
 constexpr std::size_t PARALLEL_MIN_ELEMENTS = 4096;
+constexpr std::size_t MAX_TOOLS = 16;  ///< rigid tools per model (contact scratch lives on the stack)
 using namespace kernel;
 }  // namespace
 
@@ -803,6 +804,8 @@ void Simulation::setup_contact() {
     band = std::cbrt(vol / static_cast<double>(n_elements()));
   }
   m_contact_band = band;
+  if (m_spec.tools.size() > MAX_TOOLS)
+    throw std::invalid_argument(fmt::format("{} tools given; at most {} are supported", m_spec.tools.size(), MAX_TOOLS));
   bool any_moving = false;
   for (const ToolSpec& t : m_spec.tools) {
     if (t.shape == ToolShape::mesh) validate_surface(t.name, t.surface);
@@ -856,12 +859,13 @@ void Simulation::contact_pass(double dt_old, double dt_new, bool measure) {
   for (std::size_t k = 0; k < nt; ++k)
     for (int d = 0; d < 3; ++d)
       m_tool_velocity[3 * k + d] = m_tools[k].spec().moving ? m_press_speed * m_spec.press.direction[d] : 0.0;
-  std::vector<double> force(3 * nt, 0.0);
+  // No allocation in the step loop: per-thread force sums on the stack (at most MAX_TOOLS).
+  double force[3 * MAX_TOOLS] = {};
   double work = 0.0, pen = 0.0;
   const std::int64_t ns = static_cast<std::int64_t>(m_surface_nodes.size());
 #pragma omp parallel if (m_parallel)
   {
-    std::vector<double> f_loc(3 * nt, 0.0);
+    double f_loc[3 * MAX_TOOLS] = {};
     double w_loc = 0.0, pen_loc = 0.0;
 #pragma omp for schedule(static)
     for (std::int64_t s = 0; s < ns; ++s) {
@@ -945,7 +949,7 @@ void Simulation::contact_pass(double dt_old, double dt_new, bool measure) {
       pen = std::max(pen, pen_loc);
     }
   }
-  m_tool_force = force;
+  std::copy(force, force + 3 * nt, m_tool_force.begin());
   m_w_ext += work;  // the tools' work on the charge is external work
   if (measure) m_max_penetration = pen;
   m_contact_seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
