@@ -7,21 +7,12 @@
 
 #include <fmt/format.h>
 
+#include "reports/html_report.hpp"
+
 namespace lamiflow::app {
 
 namespace {
 
-std::string escape(const std::string& s) {
-  std::string o;
-  for (const char c : s) {
-    if (c == '<') o += "&lt;";
-    else if (c == '>') o += "&gt;";
-    else if (c == '&') o += "&amp;";
-    else if (c == '"') o += "&quot;";
-    else o += c;
-  }
-  return o;
-}
 
 /// "Nice" tick step for a range (1, 2 or 5 times a power of ten, about 6 ticks).
 double tick_step(double span) {
@@ -69,7 +60,7 @@ std::string plot_svg(const Plot& p) {
       "font-family=\"sans-serif\" font-size=\"12\">\n<rect width=\"100%\" height=\"100%\" fill=\"white\"/>\n",
       W, H, W, H);
   o += fmt::format("<text x=\"{}\" y=\"22\" font-size=\"15\" text-anchor=\"middle\">{}</text>\n", (L + W - R) / 2,
-                   escape(p.title));
+                   reports::html_escape(p.title));
   o += fmt::format("<rect x=\"{}\" y=\"{}\" width=\"{}\" height=\"{}\" fill=\"none\" stroke=\"black\"/>\n", L, T,
                    W - L - R, H - T - B);
   for (double x = x0; x <= x1 + 1e-9 * dx; x += dx) {
@@ -83,9 +74,9 @@ std::string plot_svg(const Plot& p) {
                      std::abs(y) < 1e-12 * dy ? 0.0 : y);
   }
   o += fmt::format("<text x=\"{}\" y=\"{}\" text-anchor=\"middle\">{}</text>\n", (L + W - R) / 2, H - 18,
-                   escape(p.x_label));
+                   reports::html_escape(p.x_label));
   o += fmt::format("<text x=\"18\" y=\"{0}\" text-anchor=\"middle\" transform=\"rotate(-90 18 {0})\">{1}</text>\n",
-                   (T + H - B) / 2, escape(p.y_label));
+                   (T + H - B) / 2, reports::html_escape(p.y_label));
   for (const double m : p.x_marks)
     o += fmt::format("<line x1=\"{0:.2f}\" y1=\"{1}\" x2=\"{0:.2f}\" y2=\"{2}\" stroke=\"#e75480\" "
                      "stroke-dasharray=\"6 4\"/>\n",
@@ -109,7 +100,7 @@ std::string plot_svg(const Plot& p) {
     const double ly = T + 10 + 18 * static_cast<double>(k);
     o += fmt::format("<line x1=\"{}\" y1=\"{}\" x2=\"{}\" y2=\"{}\" stroke=\"{}\" stroke-width=\"2\"/>", W - R + 12, ly,
                      W - R + 32, ly, c);
-    o += fmt::format("<text x=\"{}\" y=\"{}\">{}</text>\n", W - R + 38, ly + 4, escape(s.label));
+    o += fmt::format("<text x=\"{}\" y=\"{}\">{}</text>\n", W - R + 38, ly + 4, reports::html_escape(s.label));
   }
   o += "</svg>\n";
   return o;

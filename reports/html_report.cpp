@@ -22,18 +22,6 @@ namespace {
 using Clock = std::chrono::steady_clock;
 double seconds_since(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
 
-std::string esc(const std::string& s) {
-  std::string o;
-  o.reserve(s.size());
-  for (char c : s) {
-    if (c == '<') o += "&lt;";
-    else if (c == '>') o += "&gt;";
-    else if (c == '&') o += "&amp;";
-    else if (c == '"') o += "&quot;";
-    else o += c;
-  }
-  return o;
-}
 
 std::string num(double v, const char* unit = "", int digits = 4) {
   if (std::isnan(v)) return "-";
@@ -43,13 +31,13 @@ std::string num(double v, const char* unit = "", int digits = 4) {
 /// Key-value table.
 struct Table {
   std::string html = "<table>\n";
-  void row(const std::string& k, const std::string& v_html) { html += "<tr><th>" + esc(k) + "</th><td>" + v_html + "</td></tr>\n"; }
+  void row(const std::string& k, const std::string& v_html) { html += "<tr><th>" + html_escape(k) + "</th><td>" + v_html + "</td></tr>\n"; }
   std::string done() { return html + "</table>\n"; }
 };
 
 std::string figure(const std::string& png, const std::string& caption) {
-  return fmt::format("<figure><img src=\"{}\" alt=\"{}\" loading=\"eager\"><figcaption>{}</figcaption></figure>\n", esc(png),
-                     esc(caption), esc(caption));
+  return fmt::format("<figure><img src=\"{}\" alt=\"{}\" loading=\"eager\"><figcaption>{}</figcaption></figure>\n", html_escape(png),
+                     html_escape(caption), html_escape(caption));
 }
 
 std::string replace_all(std::string s, const std::string& key, const std::string& value) {
@@ -268,8 +256,8 @@ ReportSummary write_report(const std::string& run_dir, const ReportOptions& o) {
                                     sum.feasible ? "FEASIBLE: every applicable check passes" : "NOT FEASIBLE");
   verdict += "<table>\n<tr><th>check</th><th>result</th><th>value</th><th>limit</th><th>reason</th></tr>\n";
   for (const VerdictItem& it : sum.verdict.items)
-    verdict += fmt::format("<tr><td>{}</td><td>{}</td><td class=\"num\">{}</td><td>{}</td><td>{}</td></tr>\n", esc(it.name),
-                           status_cell(it.status), esc(it.value), esc(it.limit), esc(it.reason));
+    verdict += fmt::format("<tr><td>{}</td><td>{}</td><td class=\"num\">{}</td><td>{}</td><td>{}</td></tr>\n", html_escape(it.name),
+                           status_cell(it.status), html_escape(it.value), html_escape(it.limit), html_escape(it.reason));
   verdict += "</table>\n";
   const Thresholds& th = o.thresholds;
   verdict += fmt::format(
@@ -285,13 +273,13 @@ ReportSummary write_report(const std::string& run_dir, const ReportOptions& o) {
 
   const CaseInfo& ci = c.info;
   Table cs;
-  cs.row("Title", esc(title));
-  cs.row("Status", m.completed ? "completed" : "<span class=\"fail\">stopped: " + esc(m.failure) + "</span>");
-  cs.row("Mesh", esc(ci.mesh_type.empty() ? "-" : ci.mesh_type) + fmt::format(", {} layers", ci.layers.size()));
+  cs.row("Title", html_escape(title));
+  cs.row("Status", m.completed ? "completed" : "<span class=\"fail\">stopped: " + html_escape(m.failure) + "</span>");
+  cs.row("Mesh", html_escape(ci.mesh_type.empty() ? "-" : ci.mesh_type) + fmt::format(", {} layers", ci.layers.size()));
   if (m.has_press) {
     cs.row("Mold gap", fmt::format("{} &rarr; {} (target {})", num(m.initial_gap, "mm"), num(m.final_gap, "mm"), num(m.target_gap, "mm")));
     cs.row("Press", fmt::format("speed {} mm/s, schedule {}, ramp {} s, dwell {} s, capacity {}", num(ci.press_speed),
-                                esc(ci.press_schedule), num(ci.ramp_time), num(ci.dwell),
+                                html_escape(ci.press_schedule), num(ci.ramp_time), num(ci.dwell),
                                 ci.capacity > 0 ? num(ci.capacity, "N") : std::string("unlimited")));
   }
   if (!c.tools.empty()) {
@@ -300,12 +288,12 @@ ReportSummary write_report(const std::string& run_dir, const ReportOptions& o) {
       std::string shape = "-";
       for (const ToolInfo& t : ci.tools)
         if (t.name == c.tools[k]) shape = t.shape + (t.file.empty() ? "" : " (" + t.file + ")");
-      tl += fmt::format("<tr><td>{}</td><td>{}</td><td>{}</td><td class=\"num\">{}</td></tr>", esc(c.tools[k]), esc(shape),
+      tl += fmt::format("<tr><td>{}</td><td>{}</td><td>{}</td><td class=\"num\">{}</td></tr>", html_escape(c.tools[k]), html_escape(shape),
                         c.tool_moving[k] ? "press" : "fixed", c.tool_triangles[k].size() / 3);
     }
     cs.row("Tools", tl + "</table>");
   }
-  cs.row("Time integration", fmt::format("mass scaling {}, target dt {} s, end time {}", esc(ci.mass_scaling.empty() ? "-" : ci.mass_scaling),
+  cs.row("Time integration", fmt::format("mass scaling {}, target dt {} s, end time {}", html_escape(ci.mass_scaling.empty() ? "-" : ci.mass_scaling),
                                          num(ci.target_dt), ci.end_time > 0 ? num(ci.end_time, "s") : std::string("until the press has closed")));
   cs.row("Frames", fmt::format("{} written ({} requested)", n, ci.frames));
 
@@ -323,23 +311,23 @@ ReportSummary write_report(const std::string& run_dir, const ReportOptions& o) {
     else if (!l.A0.empty()) extra = "A0 = " + fmt::format("[{:.3g}]", fmt::join(l.A0, ", "));
     else extra = "the material's A0";
     mats += fmt::format("<tr><td>{}</td><td>{}</td><td>{}</td><td class=\"num\">{} mm</td><td class=\"num\">{}</td><td>{}</td><td class=\"num\">{}</td></tr>\n", i,
-                        esc(l.material), esc(type), num(l.thickness), l.divisions, extra, per_layer[static_cast<int>(i)]);
+                        html_escape(l.material), html_escape(type), num(l.thickness), l.divisions, extra, per_layer[static_cast<int>(i)]);
   }
   mats += "</table>\n";
   for (const auto& [name, mi] : ci.materials) {
-    mats += fmt::format("<h3>Material {} ({})</h3>\n<table>", esc(name), esc(mi.type));
+    mats += fmt::format("<h3>Material {} ({})</h3>\n<table>", html_escape(name), html_escape(mi.type));
     std::string row_k, row_v;
     for (const auto& [k, v] : mi.params) {
       if (k == "type") continue;
-      row_k += "<th>" + esc(k) + "</th>";
-      row_v += "<td>" + esc(v) + "</td>";
+      row_k += "<th>" + html_escape(k) + "</th>";
+      row_v += "<td>" + html_escape(v) + "</td>";
     }
     mats += "<tr>" + row_k + "</tr><tr>" + row_v + "</tr></table>\n";
   }
   Table mesh;
   std::string params;
-  for (const auto& [k, v] : ci.mesh_params) params += (params.empty() ? "" : ", ") + esc(k) + " = " + esc(v);
-  mesh.row("Generator", esc(ci.mesh_type.empty() ? "-" : ci.mesh_type) + (params.empty() ? "" : " (" + params + ")"));
+  for (const auto& [k, v] : ci.mesh_params) params += (params.empty() ? "" : ", ") + html_escape(k) + " = " + html_escape(v);
+  mesh.row("Generator", html_escape(ci.mesh_type.empty() ? "-" : ci.mesh_type) + (params.empty() ? "" : " (" + params + ")"));
   mesh.row("Elements / nodes", fmt::format("{} / {} (8-node hexahedra, one-point integration)", c.n_elements(), c.n_nodes()));
   mesh.row("Through-thickness columns / stacks", fmt::format("{} / {}", c.topo.n_columns(), c.topo.n_stacks()));
   mesh.row("Element size", fmt::format("{} in plane (mean edge), laminate {} thick along {}", num(c.topo.element_size, "mm"),
@@ -351,9 +339,9 @@ ReportSummary write_report(const std::string& run_dir, const ReportOptions& o) {
   // Run statistics.
   Table st;
   st.row("Elements / nodes", fmt::format("{} / {}", c.n_elements(), c.n_nodes()));
-  st.row("Steps", esc(r.attribute("steps").empty() ? "-" : r.attribute("steps")));
+  st.row("Steps", html_escape(r.attribute("steps").empty() ? "-" : r.attribute("steps")));
   const std::string wall = r.attribute("wall_seconds");
-  st.row("Wall time of the run", esc(wall.empty() || wall == "-" ? std::string("-") : wall + " s"));
+  st.row("Wall time of the run", html_escape(wall.empty() || wall == "-" ? std::string("-") : wall + " s"));
   st.row("Simulated time", num(series.count("time") && !series["time"].empty() ? series["time"].back() : NaN, "s"));
   st.row("Added mass (mass scaling)", num(m.added_mass_ratio, "", 4) + " &times; the physical mass");
   st.row("Energy-balance error", num(100 * m.energy_error, "%", 3) + " of the external work (" + num(m.external_work, "mJ") + ")");
@@ -364,14 +352,14 @@ ReportSummary write_report(const std::string& run_dir, const ReportOptions& o) {
     st.row("Maximum press force", num(m.max_press_force, "N"));
   }
   st.row("Formed thickness (final frame)", fmt::format("{} to {}", num(m.min_thickness, "mm"), num(m.max_thickness, "mm")));
-  st.row("Fill of the lower mold", std::isnan(m.fill) ? esc(m.fill_note.empty() ? "-" : "not evaluated: " + m.fill_note) : num(100 * m.fill, "%"));
+  st.row("Fill of the lower mold", std::isnan(m.fill) ? html_escape(m.fill_note.empty() ? "-" : "not evaluated: " + m.fill_note) : num(100 * m.fill, "%"));
   st.row("Max WFT shear angle", std::isnan(m.max_shear) ? std::string("- (no woven layer)") : num(m.max_shear, "deg", 3));
   st.row("Wrinkling indicator (final / max)", num(m.wrinkling_final, "", 3) + " / " + num(m.wrinkling_max, "", 3));
   st.row("Min scaled Jacobian", num(m.min_quality, "", 3));
-  if (!m.completed) st.row("Failure", "<span class=\"fail\">" + esc(m.failure) + "</span>");
+  if (!m.completed) st.row("Failure", "<span class=\"fail\">" + html_escape(m.failure) + "</span>");
 
   const auto gallery = [&](const std::vector<std::string>& figs, const std::string& intro) {
-    if (figs.empty()) return "<p class=\"note\">No images: " + esc(sum.images_note.empty() ? "not applicable to this run" : sum.images_note) + ".</p>\n";
+    if (figs.empty()) return "<p class=\"note\">No images: " + html_escape(sum.images_note.empty() ? "not applicable to this run" : sum.images_note) + ".</p>\n";
     std::string h = intro.empty() ? "" : "<p class=\"note\">" + intro + "</p>\n";
     h += "<div class=\"gallery\">\n";
     for (const auto& f : figs) h += f;
@@ -395,8 +383,8 @@ ReportSummary write_report(const std::string& run_dir, const ReportOptions& o) {
 
   sum.seconds = seconds_since(t_start);
   std::string html = template_text("index.html", o.template_dir);
-  html = replace_all(html, "title", esc(title));
-  html = replace_all(html, "run_status", m.completed ? std::string("run completed") : "run stopped: " + esc(m.failure));
+  html = replace_all(html, "title", html_escape(title));
+  html = replace_all(html, "run_status", m.completed ? std::string("run completed") : "run stopped: " + html_escape(m.failure));
   html = replace_all(html, "verdict", verdict);
   html = replace_all(html, "case_summary", cs.done());
   html = replace_all(html, "materials", mats);
@@ -407,7 +395,7 @@ ReportSummary write_report(const std::string& run_dir, const ReportOptions& o) {
   html = replace_all(html, "files", files);
   html = replace_all(html, "footer", fmt::format("lamiflow 0.1.0, regenerated from results.h5 by <code>lamiflow report</code>: {} images, {} VTK frames, {:.2f} s.",
                                                  sum.images, sum.vtk_frames, sum.seconds));
-  html = replace_all(html, "resolved_case", esc(r.attribute("resolved_case")));
+  html = replace_all(html, "resolved_case", html_escape(r.attribute("resolved_case")));
   {
     std::ofstream f(out / "index.html");
     f << html;
@@ -422,6 +410,19 @@ ReportSummary write_report(const std::string& run_dir, const ReportOptions& o) {
   sum.index_html = (out / "index.html").string();
   sum.seconds = seconds_since(t_start);
   return sum;
+}
+
+std::string html_escape(const std::string& s) {
+  std::string o;
+  o.reserve(s.size());
+  for (char c : s) {
+    if (c == '<') o += "&lt;";
+    else if (c == '>') o += "&gt;";
+    else if (c == '&') o += "&amp;";
+    else if (c == '"') o += "&quot;";
+    else o += c;
+  }
+  return o;
 }
 
 }  // namespace lamiflow::reports

@@ -11,6 +11,9 @@
 
 namespace lamiflow::reports {
 
+/// Escapes <, >, & and " for HTML and SVG text.
+std::string html_escape(const std::string& s);
+
 struct ReportOptions {
   bool images = true;        ///< render the PNG images (needs frames)
   bool vtk = true;           ///< write results.pvd and vtk/ (needs frames)
