@@ -586,7 +586,10 @@ void Simulation::node_pass(double dt_old, double dt_new, StepSums& sums) {
 #pragma omp parallel if (m_parallel) reduction(+ : w_int, ke) reduction(| : nonfinite)
   {
     Pack pw = 0.0, pk = 0.0, bad = 0.0;
-#pragma omp for schedule(static)
+    // Dynamic blocks of 1024 nodes: on a shared machine a thread that is descheduled does not
+    // hold up the others for a whole static share (each DOF is updated by one thread either
+    // way, so the state does not depend on the schedule).
+#pragma omp for schedule(dynamic, 256)
     for (std::size_t p = 0; p < n_packs; ++p) {
       const std::size_t i = p * W;
       const int n = static_cast<int>(std::min<std::size_t>(W, nn - i));
