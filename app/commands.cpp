@@ -13,6 +13,7 @@
 #include "app/case_file.hpp"
 #include "app/model_builder.hpp"
 #include "core/case.hpp"
+#include "core/benchmark_block.hpp"
 #include "core/simulation.hpp"
 #include "geometry/tray.hpp"
 #include "reports/html_report.hpp"
@@ -321,15 +322,6 @@ int report_run(const std::string& run_dir, const reports::ReportOptions& options
 int bench_kernel(const BenchOptions& o) {
   if (o.threads > 0) omp_set_num_threads(o.threads);
   const int threads = o.threads > 0 ? o.threads : omp_get_max_threads();
-  // A block of about `elements` elements, 2:2:1 proportions, with a homogeneous squeeze-flow
-  // velocity field so that every element does real work (D != 0, W != 0 from a small shear).
-  const double n1 = std::cbrt(static_cast<double>(o.elements) / 4.0);
-  const int nx = std::max(1, static_cast<int>(std::round(2 * n1)));
-  const int ny = nx;
-  const int nz = std::max(1, static_cast<int>(std::round(static_cast<double>(o.elements) / (nx * ny))));
-  ModelSpec spec;
-  spec.title = "kernel benchmark";
-  spec.mesh = make_block({0, 0, 0}, {double(nx), double(ny), double(nz)}, {nx, ny, nz}, 2, {});
   MaterialSpec m;
   m.name = o.material;
   if (o.material == "orthotropic") {
@@ -343,18 +335,8 @@ int bench_kernel(const BenchOptions& o) {
     fmt::print(stderr, "error: --material {} is not admissible: suspension or orthotropic\n", o.material);
     return 2;
   }
-  spec.materials.push_back(m);
-  spec.element_material.assign(spec.mesh.n_elements(), 0);
-  spec.time.end_time = 1.0;
-  spec.time.mass_scaling = MassScaling::fixed;
-  spec.time.target_dt = 1e-4;
-  spec.output.progress_seconds = 0.0;
-  Simulation sim(std::move(spec));
-  const double rate = 1e-3;
-  for (std::size_t i = 0; i < sim.n_nodes(); ++i) {
-    const double x = sim.x()[i], y = sim.y()[i], z = sim.z()[i];
-    sim.set_node_velocity(i, rate * (x + 0.1 * z), rate * y, -2.0 * rate * z);
-  }
+  const std::unique_ptr<Simulation> sim_ptr = make_benchmark_block(o.elements, m);
+  Simulation& sim = *sim_ptr;
   sim.advance_steps(2);  // warm-up
   // Each step timed on its own as well: on a shared machine the median step is a steadier
   // figure than the total (which is the official one).
