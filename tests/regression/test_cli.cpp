@@ -1,5 +1,6 @@
 /// The lamiflow executable end to end: outputs of a run, exit codes, bad input, an unstable
 /// run that keeps its last good frame, --help on every command.
+#include "tests/support/cli.hpp"
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -15,24 +16,10 @@
 
 namespace fs = std::filesystem;
 
-std::string fmt_log_name();
-
 namespace {
 
-struct Cmd {
-  int rc;
-  std::string out;
-};
-
-Cmd run(const std::string& args) {
-  const fs::path log = fs::temp_directory_path() / fmt_log_name();
-  const std::string cmd = std::string(LAMIFLOW_BINARY) + " " + args + " > " + log.string() + " 2>&1";
-  const int status = std::system(cmd.c_str());
-  std::ifstream in(log);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return {WEXITSTATUS(status), ss.str()};
-}
+using lamiflow::test::Cmd;
+Cmd run(const std::string& args) { return lamiflow::test::run_cli(args); }
 
 std::string scene(const std::string& n) { return std::string(LAMIFLOW_SOURCE_DIR) + "/templates/scenes/" + n; }
 
@@ -44,7 +31,6 @@ fs::path fresh_dir(const std::string& name) {
 
 }  // namespace
 
-std::string fmt_log_name() { return "lamiflow_cli_" + std::to_string(::getpid()) + ".log"; }
 
 TEST(Cli, RunWritesResolvedCaseResultsSummaryAndReport) {
   const fs::path d = fresh_dir("run");

@@ -1,5 +1,6 @@
 /// The characterization commands end to end on the shipped example data (templates/data/), and
 /// the generator of that data (a disabled test: run it to rewrite the examples).
+#include "tests/support/cli.hpp"
 #include <gtest/gtest.h>
 
 #include <cstdlib>
@@ -16,20 +17,8 @@ using namespace lamiflow;
 
 namespace {
 
-struct Cmd {
-  int rc;
-  std::string out;
-};
-
-Cmd run(const std::string& args) {
-  const fs::path log = fs::temp_directory_path() / ("lamiflow_char_cli_" + std::to_string(::getpid()) + ".log");
-  const std::string cmd = std::string(LAMIFLOW_BINARY) + " " + args + " > " + log.string() + " 2>&1";
-  const int status = std::system(cmd.c_str());
-  std::ifstream in(log);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return {WEXITSTATUS(status), ss.str()};
-}
+using test::Cmd;
+Cmd run(const std::string& args) { return test::run_cli(args); }
 
 std::string data(const std::string& rel) { return std::string(LAMIFLOW_SOURCE_DIR) + "/templates/data/" + rel; }
 
