@@ -8,6 +8,8 @@
 #include <fstream>
 
 #include <fmt/format.h>
+#include <fmt/ranges.h>
+#include <limits>
 #include <omp.h>
 
 #include "app/case_file.hpp"
@@ -18,6 +20,7 @@
 #include "geometry/tray.hpp"
 #include "reports/html_report.hpp"
 #include "reports/results_file.hpp"
+#include "reports/vtk_export.hpp"
 
 namespace lamiflow::app {
 namespace fs = std::filesystem;
@@ -254,10 +257,25 @@ int geometry_case(const std::string& case_file, const std::string& output_dir, c
     const std::string dir = output_dir.empty() ? (fs::path("results") / fs::path(case_file).stem() / "geometry").string() : output_dir;
     fs::create_directories(dir);
     geometry::write_msh(spec.mesh, (fs::path(dir) / "charge.msh").string());
+    {
+      // The charge for ParaView: hexahedra with their layer and material ids.
+      const Mesh& m = spec.mesh;
+      std::vector<double> pts(3 * m.n_nodes());
+      for (std::size_t i = 0; i < m.n_nodes(); ++i) pts[3 * i] = m.x[i], pts[3 * i + 1] = m.y[i], pts[3 * i + 2] = m.z[i];
+      const std::vector<std::int64_t> hex(m.hex.begin(), m.hex.end());
+      std::vector<std::int32_t> material(m.n_elements());
+      for (std::size_t e = 0; e < m.n_elements(); ++e) material[e] = spec.element_material.empty() ? 0 : spec.element_material[e];
+      reports::write_mesh_vtu((fs::path(dir) / "charge.vtu").string(), pts, hex, 8, {{"layer", m.layer}, {"material", material}});
+    }
     for (const ToolSpec& t : spec.tools) {
       if (t.shape != ToolShape::mesh) continue;
       geometry::write_surface_msh(t.surface, (fs::path(dir) / (t.name + ".msh")).string());
       write_stl(t.surface, (fs::path(dir) / (t.name + ".stl")).string());
+      std::vector<double> pts;
+      std::vector<std::int64_t> tri;
+      for (const auto& v : t.surface.vertices) pts.insert(pts.end(), v.begin(), v.end());
+      for (const auto& f : t.surface.triangles) tri.insert(tri.end(), f.begin(), f.end());
+      reports::write_mesh_vtu((fs::path(dir) / (t.name + ".vtu")).string(), pts, tri, 3);
     }
     fmt::print(stderr, "{}: charge {} hexahedra, {} nodes; {} tools; built in {:.2f} s; written to {}\n", case_file,
                spec.mesh.n_elements(), spec.mesh.n_nodes(), spec.tools.size(), seconds, dir);
@@ -312,6 +330,39 @@ int report_run(const std::string& run_dir, const reports::ReportOptions& options
     fmt::print(stderr, "report: {} ({}; {} images, {} VTK frames in {:.2f} s: read {:.2f}, metrics {:.2f}, VTK {:.2f}, images {:.2f})\n",
                r.index_html, r.feasible ? "feasible" : "not feasible", r.images, r.vtk_frames, r.seconds, r.read_seconds,
                r.metrics_seconds, r.vtk_seconds, r.image_seconds);
+    return 0;
+  } catch (const std::exception& e) {
+    fmt::print(stderr, "error: {}\n", e.what());
+    return 2;
+  }
+}
+
+int history_csv(const std::string& run, const std::vector<std::string>& columns, long every) {
+  try {
+    const std::filesystem::path path = std::filesystem::is_directory(run) ? std::filesystem::path(run) / "results.h5" : std::filesystem::path(run);
+    const reports::ResultsReader r(path.string());
+    const std::vector<std::string> names = r.history_names();
+    std::vector<std::string> cols = columns;
+    if (cols.empty()) {
+      cols.push_back("time");
+      for (const std::string& n : names)
+        if (n != "time") cols.push_back(n);
+    }
+    std::vector<std::vector<double>> data;
+    std::size_t rows = 0;
+    for (const std::string& c : cols) {
+      if (std::find(names.begin(), names.end(), c) == names.end())
+        throw std::runtime_error(fmt::format("{}: no history '{}' (admissible: {})", path.string(), c, fmt::join(names, ", ")));
+      data.push_back(r.history(c));
+      rows = std::max(rows, data.back().size());
+    }
+    fmt::print("{}\n", fmt::join(cols, ","));
+    const std::size_t step = static_cast<std::size_t>(std::max(1L, every));
+    for (std::size_t i = 0; i < rows; i += step) {
+      for (std::size_t c = 0; c < data.size(); ++c)
+        fmt::print("{}{:.9g}", c ? "," : "", i < data[c].size() ? data[c][i] : std::numeric_limits<double>::quiet_NaN());
+      fmt::print("\n");
+    }
     return 0;
   } catch (const std::exception& e) {
     fmt::print(stderr, "error: {}\n", e.what());

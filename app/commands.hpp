@@ -43,8 +43,12 @@ struct SqueezeBenchOptions {
 int bench_squeeze(const SqueezeBenchOptions& o, const std::string& scene);
 
 /// `lamiflow geometry CASE.toml -o DIR`: builds the charge mesh and the molds and writes them
-/// (charge.msh, <tool>.msh, <tool>.stl) without solving.
+/// (charge.msh/.vtu, <tool>.msh/.stl/.vtu) without solving.
 int geometry_case(const std::string& case_file, const std::string& output_dir, const std::vector<std::string>& sets);
+
+/// `lamiflow history RUN_DIR|results.h5`: the /history datasets as CSV on stdout (every column,
+/// or the named ones), every `every`-th sample.
+int history_csv(const std::string& run, const std::vector<std::string>& columns, long every);
 
 /// `lamiflow report RUN_DIR`: regenerates report/ (and results.pvd, vtk/) from results.h5.
 int report_run(const std::string& run_dir, const reports::ReportOptions& options = {});

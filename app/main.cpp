@@ -42,12 +42,20 @@ int main(int argc, char** argv) {
 
   std::string geo_file, geo_dir;
   std::vector<std::string> geo_sets;
-  auto* c_geo = app.add_subcommand("geometry", "Build the charge mesh and the molds with gmsh and write them (.msh, .stl) without solving");
+  auto* c_geo = app.add_subcommand("geometry", "Build the charge mesh and the molds with gmsh and write them (.msh, .stl, .vtu) without solving");
   c_geo->add_option("case", geo_file, "Case file (TOML)")->required()->check(CLI::ExistingFile);
   c_geo->add_option("-o,--output", geo_dir, "Output folder (default: results/<case name>/geometry)");
   c_geo->add_option("--set", geo_sets, "Override a case key: key.path=value (repeatable)");
 
   std::string report_dir;
+  std::string hist_run;
+  std::vector<std::string> hist_cols;
+  long hist_every = 1;
+  auto* c_hist = app.add_subcommand("history", "Print the histories of a run (results.h5 /history) as CSV");
+  c_hist->add_option("run", hist_run, "Run output folder or results.h5")->required()->check(CLI::ExistingPath);
+  c_hist->add_option("-c,--columns", hist_cols, "Columns to print, e.g. time,gap,press_force (default: all)")->delimiter(',');
+  c_hist->add_option("--every", hist_every, "Print every n-th sample")->capture_default_str()->check(CLI::Range(1L, 1000000000L));
+
   auto* c_report = app.add_subcommand("report", "Regenerate report/ of a finished run from its results.h5");
   c_report->add_option("run_dir", report_dir, "Run output folder")->required()->check(CLI::ExistingDirectory);
   lamiflow::reports::ReportOptions ro;
@@ -171,6 +179,7 @@ int main(int argc, char** argv) {
       std::cout << case_reference();
       return 0;
     }
+    if (*c_hist) return history_csv(hist_run, hist_cols, hist_every);
     if (*c_report) {
       ro.images = !ro_no_images;
       ro.vtk = !ro_no_vtk;

@@ -1,10 +1,12 @@
 #include "app/model_builder.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <stdexcept>
 
 #include <fmt/format.h>
 
+#include "geometry/cad_mold.hpp"
 #include "geometry/tray.hpp"
 
 namespace lamiflow::app {
@@ -29,9 +31,32 @@ geometry::TraySpec tray_spec(const TraySection& t) {
 }  // namespace
 
 ModelSpec make_model(const Case& in) {
-  if (in.mesh.type != "charge" && in.tray.mold == "none") return build_model(in);
+  const bool cad = std::any_of(in.tools.begin(), in.tools.end(), [](const ToolSection& t) { return t.shape == "mesh" && geometry::is_cad_file(t.file); });
+  if (in.mesh.type != "charge" && in.tray.mold == "none" && !cad) return build_model(in);
   Case c = in;
   std::vector<ToolSpec> tools;
+  // Molds from a user's CAD (STEP/IGES): triangulated here with gmsh, then tools like the others.
+  for (std::size_t i = 0; i < c.tools.size();) {
+    const ToolSection& t = c.tools[i];
+    if (t.shape != "mesh" || !geometry::is_cad_file(t.file)) {
+      ++i;
+      continue;
+    }
+    ToolSpec ts;
+    ts.name = t.name;
+    ts.shape = ToolShape::mesh;
+    ts.point = {t.point[0], t.point[1], t.point[2]};
+    ts.normal = {t.normal[0], t.normal[1], t.normal[2]};
+    ts.moving = t.motion == "press";
+    ts.friction = t.friction;
+    try {
+      ts.surface = geometry::read_cad_surface(t.file, t.mesh_size, ts.normal);
+    } catch (const std::invalid_argument& e) {
+      throw std::invalid_argument(fmt::format("tools[{}] ('{}').file: {}", i, t.name, e.what()));
+    }
+    tools.push_back(std::move(ts));
+    c.tools.erase(c.tools.begin() + static_cast<std::ptrdiff_t>(i));
+  }
   const bool tray = c.tray.mold == "tray";
   if (tray) {
     const geometry::TrayMolds molds = geometry::make_tray_molds(tray_spec(c.tray));

@@ -1,5 +1,6 @@
 #include "core/case.hpp"
 
+#include <cctype>
 #include <cmath>
 #include <stdexcept>
 
@@ -135,7 +136,8 @@ void ToolSection::visit(Visitor& v) {
   v.value({"point", "mm", "A point of the plane, or the disk centre.", -INF, INF, false, false, {}, 3, 3}, point);
   v.value({"normal", "-", "Normal pointing from the tool towards the charge (its working side).", -INF, INF, false, false, {}, 3, 3}, normal);
   v.value({"radius", "mm", "Disk radius (shape = disk).", 0.0, INF}, radius);
-  v.value({"file", "-", "STL file of a mesh tool, relative to the case file; triangles counter-clockwise seen from the charge."}, file);
+  v.value({"file", "-", "Surface of a mesh tool, relative to the case file: STL (triangles counter-clockwise seen from the charge), or STEP/IGES (.step .stp .iges .igs, triangulated with gmsh and oriented towards `normal`)."}, file);
+  v.value({"mesh_size", "mm", "Triangle size for a STEP/IGES tool (refined on curved faces); 0: a 50th of its bounding-box diagonal.", 0.0, INF}, mesh_size);
   v.value({"motion", "-", "fixed, or press: moves along press.direction with the press schedule.", -INF, INF, false, false, {"fixed", "press"}}, motion);
   v.value({"friction", "-", "Coulomb friction coefficient (0: frictionless, the seed's lubricated contact).", 0.0, 10.0}, friction);
 }
@@ -388,6 +390,10 @@ ModelSpec build_model(const Case& c, Mesh external_mesh, std::vector<ToolSpec> e
       throw std::invalid_argument(fmt::format("tools[{}] ('{}'): shape = \"disk\" needs radius > 0", i, t.name));
     if (ts.shape == ToolShape::mesh) {
       if (t.file.empty()) throw std::invalid_argument(fmt::format("tools[{}] ('{}'): shape = \"mesh\" needs a file", i, t.name));
+      std::string ext = t.file.size() > 4 ? t.file.substr(t.file.find_last_of('.') + 1) : "";
+      for (char& ch : ext) ch = static_cast<char>(std::tolower(static_cast<unsigned char>(ch)));
+      if (ext == "step" || ext == "stp" || ext == "iges" || ext == "igs")
+        throw std::invalid_argument(fmt::format("tools[{}] ('{}'): {} is a CAD file: it is triangulated by the lamiflow app (make_model), not by the core", i, t.name, t.file));
       ts.surface = read_stl(t.file);  // read_case made the path relative to the case file
     }
     s.tools.push_back(std::move(ts));

@@ -152,6 +152,7 @@ struct ToolSection {
   std::vector<double> normal{0.0, 0.0, 1.0};
   double radius = 0.0;
   std::string file;
+  double mesh_size = 0.0;
   std::string motion = "fixed";
   double friction = 0.0;
   void visit(Visitor& v);

@@ -818,6 +818,7 @@ void Simulation::setup_contact() {
   if (any_moving && !m_spec.press.enabled) throw std::invalid_argument("a tool has motion = \"press\" but there is no [press] section");
   m_tool_offset.assign(3 * m_tools.size(), 0.0);
   m_contact_margin.assign(m_surface_nodes.size() * m_tools.size(), 0.0);
+  m_contact_tri.assign(m_surface_nodes.size() * m_tools.size(), -1);
   m_tool_velocity.assign(3 * m_tools.size(), 0.0);
   m_tool_force.assign(3 * m_tools.size(), 0.0);
   // A charge that starts inside a tool is an input error (it would be expelled violently).
@@ -903,13 +904,14 @@ void Simulation::contact_pass(double dt_old, double dt_new, bool measure) {
         if (measure) {  // penetration of the current state x^n (reported)
           const double p0[3] = {xo[0] - u[0], xo[1] - u[1], xo[2] - u[2]};
           double n0[3];
-          const double d0 = m_tools[k].signed_distance(p0, n0);
+          std::int32_t hint0 = m_contact_tri[static_cast<std::size_t>(s) * nt + k];
+          const double d0 = m_tools[k].signed_distance(p0, n0, &hint0);
           if (-d0 > pen_loc) pen_loc = -d0;
         }
         // Predicted position relative to the tool at t + dt.
         const double p[3] = {x[0] - u[0] - dt_new * vt[0], x[1] - u[1] - dt_new * vt[1], x[2] - u[2] - dt_new * vt[2]};
         double n[3];
-        const double d = m_tools[k].signed_distance(p, n);
+        const double d = m_tools[k].signed_distance(p, n, &m_contact_tri[static_cast<std::size_t>(s) * nt + k]);
         if (meshed) margin = std::isfinite(d) ? std::max(d, 0.0) : m_contact_band;
         if (!(d < 0.0)) continue;
         // Hard (kinematic) contact: the normal velocity change that puts the node back on the

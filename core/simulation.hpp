@@ -214,6 +214,7 @@ class Simulation {
   std::vector<std::array<std::int32_t, 4>> m_boundary_faces;
   std::vector<double> m_contact_force;              ///< per node: normal contact force, N (last step)
   std::vector<double> m_contact_margin;             ///< per surface node and mesh tool: distance it can move unsearched, mm
+  std::vector<std::int32_t> m_contact_tri;          ///< per surface node and mesh tool: closest triangle last found (-1: none)
   double m_contact_band = 0.0;                      ///< search band of the mesh tools, mm
   double m_max_penetration = 0.0;                   ///< at the last measured step, mm
   double m_contact_seconds = 0.0;                   ///< wall time in contact passes

@@ -10,31 +10,12 @@
 #include <gmsh.h>
 #include <omp.h>
 
+#include "geometry/gmsh_util.hpp"
+
 namespace lamiflow::geometry {
 namespace {
 
 constexpr double DEG = M_PI / 180.0;
-
-/// gmsh sets OpenMP to one thread in initialize() (DEPENDENCIES.md); restore it afterwards.
-class GmshSession {
- public:
-  GmshSession() : m_threads(omp_get_max_threads()) {
-    gmsh::initialize(0, nullptr, false);
-    gmsh::option::setNumber("General.Terminal", 0);
-    gmsh::option::setNumber("General.NumThreads", 1);
-    gmsh::option::setNumber("Geometry.OCCUnionUnify", 0);  // fuse with coincident faces hangs otherwise
-    omp_set_num_threads(m_threads);
-  }
-  ~GmshSession() {
-    gmsh::finalize();
-    omp_set_num_threads(m_threads);
-  }
-  GmshSession(const GmshSession&) = delete;
-  GmshSession& operator=(const GmshSession&) = delete;
-
- private:
-  int m_threads;
-};
 
 /// Rounded-rectangle wire centred on the z axis at height z.
 int rounded_wire(double lx, double ly, double r, double z) {
@@ -93,52 +74,6 @@ int fillet_rim(int vol, double z_edge, double xin, double yin, double radius) {
   throw std::runtime_error("gmsh: the flange fillet failed");
 }
 
-/// Makes the triangle orientation consistent across the surface by propagation over shared
-/// edges (gmsh orients each CAD face on its own), then flips everything if the area-weighted
-/// normal has a z component of the wrong sign (the molds are height fields).
-void orient_consistently(TriangleSurface& s, double up) {
-  std::map<std::pair<std::int32_t, std::int32_t>, std::vector<std::size_t>> edges;
-  for (std::size_t t = 0; t < s.triangles.size(); ++t)
-    for (int a = 0; a < 3; ++a) {
-      const std::int32_t i = s.triangles[t][a], j = s.triangles[t][(a + 1) % 3];
-      edges[{std::min(i, j), std::max(i, j)}].push_back(t);
-    }
-  const auto has_directed = [&](std::size_t t, std::int32_t i, std::int32_t j) {
-    for (int a = 0; a < 3; ++a)
-      if (s.triangles[t][a] == i && s.triangles[t][(a + 1) % 3] == j) return true;
-    return false;
-  };
-  std::vector<char> done(s.triangles.size(), 0);
-  for (std::size_t seed = 0; seed < s.triangles.size(); ++seed) {
-    if (done[seed]) continue;
-    done[seed] = 1;
-    std::vector<std::size_t> stack{seed};
-    while (!stack.empty()) {
-      const std::size_t t = stack.back();
-      stack.pop_back();
-      for (int a = 0; a < 3; ++a) {
-        const std::int32_t i = s.triangles[t][a], j = s.triangles[t][(a + 1) % 3];
-        for (std::size_t u : edges[{std::min(i, j), std::max(i, j)}]) {
-          if (u == t || done[u]) continue;
-          // A consistent neighbour runs the shared edge the other way (j -> i).
-          if (has_directed(u, i, j)) std::swap(s.triangles[u][1], s.triangles[u][2]);
-          done[u] = 1;
-          stack.push_back(u);
-        }
-      }
-    }
-  }
-  double nz = 0.0;
-  for (const auto& tri : s.triangles) {
-    const auto& a = s.vertices[tri[0]];
-    const auto& b = s.vertices[tri[1]];
-    const auto& c = s.vertices[tri[2]];
-    nz += (b[0] - a[0]) * (c[1] - a[1]) - (b[1] - a[1]) * (c[0] - a[0]);
-  }
-  if (nz * up < 0.0)
-    for (auto& tri : s.triangles) std::swap(tri[1], tri[2]);
-}
-
 /// Meshes the current model's surfaces that are not on the outer box and returns them as one
 /// surface oriented so that the normals have a z component of sign `up` (+1 or -1).
 TriangleSurface working_surface(double L, double W, double z_outer, double h, double up) {
@@ -194,7 +129,7 @@ TriangleSurface working_surface(double L, double W, double z_outer, double h, do
     gmsh::model::mesh::getElementsByType(2, et, en, f);
     for (std::size_t k = 0; k + 2 < en.size(); k += 3) s.triangles.push_back({vid(en[k]), vid(en[k + 1]), vid(en[k + 2])});
   }
-  orient_consistently(s, up);
+  orient_consistently(s, {0.0, 0.0, up});
   return s;
 }
 

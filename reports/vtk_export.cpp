@@ -52,6 +52,38 @@ std::string xml_escape(const std::string& s) {
 
 }  // namespace
 
+void write_mesh_vtu(const std::string& path, std::span<const double> points, std::span<const std::int64_t> cells,
+                    int nodes_per_cell, const std::vector<std::pair<std::string, std::vector<std::int32_t>>>& cell_arrays) {
+  if (nodes_per_cell != 8 && nodes_per_cell != 3)
+    throw std::invalid_argument(fmt::format("write_mesh_vtu({}): {} nodes per cell (8 or 3)", path, nodes_per_cell));
+  auto pts = vtkSmartPointer<vtkPoints>::New();
+  pts->SetDataTypeToDouble();
+  pts->SetNumberOfPoints(static_cast<vtkIdType>(points.size() / 3));
+  for (std::size_t i = 0; i < points.size() / 3; ++i) pts->SetPoint(static_cast<vtkIdType>(i), points[3 * i], points[3 * i + 1], points[3 * i + 2]);
+  auto grid = vtkSmartPointer<vtkUnstructuredGrid>::New();
+  grid->SetPoints(pts);
+  const std::size_t nc = cells.size() / static_cast<std::size_t>(nodes_per_cell);
+  grid->Allocate(static_cast<vtkIdType>(nc));
+  std::vector<vtkIdType> ids(static_cast<std::size_t>(nodes_per_cell));
+  for (std::size_t c = 0; c < nc; ++c) {
+    for (int a = 0; a < nodes_per_cell; ++a) ids[a] = static_cast<vtkIdType>(cells[c * nodes_per_cell + a]);
+    grid->InsertNextCell(nodes_per_cell == 8 ? VTK_HEXAHEDRON : VTK_TRIANGLE, nodes_per_cell, ids.data());
+  }
+  for (const auto& [name, values] : cell_arrays) {
+    if (values.size() != nc) throw std::invalid_argument(fmt::format("write_mesh_vtu({}): array {} has {} values for {} cells", path, name, values.size(), nc));
+    auto a = vtkSmartPointer<vtkIntArray>::New();
+    a->SetName(name.c_str());
+    a->SetNumberOfTuples(static_cast<vtkIdType>(nc));
+    std::copy(values.begin(), values.end(), a->GetPointer(0));
+    grid->GetCellData()->AddArray(a);
+  }
+  auto w = vtkSmartPointer<vtkXMLUnstructuredGridWriter>::New();
+  configure(w.Get());
+  w->SetFileName(path.c_str());
+  w->SetInputData(grid);
+  if (w->Write() != 1) throw std::runtime_error(fmt::format("{}: the VTK writer failed", path));
+}
+
 struct VtkSeriesWriter::Impl {
   const RunContext& c;
   fs::path dir;

@@ -3,12 +3,23 @@
 /// results.pvd + one .vtu per frame (the charge) and one .vtp per frame and tool (VTK XML
 /// writers, appended raw binary, LZ4-compressed), for ParaView. README "Results, images and
 /// the report" lists the arrays.
+#include <cstdint>
 #include <memory>
+#include <span>
 #include <string>
+#include <utility>
+#include <vector>
 
 #include "reports/metrics.hpp"
 
 namespace lamiflow::reports {
+
+/// One mesh as a VTK XML unstructured grid (.vtu, appended raw binary, LZ4) for ParaView:
+/// points (N*3, mm), cells of `nodes_per_cell` ids each (8: VTK hexahedra, 3: triangles) and
+/// integer cell arrays (name, one value per cell). `lamiflow geometry` writes the charge and
+/// the molds with it.
+void write_mesh_vtu(const std::string& path, std::span<const double> points, std::span<const std::int64_t> cells,
+                    int nodes_per_cell, const std::vector<std::pair<std::string, std::vector<std::int32_t>>>& cell_arrays = {});
 
 class VtkSeriesWriter {
  public:

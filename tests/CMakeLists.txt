@@ -15,6 +15,8 @@ foreach(kind unit verification regression)
     gtest_discover_tests(lamiflow_${kind}_tests PROPERTIES LABELS ${kind} DISCOVERY_TIMEOUT 60)
   endif()
 endforeach()
+# The CAD-mold tests write their STEP/IGES input with gmsh itself.
+target_link_libraries(lamiflow_unit_tests PRIVATE lamiflow_gmsh)
 
 find_package(benchmark QUIET)
 file(GLOB BENCH_SRC CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/benchmarks/*.cpp)

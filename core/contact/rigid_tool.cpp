@@ -65,6 +65,8 @@ struct ToolGeometry::Grid {
   std::vector<std::int32_t> start;  ///< CSR offsets per cell
   std::vector<std::int32_t> tri;    ///< triangle ids
   std::vector<V3> face_normal;
+  std::vector<V3> centre;           ///< bounding-sphere centre (vertex mean) per triangle
+  std::vector<double> radius;       ///< bounding-sphere radius per triangle
   long cell(int i, int j, int k) const { return (static_cast<long>(k) * n[1] + j) * n[0] + i; }
 };
 
@@ -93,9 +95,19 @@ ToolGeometry::ToolGeometry(const ToolSpec& spec, double band) : m_spec(spec), m_
     const V3 fn = cross(sub(s.vertices[t[1]], s.vertices[t[0]]), sub(s.vertices[t[2]], s.vertices[t[0]]));
     const double l = norm(fn);
     g->face_normal.push_back(l > 0 ? V3{fn[0] / l, fn[1] / l, fn[2] / l} : V3{0, 0, 1});
+    V3 c{};
+    for (int a = 0; a < 3; ++a)
+      for (int d = 0; d < 3; ++d) c[d] += s.vertices[t[a]][d] / 3.0;
+    double r = 0.0;
+    for (int a = 0; a < 3; ++a) r = std::max(r, norm(sub(s.vertices[t[a]], c)));
+    g->centre.push_back(c);
+    g->radius.push_back(r * (1.0 + 1e-12));
   }
   edge /= static_cast<double>(s.triangles.size());
-  g->h = std::max({edge, 0.5 * band, 1e-6});  // cells of about a triangle: few triangles per cell
+  // Cells of a third of a triangle: a cell then lists about the triangles whose band-expanded
+  // boxes overlap it (~4 on a flat region), not the ~10 of cells of one triangle size (the
+  // search is the dominant cost of contact with the tray molds).
+  g->h = std::max({edge / 3.0, 0.5 * band, 1e-6});
   for (int d = 0; d < 3; ++d) {
     g->lo[d] = lo[d] - band - g->h;
     g->n[d] = std::max(1, static_cast<int>(std::ceil((hi[d] + band + g->h - g->lo[d]) / g->h)));
@@ -134,7 +146,7 @@ ToolGeometry::~ToolGeometry() = default;
 ToolGeometry::ToolGeometry(ToolGeometry&&) noexcept = default;
 ToolGeometry& ToolGeometry::operator=(ToolGeometry&&) noexcept = default;
 
-double ToolGeometry::signed_distance(const double p[3], double n[3]) const {
+double ToolGeometry::signed_distance(const double p[3], double n[3], std::int32_t* hint) const {
   const auto& sp = m_spec;
   if (sp.shape != ToolShape::mesh) {
     const V3 r{p[0] - sp.point[0], p[1] - sp.point[1], p[2] - sp.point[2]};
@@ -158,17 +170,33 @@ double ToolGeometry::signed_distance(const double p[3], double n[3]) const {
   const V3 P{p[0], p[1], p[2]};
   double best = std::numeric_limits<double>::infinity();
   V3 bc{}, bn{};
-  for (std::int32_t k = g.start[cell]; k < g.start[cell + 1]; ++k) {
-    const auto& t = sp.surface.triangles[g.tri[k]];
+  std::int32_t best_tri = -1;
+  const auto visit = [&](std::int32_t ti) {
+    const auto& t = sp.surface.triangles[ti];
     const V3 q = closest_on_triangle(P, sp.surface.vertices[t[0]], sp.surface.vertices[t[1]], sp.surface.vertices[t[2]]);
     const V3 dv = sub(P, q);
     const double d2 = dot(dv, dv);
     if (d2 < best) {
       best = d2;
       bc = q;
-      bn = g.face_normal[g.tri[k]];
+      bn = g.face_normal[ti];
+      best_tri = ti;
     }
+  };
+  const std::int32_t first = hint ? *hint : -1;
+  if (first >= 0 && static_cast<std::size_t>(first) < g.radius.size()) visit(first);
+  for (std::int32_t k = g.start[cell]; k < g.start[cell + 1]; ++k) {
+    const std::int32_t ti = g.tri[k];
+    if (ti == first) continue;
+    // Bounding sphere: the triangle is no closer than |P - centre| - radius.
+    if (best < std::numeric_limits<double>::infinity()) {
+      const V3 dc = sub(P, g.centre[ti]);
+      const double reach = std::sqrt(best) + g.radius[ti];
+      if (dot(dc, dc) > reach * reach) continue;
+    }
+    visit(ti);
   }
+  if (hint) *hint = best_tri;
   if (!std::isfinite(best) || best > m_band * m_band) return std::numeric_limits<double>::infinity();
   const V3 dv = sub(P, bc);
   const double dist = std::sqrt(best);

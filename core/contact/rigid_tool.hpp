@@ -41,7 +41,10 @@ class ToolGeometry {
   ToolGeometry(ToolGeometry&&) noexcept;
   ToolGeometry& operator=(ToolGeometry&&) noexcept;
 
-  double signed_distance(const double p[3], double n[3]) const;
+  /// `hint` (mesh tools, optional): in, the triangle found closest by the previous query of
+  /// the same point (or -1); out, the closest triangle of this query. Checking it first lets
+  /// the bounding-sphere test skip most other triangles of the cell; the result is the same.
+  double signed_distance(const double p[3], double n[3], std::int32_t* hint = nullptr) const;
   const ToolSpec& spec() const { return m_spec; }
   /// Time spent building the search structure (mesh tools), s.
   double build_seconds() const { return m_build_seconds; }

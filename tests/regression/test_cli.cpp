@@ -87,11 +87,43 @@ TEST(Cli, UnstableRunStopsAndKeepsItsLastGoodFrame) {
 }
 
 TEST(Cli, EveryCommandHasHelp) {
-  for (const char* c : {"", "run", "check", "help", "report", "orientation", "bench", "bench kernel", "bench squeeze"}) {
+  for (const char* c : {"", "run", "check", "help", "report", "history", "geometry", "orientation", "bench", "bench kernel", "bench squeeze"}) {
     const Cmd h = run(std::string(c) + " --help");
     EXPECT_EQ(h.rc, 0) << c;
     EXPECT_NE(h.out.find("Usage"), std::string::npos) << c;
   }
+}
+
+TEST(Cli, HistoryPrintsTheChosenColumnsAsCsv) {
+  const fs::path d = fresh_dir("history");
+  ASSERT_EQ(run("run " + scene("single_element.toml") + " -o " + d.string() + " --no-report -q --set time.end_time=0.05").rc, 0);
+  lamiflow::reports::ResultsReader r((d / "results.h5").string());
+  const std::vector<double> gap = r.history("gap");
+  const Cmd c = run("history " + d.string() + " -c time,gap --every 2");
+  ASSERT_EQ(c.rc, 0) << c.out;
+  std::istringstream in(c.out);
+  std::string line;
+  std::getline(in, line);
+  EXPECT_EQ(line, "time,gap");
+  std::size_t rows = 0;
+  while (std::getline(in, line)) {
+    const double g = std::stod(line.substr(line.find(',') + 1));
+    EXPECT_NEAR(g, gap[2 * rows], 1e-8 * std::abs(gap[2 * rows]) + 1e-12) << rows;
+    ++rows;
+  }
+  EXPECT_EQ(rows, (gap.size() + 1) / 2);
+  const Cmd bad = run("history " + d.string() + " -c no_such_history");
+  EXPECT_EQ(bad.rc, 2);
+  EXPECT_NE(bad.out.find("no history 'no_such_history'"), std::string::npos) << bad.out;
+}
+
+TEST(Cli, GeometryWritesMshStlAndVtu) {
+  const fs::path d = fresh_dir("geometry");
+  const Cmd c = run("geometry " + scene("battery_carrier.toml") + " -o " + d.string() +
+                    " --set tray.mesh_size=80 --set charges[0].mesh_size=50 --set mesh.charge.symmetry=\"quarter\"");
+  ASSERT_EQ(c.rc, 0) << c.out;
+  for (const char* f : {"charge.msh", "charge.vtu", "lower_mold.msh", "lower_mold.stl", "lower_mold.vtu", "upper_mold.vtu"})
+    EXPECT_GT(fs::exists(d / f) ? fs::file_size(d / f) : 0u, 1000u) << f;
 }
 
 TEST(Cli, OrientationToolWritesCsv) {

@@ -53,6 +53,49 @@ TEST(Tray, MoldsAreOrientedWatertightHeightFieldsThicknessApart) {
   }
 }
 
+TEST(Tray, HintedSearchGivesTheSameDistanceAsTheFullSearch) {
+  // The contact pass passes the triangle found closest in the previous step as a hint; the
+  // bounding-sphere culling that it enables must not change any distance or normal.
+  TraySpec t;
+  t.mesh_size = 60.0;
+  const TrayMolds m = make_tray_molds(t);
+  ToolSpec a;
+  a.name = "lower";
+  a.shape = ToolShape::mesh;
+  a.surface = m.lower;
+  const ToolGeometry g(a, 6.0);
+  std::uint64_t state = 12345;
+  const auto uniform = [&](double lo, double hi) {
+    state = state * 6364136223846793005ULL + 1442695040888963407ULL;
+    return lo + (hi - lo) * static_cast<double>(state >> 11) / 9007199254740992.0;
+  };
+  int finite = 0;
+  std::int32_t hint = -1;
+  for (int i = 0; i < 20000; ++i) {
+    // Points near the mold: on a random triangle, moved along z by up to +-8 mm.
+    const auto& tri = m.lower.triangles[static_cast<std::size_t>(uniform(0.0, 1.0) * (m.lower.triangles.size() - 1))];
+    double p[3];
+    for (int d = 0; d < 3; ++d) p[d] = (m.lower.vertices[tri[0]][d] + m.lower.vertices[tri[1]][d] + m.lower.vertices[tri[2]][d]) / 3.0;
+    p[0] += uniform(-10.0, 10.0);
+    p[1] += uniform(-10.0, 10.0);
+    p[2] += uniform(-8.0, 8.0);
+    double n0[3], n1[3];
+    if (i % 3 == 0) hint = -1;  // a stale hint from the previous point otherwise
+    const double d0 = g.signed_distance(p, n0);
+    const double d1 = g.signed_distance(p, n1, &hint);
+    if (std::isinf(d0)) {
+      EXPECT_TRUE(std::isinf(d1));
+      continue;
+    }
+    ++finite;
+    ASSERT_NEAR(d1, d0, 1e-12) << i;
+    if (std::abs(d0) > 1e-6)
+      for (int d = 0; d < 3; ++d) ASSERT_NEAR(n1[d], n0[d], 1e-9) << i;
+    EXPECT_GE(hint, 0);
+  }
+  EXPECT_GT(finite, 5000);
+}
+
 TEST(Tray, ImpossibleParametersNameTheKey) {
   TraySpec t;
   t.bottom_fillet = 80.0;
