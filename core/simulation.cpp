@@ -1061,8 +1061,11 @@ RunSummary Simulation::run(OutputSink* sink) {
       const bool last = (press_ends ? m_press.done() : m_time >= t_end * (1.0 - 1e-12)) || m_step >= tc.max_steps;
       const bool frame_due = n_frames >= 0 && (m_time >= frame_time(next_frame) * (1.0 - 1e-12) || (last && next_frame <= std::max(n_frames, 1)));
       const bool hist_due = m_step % hist_every == 0 || last || frame_due;
+      const auto te0 = clock::now();
       StepSums s = element_pass(frame_due, hist_due);
       check_failure(s);
+      const auto te1 = clock::now();
+      sum.element_seconds += std::chrono::duration<double>(te1 - te0).count();
       const double dt_est = tc.dt > 0.0 ? tc.dt : std::min(tc.safety * s.dt_min, 1.1 * m_dt);
       if (dt_est < tc.dt_floor * m_dt_report.used) {
         const auto p = element_centroid(static_cast<std::size_t>(s.dt_elem));
@@ -1084,8 +1087,10 @@ RunSummary Simulation::run(OutputSink* sink) {
       if (last) dt_new = m_dt;  // the final pass only evaluates the state
       if (!last) {
         contact_pass(m_dt, dt_new, hist_due);
+        const auto tn0 = clock::now();
         node_pass(m_dt, dt_new, s);
         advance_tools(dt_new);
+        sum.node_seconds += std::chrono::duration<double>(clock::now() - tn0).count();
         m_e_visc += s.p_visc * m_dt;
         m_e_hg += s.p_hg * m_dt;
       } else {
@@ -1098,6 +1103,7 @@ RunSummary Simulation::run(OutputSink* sink) {
         std::fill(m_fz.begin(), m_fz.end(), 0.0);
       }
       // Outputs describe the state at m_time (positions x^n; velocities of the half step).
+      const auto to0 = clock::now();
       if (hist_due) {
         record_history(s);
         check_energy(s);
@@ -1123,12 +1129,13 @@ RunSummary Simulation::run(OutputSink* sink) {
                                   (m_spec.bcs[b].value >= 0 ? 1.0 : -1.0) * m_bc_reaction[b]);
               break;
             }
-          // KE/W: kinetic energy over the work done so far, the quasi-static check.
-          fmt::print(stderr, "step {:>9}  t {:.5g} s ({:5.1f} %)  dt {:.3g} s{}  KE/W {:.2e}  ETA {:.0f} s\n",
-                     m_step, m_time, 100.0 * frac, m_dt, press,
-                     std::abs(m_w_ext) > 0 ? s.ke / std::abs(m_w_ext) : 0.0, eta_s);
+          // KE/IE: kinetic over internal energy (stored + dissipated), the quasi-static check.
+          const double ie = s.e_stored + m_e_visc + m_e_hg + s.e_hg_stored;
+          fmt::print(stderr, "step {:>9}  t {:.5g} s ({:5.1f} %)  dt {:.3g} s{}  KE/IE {:.2e}  ETA {:.0f} s\n",
+                     m_step, m_time, 100.0 * frac, m_dt, press, ie > 0 ? s.ke / ie : 0.0, eta_s);
         }
       }
+      sum.output_seconds += std::chrono::duration<double>(clock::now() - to0).count();
       if (last) break;
       m_time += dt_new;
       m_dt = dt_new;
@@ -1150,6 +1157,29 @@ RunSummary Simulation::run(OutputSink* sink) {
   sum.max_volume_error = m_max_volume_error;
   sum.element_cycles_per_second = static_cast<double>(m_element_cycles - cycles0) / std::max(sum.wall_seconds, 1e-9);
   sum.contact_seconds = m_contact_seconds;
+  {
+    // Quasi-static check from the history samples.
+    const auto& ke = h.at("kinetic_energy");
+    const auto& ie = h.at("internal_energy");
+    const auto& dv = h.at("viscous_dissipation");
+    const auto& hg = h.at("hourglass_energy");
+    const auto& th = h.at("time");
+    const auto ratio = [&](std::size_t i) {
+      const double e = ie[i] + dv[i] + hg[i];
+      return e > 0.0 ? ke[i] / e : std::numeric_limits<double>::infinity();
+    };
+    const std::size_t n = ke.size();
+    sum.ke_ie_final = n ? ratio(n - 1) : 0.0;
+    sum.ke_ie_max_late = 0.0;
+    for (std::size_t i = 0; i < n; ++i)
+      if (th[i] >= 0.5 * m_time) sum.ke_ie_max_late = std::max(sum.ke_ie_max_late, ratio(i));
+    sum.quasi_static_gap = std::numeric_limits<double>::quiet_NaN();
+    if (m_spec.press.enabled && h.count("gap"))
+      for (std::size_t i = n; i-- > 0;) {
+        if (!(ratio(i) < 0.05)) break;
+        sum.quasi_static_gap = h.at("gap")[i];
+      }
+  }
   if (sink) sink->on_finish(*this, sum);
   return sum;
 }

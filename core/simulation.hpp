@@ -47,6 +47,15 @@ struct RunSummary {
   double max_volume_error = 0.0;     ///< max over elements and history samples of |J - 1|
   double element_cycles_per_second = 0.0;
   double contact_seconds = 0.0;      ///< wall time in the contact passes
+  double element_seconds = 0.0;      ///< wall time in the element passes (materials, forces, checks)
+  double node_seconds = 0.0;         ///< wall time in the node passes (integration, BCs) and tool motion
+  double output_seconds = 0.0;       ///< wall time in history, frames and progress output
+  /// Quasi-static check: kinetic energy over internal energy IE = stored + viscous dissipation
+  /// + hourglass work (the internal work, as an explicit code's ALLIE for a viscous material).
+  double ke_ie_final = 0.0;          ///< at the end of the run
+  double ke_ie_max_late = 0.0;       ///< max over the second half of the run (by time)
+  /// With a press: the largest gap from which KE/IE stays below 5 % to the end (mm; NaN: never).
+  double quasi_static_gap = 0.0;
 };
 
 /// Stable-step limits of the initial mesh (documented in the README, "Time step").

@@ -18,21 +18,24 @@ const std::vector<std::string> SMALL_TRAY = {
     "mesh.charge.symmetry=\"quarter\"", "tray.length=500", "tray.width=400", "tray.depth=40", "tray.flange_width=80",
     "tray.corner_radius=30", "tray.bottom_fillet=10", "tray.flange_fillet=6", "tray.mesh_size=15",
     "charges[0].length=420", "charges[0].width=320", "charges[0].mesh_size=20", "layers[1].divisions=1",
-    "press.schedule=[[41.0, 20.0], [7.0, 20.0], [5.0, 2.0], [3.0, 2.0]]",
-    // Stop at 3.4 mm: squeezing the bonded laminate to 3 mm drives the LFT pressure far above
-    // kappa = 88.7 MPa in this coarse mesh (the run then stops on the volume check).
-    "press.final_gap=3.4", "output.frames=4"};
+    "press.schedule=[[41.0, 20.0], [7.0, 20.0], [5.0, 2.0], [3.0, 2.0]]", "output.frames=4"};
 
 TEST(BatteryCarrierSmall, FormsIntoTheTrayWithoutInvertedElements) {
   auto r = run_scene("battery_carrier.toml", SMALL_TRAY);
   const Simulation& s = *r->sim;
   const auto& h = s.history();
-  EXPECT_NEAR(h.at("gap").back(), 3.4, 1e-9);
+  // Closed to the 3 mm gap (the scene's volume check allows the LFT volume loss of the last
+  // 1 mm of squeeze, see battery_carrier.toml).
+  EXPECT_NEAR(h.at("gap").back(), 3.0, 1e-9);
   EXPECT_GT(h.at("press_force").back(), 0.0);
   ASSERT_GE(h.at("press_force").size(), 100u);
   const Frame& last = r->rec.frames.back();
   // No inverted or collapsed element.
-  EXPECT_GT(*std::min_element(last.jac.begin(), last.jac.end()), 0.5);
+  // No inverted element: J > 0 everywhere; the LFT loses volume in the last 1 mm of squeeze
+  // (J down to about 0.4), the WFT hardly (J > 0.9).
+  EXPECT_GT(*std::min_element(last.jac.begin(), last.jac.end()), 0.25);
+  for (std::size_t e = 0; e < s.n_elements(); ++e)
+    if (s.mesh().layer[e] == 1) EXPECT_GT(last.jac[e], 0.9) << e;
   // The charge's bottom lies on the lower mold where it has been pressed down: the nodes of
   // the bottom surface on the flat pocket bottom (|x| < 120, |y| < 80: 40 mm clear of the
   // bottom fillets and of the plan corners, where the charge wrinkles and lifts off at this
@@ -50,6 +53,18 @@ TEST(BatteryCarrierSmall, FormsIntoTheTrayWithoutInvertedElements) {
   }
   ASSERT_GT(n, 15);
   EXPECT_EQ(on, n);
+  // ... and its top surface there on the upper mold (the final surfaces lie on the molds).
+  int nt = 0, ont = 0;
+  for (std::int32_t i : m.node_sets.at("top")) {
+    if (std::abs(last.x[i]) > 120.0 || std::abs(last.y[i]) > 80.0) continue;
+    const auto o = s.tool_offset(1);  // the upper mold at its final position
+    const double p[3] = {last.x[i] - o[0], last.y[i] - o[1], last.z[i] - o[2]};
+    double nrm[3];
+    ++nt;
+    ont += std::abs(s.tool(1).signed_distance(p, nrm)) < 0.05;
+  }
+  ASSERT_GT(nt, 15);
+  EXPECT_EQ(ont, nt);
   // Fibre orientation: planar isotropic at the start; changed where the charge forms the
   // walls and corners (A11 - A22 away from 0), unchanged on the flat bottom centre.
   double change_max = 0.0, change_centre = 0.0;
