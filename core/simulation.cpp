@@ -354,7 +354,8 @@ static void element_limits(const Simulation& sim, const std::vector<std::int32_t
   const MaterialSpec& ms = sim.spec().materials[sim.element_material(e)];
   if (const auto* s = std::get_if<SuspensionParams>(&ms.law)) {
     M = kappa[e];
-    Ev = viscous_modulus_bound(*s);
+    const auto A = [&](int k) { return sim.orientation(k)[e]; };
+    Ev = viscous_modulus(*s, Sym3<double>{A(0), A(1), A(2), A(3), A(4), A(5)});
   } else {
     M = wave[sim.element_material(e)];
     Ev = 0.0;

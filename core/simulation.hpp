@@ -61,7 +61,7 @@ struct RunSummary {
 /// Stable-step limits of the initial mesh (documented in the README, "Time step").
 struct StableStepReport {
   double wave = 0.0;      ///< L / c with c from the bulk (kappa) and elastic moduli, physical density
-  double viscous = 0.0;   ///< rho L^2 / (2 E_v) with E_v = 4/3 max(eta_S, eta_E / 3)
+  double viscous = 0.0;   ///< rho L^2 / (2 E_v) with E_v = viscous_modulus(A) (4/3 eta_max of the initial orientation)
   double combined = 0.0;  ///< exact limit of the damped central-difference scheme, physical density
   double used = 0.0;      ///< the step the run starts with (safety factor, mass scaling)
   long limiting_element = -1;

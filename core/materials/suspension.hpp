@@ -45,6 +45,32 @@ inline double viscous_modulus_bound(const SuspensionParams& p) {
   return 4.0 / 3.0 * eta;
 }
 
+/// Viscous modulus (MPa*s) of an element with orientation A for the stable step and mass
+/// scaling: 4/3 eta_max(A), eta_max the largest viscosity over trace-free D. With the
+/// quadratic closure D:A4:D = (A:D)^2 <= |dev A|^2 D:D (Cauchy-Schwarz), so under Eq. (14)
+/// and Eq. (11) alike eta_max = eta_S + (eta_E - 3 eta_S) |dev A|^2 / 2: 0.462 MPa*s for the
+/// planar isotropic A0 of Table 2 instead of the bound eta_E/3 = 1.567 reached only by aligned
+/// fibres (|dev A|^2 = 2/3). The value used is 1.25 times that: the IISO tangent (Eq. 14
+/// differentiated in D) is not symmetric, its symmetric part reaching (1 + sqrt 2)/2 = 1.21
+/// times the fibre term, and with isotropic A (eta_max = eta_S) the element estimate of the
+/// step was measured critical at 0.95 of its value (block25, V9 test); capped by the bound.
+/// Other closures: viscous_modulus_bound.
+/// The quadratic-closure value before the cap by viscous_modulus_bound: T = double or a pack.
+template <class T>
+inline T viscous_modulus_quadratic(const SuspensionParams& p, const Sym3<T>& A) {
+  const double c = p.eta_E - 3.0 * p.eta_S > 0.0 ? p.eta_E - 3.0 * p.eta_S : 0.0;
+  const T tr = A.xx + A.yy + A.zz;
+  const T a2 = A.xx * A.xx + A.yy * A.yy + A.zz * A.zz + 2.0 * (A.xy * A.xy + A.xz * A.xz + A.yz * A.yz);
+  const T dev2 = a2 - tr * tr / 3.0;
+  return (1.25 * 4.0 / 3.0) * (p.eta_S + (0.5 * c) * dev2);
+}
+inline double viscous_modulus(const SuspensionParams& p, const Sym3<double>& A) {
+  const double bound = viscous_modulus_bound(p);
+  if (p.orientation.closure != orientation::Closure::quadratic) return bound;
+  const double ev = viscous_modulus_quadratic(p, A);
+  return ev < bound ? ev : bound;
+}
+
 /// IISO viscosity, Eq. (14): eta = eta_S + (eta_E - 3 eta_S) D:A4:D / (2 D:D), given
 /// dad = D:A4:D and dd = D:D (D trace-free). Returns eta_S for a vanishing D.
 template <class T>

@@ -26,7 +26,8 @@ struct SuspensionData {
 /// Loop-invariant coefficients of one suspension chunk.
 struct SuspensionCoeffs {
   double eta_E, eta_S, xi;  ///< Eqs. (11)-(14) and (9)
-  double vmod;              ///< viscous modulus bound for the stable step
+  double vmod;              ///< viscous modulus bound for the stable step (any orientation)
+  bool quadratic;           ///< quadratic closure: the stable step uses viscous_modulus(A)
   double chg;               ///< hourglass viscosity factor, 8/3 of the case's coefficient
 };
 
@@ -192,7 +193,9 @@ inline void suspension_pack(const StepIn& in, const SuspensionParams& mp, const 
   store(s.p_visc + l, (ddot(tau, dd) - q * trd) * vol, W);
   store(s.p_hg + l, hg_pow, W);
   // Stable step (README "Time step"): P-wave modulus kappa, viscous modulus E_v.
-  const P ev = k.vmod + select(trd < 0.0, rho * lc * (in.q1 * cw - 2.0 * in.q2 * lc * trd), 0.0);
+  // The viscous modulus of the orientation this element carries into the next step.
+  const P vmod = k.quadratic ? smaller(viscous_modulus_quadratic(mp, an), P(k.vmod)) : P(k.vmod);
+  const P ev = vmod + select(trd < 0.0, rho * lc * (in.q1 * cw - 2.0 * in.q2 * lc * trd), 0.0);
   const P lc2 = lc * lc;
   const P w2 = 4.0 * kap / (rho * lc2);
   const P lam = 4.0 * ev / (rho * lc2);
@@ -231,7 +234,7 @@ void suspension_chunk(const StepIn& in, const SuspensionParams& mp, const Suspen
                       double& p_int, double& p_visc, double& p_hg, double& e_stored,
                       double& max_vol_err, long& bad_elem) {
   const SuspensionCoeffs k{mp.eta_E, mp.eta_S, mp.orientation.xi, viscous_modulus_bound(mp),
-                           mp.hourglass * (8.0 / 3.0)};
+                           mp.orientation.closure == orientation::Closure::quadratic, mp.hourglass * (8.0 / 3.0)};
   Batch b;
   BatchSums s;
   for (std::size_t e0 = e_begin; e0 < e_end; e0 += NB) {

@@ -244,6 +244,22 @@ TEST(V9Stability, StableAtTheEstimatedStep) {
   }
 }
 
+TEST(V9Stability, StableAtTheOrientationDependentStepForEveryOrientation) {
+  // The viscous modulus of the step (and of mass scaling) depends on A through |dev A|^2
+  // (quadratic closure; suspension.hpp viscous_modulus): isotropic A gives eta_S, aligned
+  // fibres eta_E/3. At the estimate the run must stay stable for any orientation, both
+  // viscosity models, and fibres that rotate during the run (the off-axis A0).
+  for (const char* a0 : {"[1.0, 0.0, 0.0, 0.0, 0.0, 0.0]", "[0.0, 0.0, 1.0, 0.0, 0.0, 0.0]", "[0.3333333333333333, 0.3333333333333333, 0.3333333333333334, 0.0, 0.0, 0.0]",
+                         "[0.5, 0.5, 0.0, 0.0, 0.0, 0.0]", "[0.5, 0.0, 0.5, 0.0, 0.5, 0.0]", "[0.6, 0.3, 0.1, 0.2, 0.05, 0.1]"})
+    for (const char* visc : {"iiso", "tensor"}) {
+      // 2e-5 s (thousands of steps): an estimate 5 % too large diverged here by step 732.
+      auto r = run_scene("block25.toml", {"time.mass_scaling=\"off\"", "time.end_time=2e-5", "time.safety=1.0",
+                                          std::string("materials.lft.A0=") + a0, std::string("materials.lft.viscosity=\"") + visc + "\""});
+      EXPECT_LE(std::abs(last_value(*r->sim, "energy_error")) / last_value(*r->sim, "external_work"), TOL_ENERGY) << a0 << " " << visc;
+      EXPECT_LT(r->summary.max_volume_error, 1e-3) << a0 << " " << visc;
+    }
+}
+
 TEST(V9Stability, FailsCleanlyAboveTheCriticalStep) {
   // Measured on this block: runs stay bounded up to about 8x the estimate (the estimate uses the
   // largest IISO viscosity eta_E/3 and the single-element frequency), diverge at 10x. At 30x the
