@@ -156,28 +156,55 @@ double ToolGeometry::signed_distance(const double p[3], double n[3]) const {
   }
   const long cell = g.cell(c[0], c[1], c[2]);
   const V3 P{p[0], p[1], p[2]};
+  // The sign comes from the angle-weighted pseudo-normal of the closest feature (Baerentzen and
+  // Aanaes 2005): at an edge or a vertex several triangles share the closest point, and the
+  // normal of any single one of them can give the wrong side (at a convex edge whose face
+  // normals are more than 90 degrees apart, a point outside lies behind one of the faces).
+  // Triangles whose closest point coincides with the best one (within round-off) add their
+  // normal weighted by their angle at that point (pi on an edge or inside a face).
+  const double tie2 = (1e-9 * g.h) * (1e-9 * g.h);
   double best = std::numeric_limits<double>::infinity();
-  V3 bc{}, bn{};
+  V3 bc{}, pn{};
   for (std::int32_t k = g.start[cell]; k < g.start[cell + 1]; ++k) {
     const auto& t = sp.surface.triangles[g.tri[k]];
-    const V3 q = closest_on_triangle(P, sp.surface.vertices[t[0]], sp.surface.vertices[t[1]], sp.surface.vertices[t[2]]);
+    const V3& a = sp.surface.vertices[t[0]];
+    const V3& b = sp.surface.vertices[t[1]];
+    const V3& cc = sp.surface.vertices[t[2]];
+    const V3 q = closest_on_triangle(P, a, b, cc);
     const V3 dv = sub(P, q);
     const double d2 = dot(dv, dv);
-    if (d2 < best) {
+    const bool tie = std::isfinite(best) && dot(sub(q, bc), sub(q, bc)) <= tie2;
+    if (!(d2 < best) && !tie) continue;
+    double w = M_PI;
+    const V3* corner[3] = {&a, &b, &cc};
+    for (int m = 0; m < 3; ++m) {
+      const V3 dq = sub(q, *corner[m]);
+      if (dot(dq, dq) <= tie2) {
+        const V3 e1 = sub(*corner[(m + 1) % 3], *corner[m]), e2 = sub(*corner[(m + 2) % 3], *corner[m]);
+        w = std::acos(std::clamp(dot(e1, e2) / (norm(e1) * norm(e2)), -1.0, 1.0));
+        break;
+      }
+    }
+    const V3& fn = g.face_normal[g.tri[k]];
+    if (tie) {
+      for (int d = 0; d < 3; ++d) pn[d] += w * fn[d];
+      best = std::min(best, d2);
+    } else {
       best = d2;
       bc = q;
-      bn = g.face_normal[g.tri[k]];
+      pn = {w * fn[0], w * fn[1], w * fn[2]};
     }
   }
   if (!std::isfinite(best) || best > m_band * m_band) return std::numeric_limits<double>::infinity();
   const V3 dv = sub(P, bc);
   const double dist = std::sqrt(best);
-  const double sgn = dot(dv, bn) >= 0.0 ? 1.0 : -1.0;
+  const double sgn = dot(dv, pn) >= 0.0 ? 1.0 : -1.0;
   if (dist > 1e-9 * g.h) {
     // Direction to the closest point: the true normal of the distance field (also at edges).
     for (int d = 0; d < 3; ++d) n[d] = sgn * dv[d] / dist;
   } else {
-    for (int d = 0; d < 3; ++d) n[d] = bn[d];
+    const double l = norm(pn);
+    for (int d = 0; d < 3; ++d) n[d] = pn[d] / l;
   }
   return sgn * dist;
 }
