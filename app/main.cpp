@@ -11,6 +11,7 @@
 #include "app/orientation_tool.hpp"
 #include "app/kappa_tool.hpp"
 #include "app/rheology_tool.hpp"
+#include "app/stability.hpp"
 #include "app/tensile_tool.hpp"
 #include "app/track_tool.hpp"
 
@@ -155,6 +156,13 @@ int main(int argc, char** argv) {
   c_sq->add_option("--meshes", sq.meshes, "Refinement levels n (core = ring = 2n, layers = n)")->capture_default_str();
   c_sq->add_option("--threads", sq.threads, "OpenMP threads")->capture_default_str();
 
+  StabilityBenchOptions st;
+  auto* c_st = c_bench->add_subcommand("stability", "Stability stress tests: each case ends on its closed form or a clean error (Markdown table; exit 1 on a failure)");
+  c_st->add_option("--scenes", st.scenes, "Folder of the scene files")->capture_default_str();
+  c_st->add_flag("--quick", st.quick, "Only the coarse cases of the test subset");
+  c_st->add_option("--group", st.group, "Only groups whose name contains this");
+  c_st->add_option("--threads", st.threads, "OpenMP threads")->capture_default_str();
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -186,6 +194,7 @@ int main(int argc, char** argv) {
     if (*c_kp) return run_kappa_tool(kp, std::cout);
     if (*c_kernel) return bench_kernel(bo);
     if (*c_sq) return bench_squeeze(sq, sq_scene);
+    if (*c_st) return bench_stability(st);
   } catch (const std::exception& e) {
     fmt::print(stderr, "error: {}\n", e.what());
     return 2;
