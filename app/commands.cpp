@@ -12,6 +12,7 @@
 
 #include "app/case_file.hpp"
 #include "app/model_builder.hpp"
+#include "app/stability.hpp"
 #include "core/case.hpp"
 #include "core/benchmark_block.hpp"
 #include "core/simulation.hpp"
@@ -203,12 +204,21 @@ int run_case(const RunOptions& o) {
     rc = 3;
   }
   if (rc == 0) {
+    // Quasi-static check: a mass-scaled run whose kinetic energy is a sizeable share of the work
+    // answers for the scaled density, not the material (README "Stability stress tests").
+    const double ke_ratio = kinetic_ratio(*sim);
+    if (ke_ratio > QUASI_STATIC_KE_RATIO)
+      fmt::print(stderr,
+                 "warning: the run is inertia-dominated: kinetic energy / external work = {:.3g} in its second half "
+                 "(> {:g}); forces and flow include inertia of the mass-scaled density (added mass {:.3g}): "
+                 "lower time.target_dt or the press speed\n",
+                 ke_ratio, QUASI_STATIC_KE_RATIO, s.added_mass_ratio);
     std::ofstream(fs::path(dir) / "summary.json")
         << fmt::format("{{\"steps\": {}, \"time\": {:.9g}, \"wall_seconds\": {:.6g}, \"added_mass_ratio\": {:.6g}, "
                        "\"energy_balance_error\": {:.6g}, \"max_volume_error\": {:.6g}, \"element_cycles_per_s\": {:.6g}, "
-                       "\"contact_seconds\": {:.6g}}}\n",
+                       "\"contact_seconds\": {:.6g}, \"kinetic_ratio\": {:.6g}}}\n",
                        s.steps, s.time, s.wall_seconds, s.added_mass_ratio, s.energy_balance_error,
-                       s.max_volume_error, s.element_cycles_per_second, s.contact_seconds);
+                       s.max_volume_error, s.element_cycles_per_second, s.contact_seconds, ke_ratio);
     if (!o.quiet)
       fmt::print(stderr,
                  "done: {} steps, {:.3f} s wall ({:.1f} % in contact), {:.3g} element-cycles/s, energy balance "

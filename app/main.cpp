@@ -161,6 +161,9 @@ int main(int argc, char** argv) {
   c_st->add_option("--scenes", st.scenes, "Folder of the scene files")->capture_default_str();
   c_st->add_flag("--quick", st.quick, "Only the coarse cases of the test subset");
   c_st->add_option("--group", st.group, "Only groups whose name contains this");
+  c_st->add_option("--parameter", st.parameter, "Only cases whose parameter contains this");
+  c_st->add_option("--set", st.sets, "Override a case key in every case: key.path=value (repeatable)");
+  c_st->add_flag("--trace", st.trace, "Print force samples against the closed form (stderr)");
   c_st->add_option("--threads", st.threads, "OpenMP threads")->capture_default_str();
 
   try {

@@ -81,6 +81,7 @@ StabilityCase block_case(std::string group, std::string parameter, std::vector<s
   // The platen starts impulsively: samples from 0.1 s on, 10 times the inertial-viscous time
   // rho a^2 / eta* = 0.01 s of the mass-scaled 1 mm block (rho ~ 4.8e-3 at target_dt 1e-5).
   c.t_start = 0.1;
+  c.ramp = 0.0;
   // Lateral inertia of the 1 x 1 mm cross-section (a quarter of a 2 x 2 mm square, see the
   // corner case): estimated by V10 with R^2 = (8/3) a^2, a = 1 mm; allowed in full.
   c.r0 = std::sqrt(8.0 / 3.0);
@@ -280,12 +281,16 @@ void orientation_bounds(const Simulation& s, double& min_eig, double& trace_err)
   }
 }
 
-void check_squeeze(const StabilityCase& c, const Simulation& s, StabilityResult& r) {
+void check_squeeze(const StabilityCase& c, const Simulation& s, StabilityResult& r, bool trace) {
   const auto& h = s.history();
   const double area0 = reference_volume(s.mesh()) / c.h0;
   double worst = 0.0, worst_tol = c.tol, v10_max = 0.0;
+  // Start-up: the ramp, then 5 relaxation times eta / kappa of the penalty pressure towards its
+  // quasi-static J (eta = coeff / 3: 0.05 s at kappa = 10, Table 2 viscosities).
+  const double t_start = std::max(c.t_start, c.ramp + 5.0 * (c.coeff / 3.0) / c.kappa);
+  double t_worst = 0.0, h_worst = 0.0;
   for (std::size_t i = 0; i < h.at("time").size(); ++i) {
-    if (h.at("time")[i] < c.t_start) continue;
+    if (h.at("time")[i] < t_start) continue;
     const double gap = h.at("gap")[i];
     // Penalty volume change of the homogeneous squeeze: p = |sigma| / 3 (sigma_rr = 0, tr tau = 0),
     // J = 1 - p / kappa. J follows h, so tr D = dJ/dt / J = -(p / kappa) v / h: the deviatoric
@@ -303,20 +308,35 @@ void check_squeeze(const StabilityCase& c, const Simulation& s, StabilityResult&
     }
     const double f_exact = sigma * area0 * (c.h0 / gap) * J * (c.inertia_bound ? 1.0 : 1.0 + v10);
     const double err = std::abs(h.at("press_force")[i] / f_exact - 1.0);
+    if (trace && i % 50 == 0)
+      fmt::print(stderr, "t {:.4g} gap {:.4g} F {:.5g} F_exact {:.5g} rel {:.3e} V10 {:.3e}\n", h.at("time")[i], gap,
+                 h.at("press_force")[i], f_exact, h.at("press_force")[i] / f_exact - 1.0, v10);
     const double tol = c.tol + (c.inertia_bound ? 1.0 : V10_MODEL_SHARE) * v10;
     v10_max = std::max(v10_max, v10);
     if (err / tol > worst / worst_tol) {
       worst = err;
       worst_tol = tol;
+      t_worst = h.at("time")[i];
+      h_worst = gap;
     }
   }
   r.error = worst;
   r.tol = worst_tol;
   const double w = std::abs(h.at("external_work").back());
   const double ebal = std::abs(h.at("energy_error").back()) / std::max(w, 1e-300);
-  r.pass = worst <= worst_tol && ebal <= TOL_ENERGY;
-  r.detail = fmt::format("V10 term <= {:.2g}, energy balance {:.2g}, added mass {:.3g}, max aspect ratio {:.3g}", v10_max,
-                         ebal, h.at("added_mass_ratio").back(), max_aspect_ratio(s.mesh()));
+  const double ke = kinetic_ratio(s);
+  r.pass = worst <= worst_tol && ebal <= TOL_ENERGY && ke <= QUASI_STATIC_KE_RATIO;
+  double a[3] = {0, 0, 0};
+  for (int k = 0; k < 3; ++k) {
+    for (double x : s.orientation(k)) a[k] += x;
+    a[k] /= static_cast<double>(s.n_elements());
+  }
+  r.detail = fmt::format("worst at t = {:.3g} s, h = {:.3g} mm; V10 term <= {:.2g}; KE/W {:.2g}; energy balance {:.2g}; added mass {:.3g}; "
+                         "max aspect ratio {:.3g}; mean A11, A22, A33 at the end {:.3f}, {:.3f}, {:.3f}",
+                         t_worst, h_worst, v10_max, ke, ebal, h.at("added_mass_ratio").back(), max_aspect_ratio(s.mesh()), a[0],
+                         a[1], a[2]);
+  if (ke > QUASI_STATIC_KE_RATIO) r.detail += fmt::format(" (KE/W > {:g}: inertia-dominated, `run` warns)", QUASI_STATIC_KE_RATIO);
+  if (c.flag_inertia) r.pass = ke > QUASI_STATIC_KE_RATIO && ebal <= TOL_ENERGY;
   if (ebal > TOL_ENERGY) r.detail += fmt::format(" (> {:g})", TOL_ENERGY);
 }
 
@@ -355,6 +375,16 @@ void check_admissible(const Simulation& s, StabilityResult& r) {
 
 }  // namespace
 
+double kinetic_ratio(const Simulation& s) {
+  const auto& h = s.history();
+  const auto& t = h.at("time");
+  double r = 0.0;
+  for (std::size_t i = 0; i < t.size(); ++i)
+    if (t[i] >= 0.5 * t.back() && std::abs(h.at("external_work")[i]) > 0.0)
+      r = std::max(r, h.at("kinetic_energy")[i] / std::abs(h.at("external_work")[i]));
+  return r;
+}
+
 std::vector<StabilityCase> stability_cases(bool quick) {
   std::vector<StabilityCase> out;
   const double eta3 = 3.0 * eta_star(ETA_E, ETA_S);
@@ -388,28 +418,36 @@ std::vector<StabilityCase> stability_cases(bool quick) {
   for (double k : {10.0, 100.0, 1e3, 1e4, 1e5}) {
     StabilityCase c = squeeze_case("kappa (MPa)", fmt_num(k), quick, {fmt::format("materials.lft.kappa={:g}", k)});
     c.kappa = k;
+    // The penalty pressure settles on its quasi-static J with the relaxation time eta* / kappa
+    // (0.05 s at kappa = 10): samples from 5 relaxation times after the ramp (0.1 s) on.
+    c.t_start = std::max(0.2, 0.1 + 5.0 * eta_star(ETA_E, ETA_S) / k);
     add(c, k == 10.0 || k == 1e5, false, "V3(a) force with J = 1 - p/kappa");
   }
   // 4. Element aspect ratio: V1 blocks of flat and tall elements (closed form for any block),
   //    and a disk with 8 elements through 4 mm.
   {
-    // Flat elements in one column: the zig-zag (hourglass) mode of the column is held only by
-    // the viscous hourglass control, c_hg (8/3) eta sqrt(A_max), far weaker than the element's
-    // physical resistance to it when the element is thin; with heavy mass scaling it grows as
-    // the elements thin (README "Known limitations"). A target step 5x smaller holds it.
+    // Flat elements in one column (the thin direction along the press): the column's zig-zag
+    // (hourglass) mode grows under the compressive stress, held only by the viscous hourglass
+    // control c_hg (8/3) eta sqrt(A_max), far weaker than a thin element's physical resistance
+    // to it (README "Known limitations"). AR 10 holds with hourglass = 1 or a 5x smaller
+    // target step; AR 20 does not.
     StabilityCase c = block_case("aspect ratio", "10 (flat: 1 x 0.1 x 1), target_dt 1e-5",
                                  {"mesh.block.size=[1.0, 1.0, 1.0]", "mesh.block.divisions=[1, 10, 1]"});
-    c.limitation = "flat elements under heavy mass scaling";
+    c.limitation = "flat elements in a column";
     add(c, false, false, "V1 force");
-    add(block_case("aspect ratio", "10 (flat: 1 x 0.1 x 1), target_dt 2e-6",
-                   {"mesh.block.size=[1.0, 1.0, 1.0]", "mesh.block.divisions=[1, 10, 1]", "time.target_dt=2e-6"}),
+    add(block_case("aspect ratio", "10 (flat), target_dt 1e-5, hourglass 1",
+                   {"mesh.block.size=[1.0, 1.0, 1.0]", "mesh.block.divisions=[1, 10, 1]", "materials.lft.hourglass=1"}),
         true, false, "V1 force");
+    add(block_case("aspect ratio", "10 (flat), target_dt 2e-6",
+                   {"mesh.block.size=[1.0, 1.0, 1.0]", "mesh.block.divisions=[1, 10, 1]", "time.target_dt=2e-6"}),
+        false, false, "V1 force");
+    StabilityCase d = block_case("aspect ratio", "20 (flat: 1 x 0.05 x 1), target_dt 1e-5, hourglass 1",
+                                 {"mesh.block.size=[1.0, 1.0, 1.0]", "mesh.block.divisions=[1, 20, 1]", "materials.lft.hourglass=1"});
+    d.limitation = "flat elements in a column";
+    add(d, false, false, "V1 force");
   }
   add(block_case("aspect ratio", "10 (tall: 0.1 x 1 x 0.1)", {"mesh.block.size=[1.0, 1.0, 1.0]", "mesh.block.divisions=[10, 1, 10]"}),
       true, false, "V1 force");
-  add(block_case("aspect ratio", "20 (flat: 1 x 0.05 x 1), target_dt 5e-7",
-                 {"mesh.block.size=[1.0, 1.0, 1.0]", "mesh.block.divisions=[1, 20, 1]", "time.target_dt=5e-7"}),
-      false, false, "V1 force");
   {
     StabilityCase c = squeeze_case("aspect ratio", "disk 2x2x8", false,
                                    {"mesh.cylinder.core_divisions=2", "mesh.cylinder.ring_divisions=2", "layers[0].divisions=8",
@@ -424,8 +462,11 @@ std::vector<StabilityCase> stability_cases(bool quick) {
     StabilityCase d = squeeze_case("compression to 10 %", "disk 4 -> 0.4 mm, fixed scaling", quick,
                                    {"time.end_time=3.65", "time.mass_scaling=\"fixed\""});
     add(d, false, false, "V3(a) force to h = 0.4 mm");
+    // Dynamic mass scaling to a fixed target adds mass as the elements thin: rho ~ (h0/h)^2 and
+    // the V10 term ~ (h0/h)^4, inertia-dominated at h = 0.4 mm.
     StabilityCase e = squeeze_case("compression to 10 %", "disk 4 -> 0.4 mm, dynamic scaling", quick, {"time.end_time=3.65"});
-    add(e, false, true, "V3(a) force with the V10 term, or a clean error");
+    e.flag_inertia = true;
+    add(e, false, true, "inertia-dominated: flagged by KE/W (run warns)");
   }
   // 6. Contact with sharp mold corners.
   {
@@ -454,9 +495,16 @@ std::vector<StabilityCase> stability_cases(bool quick) {
   {
     add(squeeze_case("orientation edge", "A0 = e3 e3 (iiso)", quick, {"materials.lft.A0=[0.0, 0.0, 1.0, 0.0, 0.0, 0.0]"}, ETA_E),
         true, false, "sigma_zz = -eta_E v/h (fibres along the press, a fixed point of Eq. 9)");
-    add(squeeze_case("orientation edge", "A0 = e3 e3 (tensor)", quick,
-                     {"materials.lft.A0=[0.0, 0.0, 1.0, 0.0, 0.0, 0.0]", "materials.lft.viscosity=\"tensor\""}, ETA_E),
-        false, false, "sigma_zz = -eta_E v/h");
+    {
+      // Eq. (11) with the fibres along the compression: a tilt theta of the fibres adds
+      // (eta_E - 3 eta_S) D33 theta to tau13, a negative stiffness (viscous fibre buckling);
+      // the homogeneous solution is unstable and the force collapses once the tilt has grown
+      // (README "Known limitations"). IISO's scalar viscosity has no such term.
+      StabilityCase c = squeeze_case("orientation edge", "A0 = e3 e3 (tensor)", quick,
+                                     {"materials.lft.A0=[0.0, 0.0, 1.0, 0.0, 0.0, 0.0]", "materials.lft.viscosity=\"tensor\""}, ETA_E);
+      c.limitation = "Eq. 11 fibre buckling";
+      add(c, false, false, "sigma_zz = -eta_E v/h");
+    }
     StabilityCase c = squeeze_case("orientation edge", "A0 = e1 e1 (tensor)", quick,
                                    {"materials.lft.A0=[1.0, 0.0, 0.0, 0.0, 0.0, 0.0]", "materials.lft.viscosity=\"tensor\"",
                                     "time.target_dt=1e-5", "time.end_time=1.05"},
@@ -477,6 +525,7 @@ std::vector<StabilityCase> stability_cases(bool quick) {
                                     fmt::format("time.end_time={:g}", 2.05 / v), fmt::format("time.target_dt={:g}", 4e-5 / v)});
     c.v = v;
     c.t_start = 0.2 / v;
+    c.ramp = 0.1 / v;
     add(c, true, false, "V3(a) force");
   }
   {
@@ -486,12 +535,14 @@ std::vector<StabilityCase> stability_cases(bool quick) {
                                     fmt::format("time.end_time={:g}", 2.05 / v)});
     c.v = v;
     c.t_start = 0.2 / v;
-    add(c, false, true, "V3(a) force with the V10 term (inertia-dominated), or a clean error");
+    c.ramp = 0.1 / v;
+    c.flag_inertia = true;
+    add(c, true, true, "inertia-dominated: flagged by KE/W (run warns)");
   }
   return out;
 }
 
-StabilityResult run_stability_case(const StabilityCase& c, const std::string& scenes_dir) {
+StabilityResult run_stability_case(const StabilityCase& c, const std::string& scenes_dir, bool trace) {
   StabilityResult r;
   const auto t0 = std::chrono::steady_clock::now();
   std::unique_ptr<Simulation> sim;
@@ -527,11 +578,11 @@ StabilityResult run_stability_case(const StabilityCase& c, const std::string& sc
     return r;
   }
   switch (c.check) {
-    case StabilityCheck::squeeze: check_squeeze(c, *sim, r); break;
+    case StabilityCheck::squeeze: check_squeeze(c, *sim, r, trace); break;
     case StabilityCheck::ridge: check_ridge(*sim, r); break;
     case StabilityCheck::admissible: check_admissible(*sim, r); break;
   }
-  r.outcome = r.pass ? "ok" : (c.limitation.empty() ? "WRONG" : "off: " + c.limitation);
+  r.outcome = r.pass ? (c.flag_inertia ? "flagged" : "ok") : (c.limitation.empty() ? "WRONG" : "off: " + c.limitation);
   return r;
 }
 
@@ -542,7 +593,10 @@ int bench_stability(const StabilityBenchOptions& o) {
   int failed = 0;
   for (const StabilityCase& c : stability_cases(o.quick)) {
     if (!o.group.empty() && c.group.find(o.group) == std::string::npos) continue;
-    const StabilityResult r = run_stability_case(c, o.scenes);
+    if (!o.parameter.empty() && c.parameter.find(o.parameter) == std::string::npos) continue;
+    StabilityCase cc = c;
+    cc.sets.insert(cc.sets.end(), o.sets.begin(), o.sets.end());
+    const StabilityResult r = run_stability_case(cc, o.scenes, o.trace);
     failed += r.pass || !c.limitation.empty() ? 0 : 1;
     std::string detail = r.detail;
     std::replace(detail.begin(), detail.end(), '|', '/');

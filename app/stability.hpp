@@ -9,6 +9,10 @@
 #include <string>
 #include <vector>
 
+namespace lamiflow {
+class Simulation;
+}
+
 namespace lamiflow::app {
 
 /// What a finished run is checked against.
@@ -35,11 +39,15 @@ struct StabilityCase {
   double r0 = 0.0;        ///< disk radius for the V10 inertia term (0: none)
   double kappa = 1e3;     ///< penalty modulus of the run (MPa), for J = 1 - p / kappa
   double t_start = 0.2;   ///< samples before this time are start-up (ramp) and skipped
+  double ramp = 0.1;      ///< ramp time of the press (s); samples also wait 5 eta/kappa after it
   double tol = 3e-3;      ///< relative force tolerance before the inertia allowance
   /// r0 gives only an estimate of the inertia term (square blocks, no closed form): the
   /// closed form leaves it out and the tolerance takes all of it.
   bool inertia_bound = false;
   bool error_ok = false;  ///< a clean SimulationError is an accepted outcome
+  /// The run is inertia-dominated by construction: correct means flagged (KE/W above
+  /// QUASI_STATIC_KE_RATIO), whatever the force.
+  bool flag_inertia = false;
   /// Non-empty: a documented limitation (README "Known limitations"); a miss is reported as
   /// such and not counted as a failure of the sweep.
   std::string limitation;
@@ -56,17 +64,27 @@ struct StabilityResult {
   std::string detail;     ///< the error message, or what was measured
 };
 
+/// Largest kinetic energy over external work in the second half of a run (history samples):
+/// the quasi-static check. `lamiflow run` warns above QUASI_STATIC_KE_RATIO.
+double kinetic_ratio(const Simulation& s);
+/// KE / W_ext above which a run is inertia-dominated (README "Stability stress tests").
+inline constexpr double QUASI_STATIC_KE_RATIO = 0.05;
+
 /// The sweep. quick = true: the coarse variant of each group (the test subset, ~1 s a case).
 std::vector<StabilityCase> stability_cases(bool quick);
 
 /// Runs one case (scenes_dir: templates/scenes; generated cases go to a temporary folder).
-StabilityResult run_stability_case(const StabilityCase& c, const std::string& scenes_dir);
+/// trace: print every 50th force sample against the closed form to stderr.
+StabilityResult run_stability_case(const StabilityCase& c, const std::string& scenes_dir, bool trace = false);
 
 struct StabilityBenchOptions {
   std::string scenes = "templates/scenes";
   bool quick = false;
   int threads = 1;
   std::string group;  ///< only cases whose group contains this (empty: all)
+  std::string parameter;  ///< only cases whose parameter contains this (empty: all)
+  bool trace = false;     ///< force samples against the closed form on stderr
+  std::vector<std::string> sets;  ///< --set overrides appended to every case (studies)
 };
 /// `lamiflow bench stability`: the sweep as a Markdown table; exit code 1 when a case fails.
 int bench_stability(const StabilityBenchOptions& o);
