@@ -16,6 +16,7 @@
 #include "core/case.hpp"
 #include "core/benchmark_block.hpp"
 #include "core/simulation.hpp"
+#include "core/element/hex8.hpp"
 #include "geometry/tray.hpp"
 #include "reports/html_report.hpp"
 #include "reports/results_file.hpp"
@@ -281,19 +282,51 @@ int geometry_case(const std::string& case_file, const std::string& output_dir, c
 int bench_squeeze(const SqueezeBenchOptions& o, const std::string& scene) {
   if (o.threads > 0) omp_set_num_threads(o.threads);
   constexpr double ETA_STAR = 0.094 + (4.7 - 3 * 0.094) / 12.0, R0 = 20.0, H0 = 4.0, V = 1.0;
+  // Meshes: core = ring = 2n, layers = n (--meshes), or the cross product --inplane x --layers.
+  std::vector<std::pair<int, int>> meshes;
+  if (!o.inplane.empty() || !o.layers.empty()) {
+    for (int c : o.inplane.empty() ? std::vector<int>{4} : o.inplane)
+      for (int l : o.layers.empty() ? std::vector<int>{2} : o.layers) meshes.emplace_back(c, l);
+  } else {
+    for (int n : o.meshes) meshes.emplace_back(2 * n, n);
+  }
+  // Mass scaling: the targets, or the accuracy presets (time.target_dt = 0, time.accuracy).
+  std::vector<std::string> targets;
+  if (!o.accuracy.empty()) {
+    for (const auto& a : o.accuracy) targets.push_back(a);
+  } else {
+    for (double dt : o.target_dt) targets.push_back(fmt::format("{:g}", dt));
+  }
+  std::string extra;
+  for (const auto& x : o.sets) extra += (extra.empty() ? "" : ", ") + x;
+  if (!extra.empty()) fmt::print("Overrides in every row: {}\n\n", extra);
   fmt::print("| mesh (core x ring x layers) | elements | target dt (s) | added mass | steps | wall (s) | "
              "max force error | force error at h = 2 mm | V10 inertia term at h = 2 mm |\n|---|---|---|---|---|---|---|---|---|\n");
-  for (int n : o.meshes) {
-    for (double dt : o.target_dt) {
-      const std::vector<std::string> sets = {
-          "materials.lft.kappa=1e3", fmt::format("mesh.cylinder.core_divisions={}", 2 * n),
-          fmt::format("mesh.cylinder.ring_divisions={}", 2 * n), fmt::format("layers[0].divisions={}", n),
-          fmt::format("time.target_dt={}", dt), "output.progress_seconds=0", "output.write_frames=false"};
+  for (const auto& [core, layers] : meshes) {
+    for (const std::string& target : targets) {
+      const bool preset = !o.accuracy.empty();
+      std::vector<std::string> sets = {
+          "materials.lft.kappa=1e3", fmt::format("mesh.cylinder.core_divisions={}", core),
+          fmt::format("mesh.cylinder.ring_divisions={}", core), fmt::format("layers[0].divisions={}", layers),
+          preset ? std::string("time.target_dt=0") : "time.target_dt=" + target, "output.progress_seconds=0",
+          "output.write_frames=false"};
+      if (preset) sets.push_back("time.accuracy=\"" + target + "\"");
+      sets.insert(sets.end(), o.sets.begin(), o.sets.end());
       Simulation sim(make_model(read_case(scene, sets)));
-      // Meshed (polygonal) quarter area: sum of the reference volumes / h0 is not exposed,
-      // so use the closed form of the polygon inscribed in the circle, 4 n segments per quarter.
-      const int segs = 4 * n;
-      const double area = 0.25 * 0.5 * (4 * segs) * R0 * R0 * std::sin(2 * M_PI / (4 * segs));
+      // Meshed (polygonal) area: the reference volume over h0.
+      double vol = 0.0;
+      const Mesh& m = sim.mesh();
+      for (std::size_t e = 0; e < m.n_elements(); ++e) {
+        double x[8], y[8], z[8];
+        for (int a = 0; a < 8; ++a) {
+          x[a] = m.x[m.hex[8 * e + a]];
+          y[a] = m.y[m.hex[8 * e + a]];
+          z[a] = m.z[m.hex[8 * e + a]];
+        }
+        vol += 8.0 * det(hex8::parametric_gradient(x, y, z));
+      }
+      const double area = vol / H0;
+      const double target_dt = sim.spec().time.target_dt;
       const RunSummary r = sim.run(nullptr);
       const auto& h = sim.history();
       double max_err = 0.0, end_err = 0.0;
@@ -307,9 +340,10 @@ int bench_squeeze(const SqueezeBenchOptions& o, const std::string& scene) {
       }
       const double rho = 1.455e-9 * (1.0 + h.at("added_mass_ratio").back());
       const double inertia = rho * (V / 2.0) * R0 * R0 * 2.0 / (16.0 * ETA_STAR);
-      fmt::print("| {}x{}x{} | {} | {:.1e} | {:.3g} | {} | {:.2f} | {:.2e} | {:.2e} | {:.2e} |\n", 2 * n, 2 * n, n,
-                 sim.n_elements(), dt, h.at("added_mass_ratio").back(), r.steps, r.wall_seconds, max_err, end_err,
-                 inertia);
+      fmt::print("| {}x{}x{} | {} | {}{:.2e} | {:.3g} | {} | {:.2f} | {:.2e} | {:.2e} | {:.2e} |\n", core, core, layers,
+                 sim.n_elements(), preset ? target + " " : "", target_dt, h.at("added_mass_ratio").back(), r.steps,
+                 r.wall_seconds, max_err, end_err, inertia);
+      std::fflush(stdout);
     }
   }
   return 0;

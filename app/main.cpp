@@ -155,6 +155,10 @@ int main(int argc, char** argv) {
   c_sq->add_option("--target-dt", sq.target_dt, "Mass-scaling targets (s)")->capture_default_str();
   c_sq->add_option("--meshes", sq.meshes, "Refinement levels n (core = ring = 2n, layers = n)")->capture_default_str();
   c_sq->add_option("--threads", sq.threads, "OpenMP threads")->capture_default_str();
+  c_sq->add_option("--inplane", sq.inplane, "In-plane divisions (core = ring); with --layers their cross product replaces --meshes")->delimiter(',');
+  c_sq->add_option("--layers", sq.layers, "Elements through the thickness")->delimiter(',');
+  c_sq->add_option("--accuracy", sq.accuracy, "Accuracy presets (draft, standard, fine) instead of --target-dt")->delimiter(',')->check(CLI::IsMember({"draft", "standard", "fine"}));
+  c_sq->add_option("--set", sq.sets, "Override a case key in every row: key.path=value (repeatable)");
 
   StabilityBenchOptions st;
   auto* c_st = c_bench->add_subcommand("stability", "Stability stress tests: each case ends on its closed form or a clean error (Markdown table; exit 1 on a failure)");

@@ -17,6 +17,7 @@
 #include "core/element/hex8.hpp"
 #include "core/materials/orientation/orientation.hpp"
 #include "core/simulation.hpp"
+#include "core/time/accuracy.hpp"
 
 namespace lamiflow::app {
 namespace fs = std::filesystem;
@@ -64,6 +65,9 @@ StabilityCase squeeze_case(std::string group, std::string parameter, bool quick,
   c.coeff = coeff;
   c.r0 = 20.0;
   c.h0 = 4.0;
+  // The ramp ends at 0.1 s; the start-up transient of the mass-scaled flow is up to 3.7e-3 at
+  // 0.2 s (disk 2x2x8; tensor at eta_E/eta_S = 1000) and below 3e-4 from 0.3 s on.
+  c.t_start = 0.3;
   return c;
 }
 
@@ -524,7 +528,7 @@ std::vector<StabilityCase> stability_cases(bool quick) {
                                    {fmt::format("bc[1].velocity={:g}", -v), fmt::format("bc[1].history=[[0.0, 0.0], [{:g}, 1.0]]", 0.1 / v),
                                     fmt::format("time.end_time={:g}", 2.05 / v), fmt::format("time.target_dt={:g}", 4e-5 / v)});
     c.v = v;
-    c.t_start = 0.2 / v;
+    c.t_start = 0.3 / v;
     c.ramp = 0.1 / v;
     add(c, true, false, "V3(a) force");
   }
@@ -534,10 +538,18 @@ std::vector<StabilityCase> stability_cases(bool quick) {
                                    {fmt::format("bc[1].velocity={:g}", -v), fmt::format("bc[1].history=[[0.0, 0.0], [{:g}, 1.0]]", 0.1 / v),
                                     fmt::format("time.end_time={:g}", 2.05 / v)});
     c.v = v;
-    c.t_start = 0.2 / v;
+    c.t_start = 0.3 / v;
     c.ramp = 0.1 / v;
     c.flag_inertia = true;
     add(c, true, true, "inertia-dominated: flagged by KE/W (run warns)");
+  }
+  // 9. Accuracy presets: time.target_dt = 0 takes the target from the V10 inertia budget of
+  //    time.accuracy; the force error against the inertia-free closed form must stay within it.
+  for (const char* a : {"draft", "standard", "fine"}) {
+    StabilityCase c = squeeze_case("accuracy preset", a, quick, {"time.target_dt=0", fmt::format("time.accuracy=\"{}\"", a)});
+    c.r0 = 0.0;  // no V10 correction: the preset's budget is the error against the inertia-free force
+    c.tol = accuracy_inertia_budget(a);
+    add(c, true, false, "V3(a) force within the preset's inertia budget");
   }
   return out;
 }

@@ -5,6 +5,8 @@
 
 #include <fmt/format.h>
 
+#include "core/time/accuracy.hpp"
+
 namespace lamiflow {
 
 namespace {
@@ -159,7 +161,8 @@ void TimeSection::visit(Visitor& v) {
   v.value({"safety", "-", "Factor on the estimated stable step (> 1 only for stability studies).", 0.0, 100.0, true}, safety);
   v.value({"dt", "s", "Fixed time step; 0 = automatic.", 0.0, INF}, dt);
   v.value({"mass_scaling", "-", "off; fixed: scale element densities once so the step reaches target_dt; dynamic: also rescale every 100 steps.", -INF, INF, false, false, {"off", "fixed", "dynamic"}}, mass_scaling);
-  v.value({"target_dt", "s", "Target stable step for mass scaling.", 0.0, INF}, target_dt);
+  v.value({"target_dt", "s", "Target stable step for mass scaling; 0 with mass scaling on: from time.accuracy.", 0.0, INF}, target_dt);
+  v.value({"accuracy", "-", "Preset for what the case leaves open: with mass scaling on and target_dt = 0, the target that keeps the V10 inertia term at the final gap below 5e-2 (draft), 1e-2 (standard) or 2e-3 (fine); README \"Accuracy presets\".", -INF, INF, false, false, {"draft", "standard", "fine"}}, accuracy);
   v.value({"bulk_q1", "-", "Linear bulk viscosity coefficient.", 0.0, 10.0}, bulk_q1);
   v.value({"bulk_q2", "-", "Quadratic bulk viscosity coefficient.", 0.0, 100.0}, bulk_q2);
   v.value({"max_steps", "-", "Stop after this many steps.", 1, 1e12}, max_steps);
@@ -417,14 +420,14 @@ ModelSpec build_model(const Case& c, Mesh external_mesh, std::vector<ToolSpec> e
   s.time.mass_scaling = c.time.mass_scaling == "fixed" ? MassScaling::fixed
                         : c.time.mass_scaling == "dynamic" ? MassScaling::dynamic : MassScaling::off;
   s.time.target_dt = c.time.target_dt;
-  if (s.time.mass_scaling != MassScaling::off && !(s.time.target_dt > 0.0))
-    throw std::invalid_argument("time.mass_scaling is on but time.target_dt = 0: give the target step in s");
   s.time.bulk_q1 = c.time.bulk_q1;
   s.time.bulk_q2 = c.time.bulk_q2;
   s.time.max_steps = c.time.max_steps;
   s.time.dt_floor = c.time.dt_floor;
   s.time.energy_tolerance = c.time.energy_tolerance;
   s.time.max_volume_change = c.time.max_volume_change;
+  if (s.time.mass_scaling != MassScaling::off && !(s.time.target_dt > 0.0))
+    s.time.target_dt = inertia_target_dt(s, accuracy_inertia_budget(c.time.accuracy)).target_dt;
   s.output.frames = static_cast<int>(c.output.frames);
   s.output.history_every = c.output.history_every;
   s.output.progress_seconds = c.output.progress_seconds;

@@ -174,6 +174,7 @@ struct TimeSection {
   double bulk_q1 = 0.06, bulk_q2 = 1.5;
   long max_steps = 50'000'000;
   double dt_floor = 1e-3, energy_tolerance = 0.2, max_volume_change = 0.5;
+  std::string accuracy = "standard";  ///< draft | standard | fine (core/time/accuracy.hpp)
   void visit(Visitor& v);
 };
 

@@ -33,6 +33,7 @@ TEST(Stability, CompressionToTenPercent) { run_group("compression to 10 %"); }
 TEST(Stability, SharpMoldCorners) { run_group("sharp corners"); }
 TEST(Stability, OrientationAtTheEdgeOfTheAdmissibleSet) { run_group("orientation edge"); }
 TEST(Stability, PressSpeed) { run_group("press speed (mm/s)"); }
+TEST(Stability, AccuracyPresetsKeepTheirInertiaBudget) { run_group("accuracy preset"); }
 
 TEST(Stability, StepFarAboveTheEstimateStopsWithACleanError) {
   // The 10x case must not finish: it has to stop with an error naming step, element, position.
