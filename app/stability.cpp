@@ -423,8 +423,7 @@ std::vector<StabilityCase> stability_cases(bool quick) {
     StabilityCase c = squeeze_case("kappa (MPa)", fmt_num(k), quick, {fmt::format("materials.lft.kappa={:g}", k)});
     c.kappa = k;
     // The penalty pressure settles on its quasi-static J with the relaxation time eta* / kappa
-    // (0.05 s at kappa = 10): samples from 5 relaxation times after the ramp (0.1 s) on.
-    c.t_start = std::max(0.2, 0.1 + 5.0 * eta_star(ETA_E, ETA_S) / k);
+    // (0.05 s at kappa = 10): check_squeeze waits 5 of them after the ramp (0.1 s).
     add(c, k == 10.0 || k == 1e5, false, "V3(a) force with J = 1 - p/kappa");
   }
   // 4. Element aspect ratio: V1 blocks of flat and tall elements (closed form for any block),
