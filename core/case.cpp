@@ -162,7 +162,7 @@ void TimeSection::visit(Visitor& v) {
   v.value({"dt", "s", "Fixed time step; 0 = automatic.", 0.0, INF}, dt);
   v.value({"mass_scaling", "-", "off; fixed: scale element densities once so the step reaches target_dt; dynamic: also rescale every 100 steps.", -INF, INF, false, false, {"off", "fixed", "dynamic"}}, mass_scaling);
   v.value({"target_dt", "s", "Target stable step for mass scaling; 0 with mass scaling on: from time.accuracy.", 0.0, INF}, target_dt);
-  v.value({"accuracy", "-", "Preset for what the case leaves open: with mass scaling on and target_dt = 0, the target that keeps the V10 inertia term at the final gap below 5e-2 (draft), 1e-2 (standard) or 2e-3 (fine); README \"Accuracy presets\".", -INF, INF, false, false, {"draft", "standard", "fine"}}, accuracy);
+  v.value({"accuracy", "-", "Preset for what the case leaves open: with mass scaling on and target_dt = 0, the target that keeps the V10 inertia term of the squeeze below 5e-2 (draft), 1e-2 (standard) or 2e-3 (fine); README \"Accuracy presets\".", -INF, INF, false, false, {"draft", "standard", "fine"}}, accuracy);
   v.value({"bulk_q1", "-", "Linear bulk viscosity coefficient.", 0.0, 10.0}, bulk_q1);
   v.value({"bulk_q2", "-", "Quadratic bulk viscosity coefficient.", 0.0, 100.0}, bulk_q2);
   v.value({"max_steps", "-", "Stop after this many steps.", 1, 1e12}, max_steps);

@@ -94,9 +94,38 @@ InertiaTarget inertia_target_dt(const ModelSpec& s, double budget) {
       out.eta_star = std::min(out.eta_star, p->eta_S + (p->eta_E - 3.0 * p->eta_S) / 12.0);
   if (!std::isfinite(out.eta_star))
     throw std::invalid_argument("time.target_dt = 0 with mass scaling on: the accuracy rule needs a suspension material; give time.target_dt in s");
-  // V10 at the final gap: rho v R0^2 h0 / (16 eta* h_end^2) = budget.
-  out.rho = 16.0 * out.eta_star * budget * out.h_end * out.h_end / (out.speed * out.r0 * out.r0 * out.h0);
-  if (s.time.mass_scaling == MassScaling::dynamic) out.rho *= (out.h_end / out.h0) * (out.h_end / out.h0);
+  // V10 at gap g: rho v(g) R0^2 h0 / (16 eta* g^2), times (h0/g)^2 with dynamic scaling (the
+  // density of a thinning element grows so); the largest over the squeeze, g in [h_end, h0],
+  // equals the budget. v(g): the press schedule (piecewise linear in the gap, constant beyond
+  // its ends) or the constant speed.
+  const auto speed_at = [&](double g) {
+    const auto& gs = s.press.schedule_gap;
+    const auto& vs = s.press.schedule_speed;
+    if (!s.press.enabled || gs.empty()) return out.speed;
+    std::size_t lo_i = 0, hi_i = 0;
+    for (std::size_t i = 0; i < gs.size(); ++i) {
+      if (gs[i] < gs[lo_i]) lo_i = i;
+      if (gs[i] > gs[hi_i]) hi_i = i;
+    }
+    if (g <= gs[lo_i]) return vs[lo_i];
+    if (g >= gs[hi_i]) return vs[hi_i];
+    for (std::size_t i = 0; i + 1 < gs.size(); ++i) {
+      const double a = gs[i], b = gs[i + 1];
+      if ((g - a) * (g - b) <= 0.0 && a != b) return vs[i] + (vs[i + 1] - vs[i]) * (g - a) / (b - a);
+    }
+    return out.speed;
+  };
+  const bool dynamic = s.time.mass_scaling == MassScaling::dynamic;
+  double worst = 0.0;
+  for (int i = 0; i <= 200; ++i) {
+    const double g = out.h_end + (out.h0 - out.h_end) * i / 200.0;
+    const double f = speed_at(g) / (g * g) * (dynamic ? (out.h0 / g) * (out.h0 / g) : 1.0);
+    if (f > worst) {
+      worst = f;
+      out.speed = speed_at(g);
+    }
+  }
+  out.rho = 16.0 * out.eta_star * budget / (out.r0 * out.r0 * out.h0 * worst);
   double dt = std::numeric_limits<double>::infinity();
   for (std::size_t e = 0; e < m.n_elements(); ++e) {
     const auto* p = std::get_if<SuspensionParams>(&s.materials[s.element_material[e]].law);

@@ -18,15 +18,15 @@ struct InertiaTarget {
   double target_dt = 0.0;   ///< s
   double rho = 0.0;         ///< allowed (scaled) density of the thinnest element, tonne/mm^3
   double eta_star = 0.0;    ///< squeeze viscosity eta_S + (eta_E - 3 eta_S)/12 (smallest over the materials), MPa s
-  double speed = 0.0;       ///< press speed, mm/s
+  double speed = 0.0;       ///< press speed where the inertia term is largest, mm/s
   double h0 = 0.0, h_end = 0.0, r0 = 0.0;  ///< charge thickness, final gap, flow radius (mm)
 };
 
 /// The target step for which the inertia term of the lubricated squeeze (V10), with the
 /// charge's flow radius R0 (largest in-plane distance from the flow centre: a symmetry plane,
-/// else the middle of the charge), its thickness h0, the final gap and the press speed,
-/// stays below `budget` at the final gap. With dynamic mass scaling the density of a thinning
-/// element grows as (h0/h)^2, so the start density is lowered by (h_end/h0)^2. The thinnest
+/// else the middle of the charge), its thickness h0, the press speed v(g) (schedule) and the
+/// gap g, stays below `budget` for every g from h0 to the final gap. With dynamic mass scaling
+/// the density of a thinning element grows as (h0/g)^2, which the bound includes. The thinnest
 /// suspension element (L = V / A_max) gets that density. Throws std::invalid_argument naming
 /// the keys when the model has no press (tools or a press bc) or no suspension material.
 InertiaTarget inertia_target_dt(const ModelSpec& s, double budget);
