@@ -17,6 +17,7 @@
 #include "core/benchmark_block.hpp"
 #include "core/simulation.hpp"
 #include "core/element/hex8.hpp"
+#include "core/time/accuracy.hpp"
 #include "geometry/tray.hpp"
 #include "reports/html_report.hpp"
 #include "reports/results_file.hpp"
@@ -248,6 +249,14 @@ int check_case(const std::string& case_file, const std::vector<std::string>& set
     Case c = read_case(case_file, sets);
     Simulation sim(make_model(c));
     print_model(sim, case_file);
+    if (sim.spec().time.mass_scaling != MassScaling::off && !(c.time.target_dt > 0.0)) {
+      const InertiaTarget t = inertia_target_dt(sim.spec(), accuracy_inertia_budget(c.time.accuracy));
+      fmt::print(stderr,
+                 "  time.accuracy = \"{}\": target_dt {:.3e} s for a V10 inertia term <= {:g} (speed {:g} mm/s at the "
+                 "worst gap, flow radius {:.4g} mm, thickness {:.4g} mm, final gap {:.4g} mm, eta* {:.4g} MPa s)\n",
+                 c.time.accuracy, t.target_dt, accuracy_inertia_budget(c.time.accuracy), t.speed, t.r0, t.h0, t.h_end,
+                 t.eta_star);
+    }
     fmt::print(stderr, "ok: {} is valid\n", case_file);
     return 0;
   } catch (const std::exception& e) {
