@@ -203,8 +203,10 @@ double ToolGeometry::signed_distance(const double p[3], double n[3]) const {
     // Direction to the closest point: the true normal of the distance field (also at edges).
     for (int d = 0; d < 3; ++d) n[d] = sgn * dv[d] / dist;
   } else {
+    // On the surface: the pseudo-normal (a zero-angle fold has none: then the first face's).
     const double l = norm(pn);
-    for (int d = 0; d < 3; ++d) n[d] = pn[d] / l;
+    const V3 fn = l > 0.0 ? V3{pn[0] / l, pn[1] / l, pn[2] / l} : g.face_normal[g.tri[g.start[cell]]];
+    for (int d = 0; d < 3; ++d) n[d] = fn[d];
   }
   return sgn * dist;
 }
