@@ -558,11 +558,21 @@ StabilityResult run_stability_case(const StabilityCase& c, const std::string& sc
   const auto t0 = std::chrono::steady_clock::now();
   std::unique_ptr<Simulation> sim;
   try {
-    const std::string file = c.scene == "corner" || c.scene == "ridge" ? write_generated(c.scene)
-                                                                        : (fs::path(scenes_dir) / c.scene).string();
+    const bool generated = c.scene == "corner" || c.scene == "ridge";
+    const std::string file = generated ? write_generated(c.scene) : (fs::path(scenes_dir) / c.scene).string();
     std::vector<std::string> sets = c.sets;
     sets.push_back("output.progress_seconds=0");
-    sim = std::make_unique<Simulation>(make_model(read_case(file, sets)));
+    const auto remove_generated = [&] {
+      std::error_code ec;
+      if (generated) fs::remove_all(fs::path(file).parent_path(), ec);
+    };
+    try {
+      sim = std::make_unique<Simulation>(make_model(read_case(file, sets)));  // reads the STL
+    } catch (...) {
+      remove_generated();
+      throw;
+    }
+    remove_generated();
   } catch (const std::exception& e) {
     r.outcome = "bad input";
     r.detail = e.what();
