@@ -11,6 +11,7 @@
 #include "app/orientation_tool.hpp"
 #include "app/kappa_tool.hpp"
 #include "app/rheology_tool.hpp"
+#include "app/stability.hpp"
 #include "app/tensile_tool.hpp"
 #include "app/track_tool.hpp"
 
@@ -162,6 +163,20 @@ int main(int argc, char** argv) {
   c_sq->add_option("--target-dt", sq.target_dt, "Mass-scaling targets (s)")->capture_default_str();
   c_sq->add_option("--meshes", sq.meshes, "Refinement levels n (core = ring = 2n, layers = n)")->capture_default_str();
   c_sq->add_option("--threads", sq.threads, "OpenMP threads")->capture_default_str();
+  c_sq->add_option("--inplane", sq.inplane, "In-plane divisions (core = ring); with --layers their cross product replaces --meshes")->delimiter(',');
+  c_sq->add_option("--layers", sq.layers, "Elements through the thickness")->delimiter(',');
+  c_sq->add_option("--accuracy", sq.accuracy, "Accuracy presets (draft, standard, fine) instead of --target-dt")->delimiter(',')->check(CLI::IsMember({"draft", "standard", "fine"}));
+  c_sq->add_option("--set", sq.sets, "Override a case key in every row: key.path=value (repeatable)");
+
+  StabilityBenchOptions st;
+  auto* c_st = c_bench->add_subcommand("stability", "Stability stress tests: each case ends on its closed form or a clean error (Markdown table; exit 1 on a failure)");
+  c_st->add_option("--scenes", st.scenes, "Folder of the scene files")->capture_default_str();
+  c_st->add_flag("--quick", st.quick, "Only the coarse cases of the test subset");
+  c_st->add_option("--group", st.group, "Only groups whose name contains this");
+  c_st->add_option("--parameter", st.parameter, "Only cases whose parameter contains this");
+  c_st->add_option("--set", st.sets, "Override a case key in every case: key.path=value (repeatable)");
+  c_st->add_flag("--trace", st.trace, "Print force samples against the closed form (stderr)");
+  c_st->add_option("--threads", st.threads, "OpenMP threads")->capture_default_str();
 
   try {
     app.parse(argc, argv);
@@ -195,6 +210,7 @@ int main(int argc, char** argv) {
     if (*c_kp) return run_kappa_tool(kp, std::cout);
     if (*c_kernel) return bench_kernel(bo);
     if (*c_sq) return bench_squeeze(sq, sq_scene);
+    if (*c_st) return bench_stability(st);
   } catch (const std::exception& e) {
     fmt::print(stderr, "error: {}\n", e.what());
     return 2;

@@ -38,7 +38,10 @@ TEST(Kappa, PressCaseGivesTheChargeElement) {
 }
 
 // On the seed's conditions (V1 scene). What the lagged Eq. (19) gives is reported, not tuned
-// (README "Known limitations"): kappa jumps from 88.7 to ~800 MPa and decays to ~40 MPa.
+// (README "Known limitations"): kappa jumps from 88.7 to ~1070 MPa and decays to ~160 MPa
+// (with the orientation-dependent stable step; with the former orientation-free estimate, a
+// 2.8x smaller step, it peaked at ~800 and decayed to ~40 MPa: the lagged update depends on
+// the step).
 // Asserted:
 // - the fixed-kappa rerun obeys the penalty law: 1 - J = p / kappa at the end (tolerance 1e-3
 //   rel: the reported pressure includes the bulk viscosity, ~1e-4 of it here);
@@ -46,22 +49,24 @@ TEST(Kappa, PressCaseGivesTheChargeElement) {
 //   start-up; the error is of the order of the volume loss (2.2 % adaptive, 0.6 % fixed):
 //   measured 3.1 % and 0.2 %, bounds 5 % and 1 %;
 // - the stress difference of the two runs, 3.0 % measured, below 5 %;
-// - regression: the time average 156.8 MPa when this test was written, within 2 % (the
-//   lagged update depends on the step sequence; a change of the solver's step shows here).
+// - regression: the time average 507.4 MPa and final adaptive volume loss 0.576 % (measured
+//   with the orientation-dependent step; 156.8 MPa and 2.23 % with the former estimate),
+//   within 2 % and 0.1 %: the lagged update depends on the step sequence, so a change of the
+//   solver's step shows here.
 TEST(Kappa, AdaptiveKappaAndTheFixedRerunOnTheSeedConditions) {
   app::KappaOptions o;
   o.case_file = path("scenes/single_element.toml");
   const auto r = app::analyze_kappa(o);
   EXPECT_DOUBLE_EQ(r.kappa_initial, 88.7);
   EXPECT_GT(r.kappa_max, 400.0);
-  EXPECT_LT(r.kappa_min, 60.0);
+  EXPECT_LT(r.fixed.J.back(), 1.0);
   const double p = r.fixed.pressure.back(), j = r.fixed.J.back();
   EXPECT_NEAR((1.0 - j) * r.kappa_average / p - 1.0, 0.0, 1e-3);
   EXPECT_LT(r.closed_form_error_adaptive, 0.05);
   EXPECT_LT(r.closed_form_error_fixed, 0.01);
   EXPECT_LT(r.stress_difference_rel, 0.05);
-  EXPECT_NEAR(r.kappa_average / 156.8 - 1.0, 0.0, 0.02);
-  EXPECT_NEAR(r.final_volume_error_adaptive, 0.0223, 0.002);
+  EXPECT_NEAR(r.kappa_average / 507.4 - 1.0, 0.0, 0.02);
+  EXPECT_NEAR(r.final_volume_error_adaptive, 0.00576, 0.001);
   std::printf("[ measured ] kappa average %.4g MPa, stress difference %.3g %%, volume loss %.3g %% / %.3g %%\n",
               r.kappa_average, 100 * r.stress_difference_rel, 100 * r.final_volume_error_adaptive,
               100 * r.final_volume_error_fixed);
