@@ -211,7 +211,27 @@ double ToolGeometry::signed_distance(const double p[3], double n[3], std::int32_
   };
   const std::int32_t first = hint ? *hint : -1;
   if (first >= 0 && static_cast<std::size_t>(first) < g.radius.size()) visit(first);
-  for (std::int32_t k = g.start[cell]; k < g.start[cell + 1]; ++k) {
+  // A node in contact (within a hundredth of a cell of the hinted triangle, its closest point
+  // inside the face at least 10 distances r from every edge) needs no scan: any other part of
+  // the surface within r of it would have to pass within r of the face's interior; a
+  // neighbouring face folded back at an interior angle above 11.5 degrees stays farther
+  // (|d cos b - e sin b| >= d for e >= 10 d), and separate sheets of one tool that close
+  // together do not occur in molds. Most nodes pressed against a mold take this path.
+  bool settled = false;
+  if (best_tri >= 0 && best_tri == first && best <= (1e-2 * g.h) * (1e-2 * g.h)) {
+    const auto& t = sp.surface.triangles[first];
+    const V3& fn = g.face_normal[first];
+    const double need = 10.0 * std::sqrt(best);
+    settled = true;
+    for (int m = 0; m < 3 && settled; ++m) {
+      const V3& u = sp.surface.vertices[t[m]];
+      const V3& v = sp.surface.vertices[t[(m + 1) % 3]];
+      const V3 e = sub(v, u);
+      const double margin = dot(cross(e, sub(bc, u)), fn) / norm(e);  // > 0 inside (counter-clockwise)
+      settled = margin >= need;
+    }
+  }
+  for (std::int32_t k = settled ? g.start[cell + 1] : g.start[cell]; k < g.start[cell + 1]; ++k) {
     const std::int32_t ti = g.tri[k];
     if (ti == first) continue;
     // Bounding sphere: the triangle is no closer than |P - centre| - radius.

@@ -94,6 +94,32 @@ TEST(Tray, HintedSearchGivesTheSameDistanceAsTheFullSearch) {
     EXPECT_GE(hint, 0);
   }
   EXPECT_GT(finite, 5000);
+  // Nodes in contact: within 0.02 mm of a random triangle (random point inside it), hinted with
+  // that triangle: the settled-in-face shortcut must agree with the full scan.
+  int settled = 0;
+  for (int i = 0; i < 20000; ++i) {
+    const std::size_t k = static_cast<std::size_t>(uniform(0.0, 1.0) * (m.lower.triangles.size() - 1));
+    const auto& tri = m.lower.triangles[k];
+    double u = uniform(0.0, 1.0), v = uniform(0.0, 1.0);
+    if (u + v > 1.0) u = 1.0 - u, v = 1.0 - v;
+    const auto& A = m.lower.vertices[tri[0]];
+    const auto& B = m.lower.vertices[tri[1]];
+    const auto& C = m.lower.vertices[tri[2]];
+    const double e1[3] = {B[0] - A[0], B[1] - A[1], B[2] - A[2]}, e2[3] = {C[0] - A[0], C[1] - A[1], C[2] - A[2]};
+    double nn[3] = {e1[1] * e2[2] - e1[2] * e2[1], e1[2] * e2[0] - e1[0] * e2[2], e1[0] * e2[1] - e1[1] * e2[0]};
+    const double ln = std::sqrt(nn[0] * nn[0] + nn[1] * nn[1] + nn[2] * nn[2]);
+    const double off = uniform(-0.02, 0.02);
+    double p[3];
+    for (int d = 0; d < 3; ++d) p[d] = A[d] + u * e1[d] + v * e2[d] + off * nn[d] / ln;
+    double n0[3], n1[3];
+    std::int32_t h = static_cast<std::int32_t>(k);
+    const double d0 = g.signed_distance(p, n0);
+    const double d1 = g.signed_distance(p, n1, &h);
+    ASSERT_NEAR(d1, d0, 1e-12) << i;
+    for (int d = 0; d < 3; ++d) ASSERT_NEAR(n1[d], n0[d], 1e-9) << i;
+    settled += h == static_cast<std::int32_t>(k);
+  }
+  EXPECT_GT(settled, 10000);
 }
 
 TEST(Tray, ImpossibleParametersNameTheKey) {
