@@ -246,7 +246,7 @@ void suspension_chunk(const StepIn& in, const SuspensionParams& mp, const Suspen
       if (b.bad[l] == 2.0) {
         const std::size_t e = e0 + l;
         const Sym3<double> a{d.A[0][e], d.A[1][e], d.A[2][e], d.A[3][e], d.A[4][e], d.A[5][e]};
-        const Sym3<double> pa = orientation::project_admissible(a);
+        const Sym3<double> pa = orientation::project_admissible_fast(a);
         d.A[0][e] = pa.xx;
         d.A[1][e] = pa.yy;
         d.A[2][e] = pa.zz;

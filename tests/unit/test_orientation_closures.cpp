@@ -314,6 +314,25 @@ TEST(ProjectAdmissible, ClipsNegativeEigenvalue) {
   EXPECT_LE(max_abs_diff(b, rotate(diag(0.7 / 1.1, 0.4 / 1.1, 0.0), r)), 1e-15);
 }
 
+TEST(ProjectAdmissible, ClosedFormProjectionEqualsJacobi) {
+  // The kernel's closed-form projection (one slightly negative eigenvalue) against the Jacobi
+  // one: the same tensor to round-off, for states at the edge of the admissible set and well
+  // outside it; degenerate spectra take the Jacobi path.
+  std::mt19937 rng(21);
+  for (int k = 0; k < 200; ++k) {
+    const Rotation r = random_rotation(rng);
+    const double neg = k % 2 ? -1e-9 : -0.05 * (1 + k % 5);
+    const S a = rotate(diag(0.6, 0.4 + 0.001 * (k % 7), neg), r);
+    const S f = ori::project_admissible_fast(a), j = ori::project_admissible(a);
+    ASSERT_LE(max_abs_diff(f, j), 1e-13) << k;
+    double min_eig = -1.0;
+    EXPECT_TRUE(ori::is_admissible(f, 1e-13, &min_eig)) << k;
+  }
+  for (const S& a : {rotate(diag(0.5, 0.5, -1e-9), random_rotation(rng)), S{1.0 / 3, 1.0 / 3, 1.0 / 3, 0, 0, 0},
+                     rotate(diag(1.2, -0.1, -0.1), random_rotation(rng)), rotate(diag(0.7, 0.3, 0.0), random_rotation(rng))})
+    EXPECT_LE(max_abs_diff(ori::project_admissible_fast(a), ori::project_admissible(a)), 1e-13);
+}
+
 TEST(ProjectAdmissible, KeepsAdmissibleStatesAndScalesTrace) {
   std::mt19937 rng(12);
   for (int k = 0; k < 50; ++k) {

@@ -446,6 +446,47 @@ Sym3<double> project_admissible(const Sym3<double>& A) {
   return from_frame(diag, r);
 }
 
+Sym3<double> project_admissible_fast(const Sym3<double>& A) {
+  if (!all_finite(A)) return A;
+  const double q = trace(A) / 3.0;
+  const double p1 = A.xy * A.xy + A.xz * A.xz + A.yz * A.yz;
+  const double p2 = (A.xx - q) * (A.xx - q) + (A.yy - q) * (A.yy - q) + (A.zz - q) * (A.zz - q) + 2.0 * p1;
+  const double p = std::sqrt(p2 / 6.0);
+  if (!(p > 1e-8)) return project_admissible(A);
+  const S B = {(A.xx - q) / p, (A.yy - q) / p, (A.zz - q) / p, A.xy / p, A.xz / p, A.yz / p};
+  const double r = std::clamp(0.5 * det(B), -1.0, 1.0);
+  const double phi = std::acos(r) / 3.0;
+  const double l1 = q + 2.0 * p * std::cos(phi);
+  const double l3 = q + 2.0 * p * std::cos(phi + 2.0 * M_PI / 3.0);
+  const double l2 = 3.0 * q - l1 - l3;
+  if (!(l3 < 0.0)) {  // admissible up to the round-off of the minors test: rescale only
+    const double tr = trace(A);
+    return tr > 0.0 ? (1.0 / tr) * A : project_admissible(A);
+  }
+  if (!(l2 > 0.0) || !(l2 - l3 > 1e-6)) return project_admissible(A);
+  // Eigenvector of l3: the largest cross product of two rows of A - l3 I.
+  const double m[3][3] = {{A.xx - l3, A.xy, A.xz}, {A.xy, A.yy - l3, A.yz}, {A.xz, A.yz, A.zz - l3}};
+  double best[3] = {0, 0, 0}, bn = 0.0;
+  for (int i = 0; i < 3; ++i) {
+    const double* a = m[i];
+    const double* b = m[(i + 1) % 3];
+    const double c[3] = {a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]};
+    const double n2 = c[0] * c[0] + c[1] * c[1] + c[2] * c[2];
+    if (n2 > bn) {
+      bn = n2;
+      best[0] = c[0], best[1] = c[1], best[2] = c[2];
+    }
+  }
+  if (!(bn > 1e-24)) return project_admissible(A);
+  const double inv = 1.0 / std::sqrt(bn);
+  const double e[3] = {best[0] * inv, best[1] * inv, best[2] * inv};
+  const S out = {A.xx - l3 * e[0] * e[0], A.yy - l3 * e[1] * e[1], A.zz - l3 * e[2] * e[2],
+                 A.xy - l3 * e[0] * e[1], A.xz - l3 * e[0] * e[2], A.yz - l3 * e[1] * e[2]};
+  const double tr = trace(out);
+  if (!(tr > 0.0)) return project_admissible(A);
+  return (1.0 / tr) * out;
+}
+
 bool is_admissible(const Sym3<double>& A, double tol, double* min_eigenvalue) {
   if (!all_finite(A)) {
     if (min_eigenvalue) *min_eigenvalue = std::numeric_limits<double>::quiet_NaN();

@@ -85,6 +85,14 @@ Sym3<double> advance(const Params& p, const Sym3<double>& A, const Sym3<double>&
 /// with no positive eigenvalue carries no orientation information and maps to I/3.
 Sym3<double> project_admissible(const Sym3<double>& A);
 
+/// The same projection for the common case of the explicit update (seed A2.1) near the edge of
+/// the admissible set: a planar A (one eigenvalue 0) in a rotating flow leaves the set by
+/// O((|L| dt)^2) every step, its smallest eigenvalue turning slightly negative. When exactly
+/// that eigenvalue is negative and well separated, it is found in closed form (Smith's
+/// trigonometric solution, eigenvector from a cross product) and removed, A - l3 e3 e3^T
+/// rescaled to unit trace; otherwise project_admissible (Jacobi). No allocation, no iteration.
+Sym3<double> project_admissible_fast(const Sym3<double>& A);
+
 /// True when A is symmetric PSD with |tr A - 1| <= tol and min eigenvalue >= -tol.
 bool is_admissible(const Sym3<double>& A, double tol, double* min_eigenvalue = nullptr);
 
