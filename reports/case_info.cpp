@@ -51,6 +51,8 @@ CaseInfo parse_case_info(const std::string& resolved_toml) {
   c.charge_symmetry = t["mesh"]["charge"]["symmetry"].value_or(std::string("none"));
   c.tray = t["tray"]["mold"].value_or(std::string("none")) == "tray";
   c.tray_thickness = t["tray"]["thickness"].value_or(0.0);
+  c.tray_length = t["tray"]["length"].value_or(0.0);
+  c.tray_width = t["tray"]["width"].value_or(0.0);
   if (const auto* layers = t["layers"].as_array()) {
     for (const auto& n : *layers) {
       const auto* l = n.as_table();

@@ -49,6 +49,7 @@ struct CaseInfo {
   std::string charge_symmetry;          ///< mesh.charge.symmetry: "none", "half" (y >= 0), "quarter" (x, y >= 0)
   bool tray = false;                    ///< [tray] mold = "tray": the tools lower_mold and upper_mold come from it
   double tray_thickness = 0.0;          ///< mm, the final gap unless press.final_gap is set
+  double tray_length = 0.0, tray_width = 0.0;  ///< mm, outer extent of the lower mold (the flange's outer edge)
   bool press_bc = false;    ///< a [[bc]] with press = true (prescribed platen faces)
   double press_speed = 0.0, initial_gap = 0.0, final_gap = 0.0, dwell = 0.0, capacity = 0.0, ramp_time = 0.0;
   std::vector<double> press_direction{0.0, 0.0, -1.0};

@@ -195,7 +195,10 @@ ReportSummary write_report(const std::string& run_dir, const ReportOptions& o) {
     t0 = Clock::now();
     const FrameMetrics fm = frame_metrics(c, f);
     accumulate(m, f, fm);
-    if (is_last) fill = frame_fill(c, f, o.thresholds);
+    if (is_last) {
+      fill = frame_fill(c, f, o.thresholds);
+      add_part_metrics(m, c, f, fill, o.thresholds);
+    }
     sum.metrics_seconds += seconds_since(t0);
     if (vtk) {
       t0 = Clock::now();
@@ -356,6 +359,10 @@ ReportSummary write_report(const std::string& run_dir, const ReportOptions& o) {
   st.row("Max WFT shear angle", std::isnan(m.max_shear) ? std::string("- (no woven layer)") : num(m.max_shear, "deg", 3));
   st.row("Wrinkling indicator (final / max)", num(m.wrinkling_final, "", 3) + " / " + num(m.wrinkling_max, "", 3));
   st.row("Min scaled Jacobian", num(m.min_quality, "", 3));
+  st.row("Charge area / mass (whole part)", num(m.charge_area, "mm&sup2;") + " / " + num(1e3 * m.charge_mass, "kg", 4));
+  st.row("Overflow beyond the trim line (final frame)",
+         m.trim.empty() ? std::string("- (no trim line)") : num(100 * m.overflow_fraction, "%", 3) + " of the charge volume");
+  st.row("Mean fibre alignment &lambda;1 (LFT, final frame)", num(m.mean_alignment, "", 3));
   if (!m.completed) st.row("Failure", "<span class=\"fail\">" + html_escape(m.failure) + "</span>");
 
   const auto gallery = [&](const std::vector<std::string>& figs, const std::string& intro) {

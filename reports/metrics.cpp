@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <map>
 #include <numeric>
 #include <stdexcept>
 
@@ -322,7 +323,7 @@ std::vector<double> wft_shear_angle(std::span<const double> X, std::span<const s
 
 FillResult mold_fill(const ChargeTopology& t, std::span<const std::int64_t> hex, std::span<const double> x,
                      std::span<const double> tv, std::span<const std::int64_t> tt, double tol,
-                     const std::vector<HalfSpace>& region) {
+                     const std::vector<HalfSpace>& region, double spacing_mm) {
   FillResult r;
   const std::size_t nt = tt.size() / 3, nf = t.boundary_element.size();
   r.triangle_covered.assign(nt, NaN);
@@ -376,13 +377,13 @@ FillResult mold_fill(const ChargeTopology& t, std::span<const std::int64_t> hex,
       for_cells(f, [&](std::size_t cid) { items[next[cid]++] = static_cast<std::int64_t>(f); });
   }
   // Sampling of each mold triangle: ns x ns sub-triangles, ns from the longest edge.
-  const double spacing = std::max(t.element_size, 1e-9);
+  const double spacing = std::max(spacing_mm > 0 ? spacing_mm : t.element_size, 1e-9);
   r.subdivisions.resize(nt);
   r.sample_offsets.assign(nt + 1, 0);
   for (std::size_t tri = 0; tri < nt; ++tri) {
     const Vec3 p0 = point(tv, tt[3 * tri]), p1 = point(tv, tt[3 * tri + 1]), p2 = point(tv, tt[3 * tri + 2]);
     const double longest = std::max({norm(sub(p1, p0)), norm(sub(p2, p0)), norm(sub(p2, p1))});
-    r.subdivisions[tri] = static_cast<std::int16_t>(std::clamp(static_cast<int>(std::ceil(longest / spacing)), 1, 64));
+    r.subdivisions[tri] = static_cast<std::int16_t>(std::clamp(static_cast<int>(std::ceil(longest / spacing)), 1, 256));
     r.sample_offsets[tri + 1] = r.sample_offsets[tri] + static_cast<std::int64_t>(r.subdivisions[tri]) * r.subdivisions[tri];
   }
   r.sample_state.assign(static_cast<std::size_t>(r.sample_offsets.back()), 2);
@@ -585,14 +586,76 @@ FrameMetrics frame_metrics(const RunContext& c, const FrameData& f) {
   return fm;
 }
 
+namespace {
+
+bool lower_is_plane(const RunContext& c) {
+  if (c.lower_tool < 0) return false;
+  for (const ToolInfo& ti : c.info.tools)
+    if (ti.name == c.tools[c.lower_tool]) return ti.shape == "plane";
+  return false;
+}
+
+/// The trim rectangle on the plane lower mold (its stored patch: vertex 0 is the plane's
+/// point, the first triangle gives the normal), as a grid of triangles about 16 samples wide.
+void plane_trim_patch(const RunContext& c, const std::vector<double>& trim, double spacing, std::vector<double>& v,
+                      std::vector<std::int64_t>& tri) {
+  const auto& pv = c.tool_vertices[c.lower_tool];
+  const auto& pt = c.tool_triangles[c.lower_tool];
+  const Vec3 p0 = point(pv, pt[0]), p1 = point(pv, pt[1]), p2 = point(pv, pt[2]);
+  Vec3 n = cross(sub(p1, p0), sub(p2, p0));
+  const Vec3 o = point(pv, 0);
+  if (std::abs(n[2]) < 1e-9 * norm(n)) throw std::runtime_error("trim line: the plane lower mold is parallel to the press axis");
+  const double cell = std::max(16.0 * spacing, 1e-6);
+  const long nx = std::max(1L, static_cast<long>(std::ceil((trim[1] - trim[0]) / cell)));
+  const long ny = std::max(1L, static_cast<long>(std::ceil((trim[3] - trim[2]) / cell)));
+  for (long j = 0; j <= ny; ++j)
+    for (long i = 0; i <= nx; ++i) {
+      const double x = trim[0] + (trim[1] - trim[0]) * static_cast<double>(i) / nx;
+      const double y = trim[2] + (trim[3] - trim[2]) * static_cast<double>(j) / ny;
+      v.insert(v.end(), {x, y, o[2] - (n[0] * (x - o[0]) + n[1] * (y - o[1])) / n[2]});
+    }
+  const auto id = [&](long i, long j) { return static_cast<std::int64_t>(j * (nx + 1) + i); };
+  for (long j = 0; j < ny; ++j)
+    for (long i = 0; i < nx; ++i) tri.insert(tri.end(), {id(i, j), id(i + 1, j), id(i + 1, j + 1), id(i, j), id(i + 1, j + 1), id(i, j + 1)});
+}
+
+}  // namespace
+
+std::vector<double> trim_line(const RunContext& c, const Thresholds& t) {
+  if (t.trim.size() == 4) return t.trim;
+  if (c.info.tray && c.info.tray_length > 0 && c.info.tray_width > 0)
+    return {-c.info.tray_length / 2, c.info.tray_length / 2, -c.info.tray_width / 2, c.info.tray_width / 2};
+  if (c.lower_tool < 0 || lower_is_plane(c)) return {};
+  const auto& v = c.tool_vertices[c.lower_tool];
+  if (v.empty()) return {};
+  std::vector<double> b{v[0], v[0], v[1], v[1]};
+  for (std::size_t i = 0; i < v.size() / 3; ++i) {
+    b[0] = std::min(b[0], v[3 * i]), b[1] = std::max(b[1], v[3 * i]);
+    b[2] = std::min(b[2], v[3 * i + 1]), b[3] = std::max(b[3], v[3 * i + 1]);
+  }
+  return b;
+}
+
 FillResult frame_fill(const RunContext& c, const FrameData& f, const Thresholds& t) {
-  if (c.lower_tool < 0 || !c.fill_note.empty()) return {};
-  std::vector<double> v = c.tool_vertices[c.lower_tool];
+  if (c.lower_tool < 0) return {};
+  const bool plane_trim = lower_is_plane(c) && t.trim.size() == 4;
+  if (!c.fill_note.empty() && !plane_trim) return {};
+  std::vector<double> v;
+  std::vector<std::int64_t> tri;
+  const double spacing = t.fill_spacing > 0 ? t.fill_spacing : c.topo.element_size;
+  if (plane_trim) {
+    plane_trim_patch(c, t.trim, spacing, v, tri);
+  } else {
+    v = c.tool_vertices[c.lower_tool];
+    tri = c.tool_triangles[c.lower_tool];
+  }
   if (f.tool_offsets.size() >= 3 * c.tools.size())
     for (std::size_t i = 0; i < v.size() / 3; ++i)
       for (int d = 0; d < 3; ++d) v[3 * i + d] += f.tool_offsets[3 * c.lower_tool + d];
-  return mold_fill(c.topo, c.hexahedra, f.positions, v, c.tool_triangles[c.lower_tool],
-                   t.fill_tolerance * c.topo.initial_thickness, c.region);
+  FillResult r = mold_fill(c.topo, c.hexahedra, f.positions, v, tri, t.fill_tolerance * c.topo.initial_thickness,
+                           c.region, spacing);
+  r.triangles = std::move(tri);
+  return r;
 }
 
 void accumulate(RunMetrics& m, const FrameData& f, const FrameMetrics& fm) {
@@ -649,14 +712,214 @@ RunMetrics evaluate_run(const ResultsReader& r, const Thresholds& t) {
   const RunContext c = make_run_context(r);
   RunMetrics m;
   const int n = r.frame_count();
+  FrameData last;
+  FillResult fill;
   for (int k = 0; k < n; ++k) {
-    const FrameData f = read_frame(r, c, k, false);
+    FrameData f = read_frame(r, c, k, false);
     accumulate(m, f, frame_metrics(c, f));
-    if (k == n - 1) m.fill = frame_fill(c, f, t).fraction;
+    if (k == n - 1) {
+      fill = frame_fill(c, f, t);
+      last = std::move(f);
+    }
   }
-  m.fill_note = n == 0 ? "no frames written" : c.fill_note;
+  m.fill = fill.fraction;
+  m.fill_note = n == 0 ? "no frames written" : (std::isnan(fill.fraction) ? c.fill_note : "");
   add_history_metrics(m, r, c);
+  if (n > 0) add_part_metrics(m, c, last, fill, t);
   return m;
+}
+
+namespace {
+
+double material_density(const RunContext& c, std::int32_t mat) {
+  const auto it = c.info.materials.find(c.material_names[mat]);
+  if (it != c.info.materials.end())
+    for (const auto& [k, v] : it->second.params)
+      if (k == "density") {
+        try {
+          const double d = std::stod(v);
+          if (d > 0) return d;
+        } catch (const std::exception&) {
+        }
+      }
+  // The solver's defaults (core/case.cpp, seed Table 2).
+  return c.material_types[mat] == "orthotropic" ? 1.73e-9 : 1.455e-9;
+}
+
+}  // namespace
+
+void add_part_metrics(RunMetrics& m, const RunContext& c, const FrameData& last, const FillResult& fill,
+                      const Thresholds& t) {
+  const std::size_t ne = c.n_elements();
+  m.symmetry_factor = std::pow(2.0, static_cast<double>(c.region.size()));
+  const double sf = m.symmetry_factor;
+  const int ax = c.topo.stack_axis;
+  // Reference plan area: bottom-skin faces projected on the plane normal to the stack axis.
+  double area = 0.0;
+  for (std::size_t f = 0; f < c.topo.boundary_element.size(); ++f) {
+    if (c.topo.boundary_skin[f] != -1) continue;
+    const std::int64_t* h = &c.hexahedra[8 * c.topo.boundary_element[f]];
+    const int* fv = HEX_FACES[c.topo.boundary_face[f]];
+    const Vec3 a = point(c.reference, h[fv[0]]), b = point(c.reference, h[fv[1]]), cc = point(c.reference, h[fv[2]]),
+               d = point(c.reference, h[fv[3]]);
+    area += 0.5 * std::abs(cross(sub(cc, a), sub(d, b))[ax]);
+  }
+  m.charge_area = sf * area;
+  // Volumes by 4 x 4 x 4 sub-cells of each element (trilinear map), so that the overflow of a
+  // coarse mesh is resolved to a quarter element.
+  const std::vector<double> trim = trim_line(c, t);
+  m.trim = trim;
+  constexpr int NS = 4;
+  double v0 = 0.0, mass = 0.0, v_final = 0.0, v_out = 0.0, mass_out = 0.0;
+  for (std::size_t e = 0; e < ne; ++e) {
+    const std::int64_t* h = &c.hexahedra[8 * e];
+    const double rho = material_density(c, c.material[e]);
+    v0 += centroid_jacobian(c.reference, h).determinant() * 8.0;
+    double ve = 0.0, vo = 0.0;
+    for (int i = 0; i < NS; ++i)
+      for (int j = 0; j < NS; ++j)
+        for (int k = 0; k < NS; ++k) {
+          const double q[3] = {-1 + (2 * i + 1.0) / NS, -1 + (2 * j + 1.0) / NS, -1 + (2 * k + 1.0) / NS};
+          Eigen::Matrix3d jac = Eigen::Matrix3d::Zero();
+          double x[3] = {0, 0, 0};
+          for (int a = 0; a < 8; ++a) {
+            double nv = 0.125;
+            for (int d = 0; d < 3; ++d) nv *= 1 + HEX_SIGN[a][d] * q[d];
+            for (int r = 0; r < 3; ++r) {
+              const double xa = last.positions[3 * h[a] + r];
+              x[r] += nv * xa;
+              for (int d = 0; d < 3; ++d) {
+                double dn = 0.125 * HEX_SIGN[a][d];
+                for (int o = 0; o < 3; ++o)
+                  if (o != d) dn *= 1 + HEX_SIGN[a][o] * q[o];
+                jac(r, d) += dn * xa;
+              }
+            }
+          }
+          const double dv = jac.determinant() * (8.0 / (NS * NS * NS));
+          ve += dv;
+          if (trim.size() == 4 && (x[0] < trim[0] || x[0] > trim[1] || x[1] < trim[2] || x[1] > trim[3])) vo += dv;
+        }
+    mass += rho * centroid_jacobian(c.reference, h).determinant() * 8.0;
+    v_final += ve;
+    v_out += vo;
+    mass_out += rho * vo * (ve > 0 ? centroid_jacobian(c.reference, h).determinant() * 8.0 / ve : 1.0);
+  }
+  m.charge_volume = sf * v0;
+  m.charge_mass = sf * mass;
+  if (trim.size() == 4) {
+    m.overflow_volume = sf * v_out;
+    m.overflow_fraction = v_final > 0 ? v_out / v_final : NaN;
+    m.overflow_mass = sf * mass_out;
+  }
+  // Fill: unfilled area and edge-connected unfilled patches (triangles less than half covered).
+  if (!std::isnan(fill.fraction)) {
+    m.mold_area = sf * fill.area;
+    m.unfilled_area = sf * (fill.area - fill.covered_area);
+    const std::size_t nt = fill.triangle_covered.size();
+    if (fill.triangles.size() == 3 * nt) {
+      UnionFind uf(nt);
+      std::map<std::pair<std::int64_t, std::int64_t>, std::int64_t> edge_owner;
+      const auto open = [&](std::size_t k) { return !std::isnan(fill.triangle_covered[k]) && fill.triangle_covered[k] < 0.5; };
+      for (std::size_t k = 0; k < nt; ++k) {
+        if (!open(k)) continue;
+        for (int a = 0; a < 3; ++a) {
+          std::int64_t p = fill.triangles[3 * k + a], q = fill.triangles[3 * k + (a + 1) % 3];
+          if (p > q) std::swap(p, q);
+          const auto [it, inserted] = edge_owner.emplace(std::make_pair(p, q), static_cast<std::int64_t>(k));
+          if (!inserted) uf.unite(it->second, static_cast<std::int64_t>(k));
+        }
+      }
+      int regions = 0;
+      for (std::size_t k = 0; k < nt; ++k)
+        if (open(k) && uf.find(static_cast<std::int64_t>(k)) == static_cast<std::int64_t>(k)) ++regions;
+      m.unfilled_regions = regions;
+    }
+  }
+  // Mean fibre alignment (largest eigenvalue of A), volume-weighted over suspension elements.
+  if (last.orientation.size() == 6 * ne) {
+    const PrincipalFibre pf = principal_fibre(last.orientation);
+    std::vector<Vec3> centre(ne);
+    std::vector<double> vol(ne);
+    for (std::size_t e = 0; e < ne; ++e) {
+      Vec3 x{0, 0, 0};
+      for (int a = 0; a < 8; ++a)
+        for (int d = 0; d < 3; ++d) x[d] += 0.125 * last.positions[3 * c.hexahedra[8 * e + a] + d];
+      centre[e] = x;
+      vol[e] = std::max(0.0, centroid_jacobian(last.positions, &c.hexahedra[8 * e]).determinant() * 8.0);
+    }
+    const auto mean_in = [&](const std::vector<double>* box) {
+      double s = 0.0, w = 0.0;
+      for (std::size_t e = 0; e < ne; ++e) {
+        if (!c.is_suspension(e)) continue;
+        if (box) {
+          // The element or one of its mirror images (symmetry planes) inside the box.
+          bool in = false;
+          const std::size_t nm = std::size_t{1} << c.region.size();
+          for (std::size_t mask = 0; mask < nm && !in; ++mask) {
+            Vec3 x = centre[e];
+            for (std::size_t r = 0; r < c.region.size(); ++r)
+              if (mask & (std::size_t{1} << r)) x[c.region[r].axis] = 2 * c.region[r].value - x[c.region[r].axis];
+            in = x[0] >= (*box)[0] && x[0] <= (*box)[1] && x[1] >= (*box)[2] && x[1] <= (*box)[3] &&
+                 (box->size() < 6 || (x[2] >= (*box)[4] && x[2] <= (*box)[5]));
+          }
+          if (!in) continue;
+        }
+        s += vol[e] * pf.lambda1[e];
+        w += vol[e];
+      }
+      return w > 0 ? s / w : NaN;
+    };
+    m.mean_alignment = mean_in(nullptr);
+    for (const AlignmentRegion& r : t.regions) m.region_alignment.emplace_back(r.name, mean_in(&r.box));
+  }
+}
+
+std::vector<NamedMetric> metric_list(const RunMetrics& m, const Thresholds& t) {
+  const auto b = [](bool v) { return v ? 1.0 : 0.0; };
+  std::vector<NamedMetric> l = {
+      {"completed", "-", "1 when the run reached the end of the schedule, 0 when it stopped on an instability", b(m.completed)},
+      {"feasible", "-", "1 when every applicable item of the feasibility verdict passes (judge())", b(judge(m, t).feasible)},
+      {"fill", "-", "share of the lower mold covered by the charge at the final frame", m.fill},
+      {"unfilled_area", "mm^2", "lower-mold area not covered at the final frame (whole part)", m.unfilled_area},
+      {"unfilled_regions", "-", "edge-connected patches of lower-mold triangles less than half covered (modelled part)",
+       m.unfilled_regions < 0 ? NaN : static_cast<double>(m.unfilled_regions)},
+      {"mold_area", "mm^2", "sampled area of the lower mold (whole part)", m.mold_area},
+      {"charge_area", "mm^2", "plan area of the charge before pressing (whole part)", m.charge_area},
+      {"charge_volume", "mm^3", "charge volume before pressing (whole part)", m.charge_volume},
+      {"charge_mass", "tonne", "charge mass (whole part)", m.charge_mass},
+      {"overflow_volume", "mm^3", "charge volume outside the trim line at the final frame (whole part)", m.overflow_volume},
+      {"overflow_fraction", "-", "share of the charge volume outside the trim line at the final frame", m.overflow_fraction},
+      {"overflow_mass", "tonne", "charge mass outside the trim line at the final frame (whole part)", m.overflow_mass},
+      {"max_press_force", "N", "largest press force over the run (modelled part, as /history/press_force)", m.max_press_force},
+      {"final_gap", "mm", "mold gap at the end of the run", m.final_gap},
+      {"max_shear", "deg", "largest WFT in-plane shear angle |gamma| over all frames", m.max_shear},
+      {"final_max_shear", "deg", "largest WFT in-plane shear angle at the final frame", m.final_max_shear},
+      {"wrinkling", "-", "wrinkling indicator at the final frame (laminate thicknesses)", m.wrinkling_final},
+      {"wrinkling_max", "-", "wrinkling indicator, maximum over all frames", m.wrinkling_max},
+      {"min_quality", "-", "smallest scaled Jacobian over all frames", m.min_quality},
+      {"min_thickness", "mm", "smallest formed thickness at the final frame", m.min_thickness},
+      {"max_thickness", "mm", "largest formed thickness at the final frame", m.max_thickness},
+      {"alignment", "-", "mean largest eigenvalue of A over the LFT (volume-weighted, final frame): 0.5 planar random, 1 aligned", m.mean_alignment},
+      {"added_mass_ratio", "-", "mass added by mass scaling / physical mass", m.added_mass_ratio},
+      {"energy_error", "-", "|energy balance residual| / external work at the end", m.energy_error},
+      {"max_volume_error", "-", "largest |J - 1| over the run", m.max_volume_error},
+      {"max_ke_ratio", "-", "largest kinetic energy / external work (quasi-static check)", m.max_ke_ratio},
+  };
+  for (const AlignmentRegion& r : t.regions) {
+    double v = NaN;
+    for (const auto& [name, a] : m.region_alignment)
+      if (name == r.name) v = a;
+    l.push_back({"alignment." + r.name, "-", "mean largest eigenvalue of A in region '" + r.name + "' (final frame)", v});
+  }
+  return l;
+}
+
+std::vector<NamedMetric> metric_catalog(const Thresholds& t) {
+  RunMetrics m;
+  std::vector<NamedMetric> l = metric_list(m, t);
+  for (auto& x : l) x.value = NaN;
+  return l;
 }
 
 Feasibility judge(const RunMetrics& m, const Thresholds& t) {

@@ -20,6 +20,13 @@ class ResultsReader;
 
 inline constexpr double NaN = std::numeric_limits<double>::quiet_NaN();
 
+/// A named box for the mean fibre alignment: elements (suspension layers) whose centroid at
+/// the final frame lies inside. box = [xmin, xmax, ymin, ymax] (mm, plan) or with [zmin, zmax].
+struct AlignmentRegion {
+  std::string name;
+  std::vector<double> box;
+};
+
 /// Thresholds of the verdict. Defaults are the report's documented defaults; the press
 /// capacity comes from the case (press.capacity) unless set here.
 struct Thresholds {
@@ -31,6 +38,13 @@ struct Thresholds {
   double wrinkling_limit = 0.25;        ///< wrinkling indicator limit at the final frame (fraction of the laminate thickness)
   double min_scaled_jacobian = 0.2;     ///< element quality limit over all frames
   double gap_tolerance = 0.01;          ///< mm, plus 1e-3 of the stroke: the mold counts as closed
+  /// Trim line of the part (README "Metrics"): plan rectangle [xmin, xmax, ymin, ymax] in mm.
+  /// Empty: a tray's outer flange edge (+-length/2, +-width/2), else the plan extent of the
+  /// lower mold when it is a disk or a mesh; a plane lower mold has none unless given (then
+  /// the fill is evaluated on the plane inside the trim line).
+  std::vector<double> trim;
+  double fill_spacing = 0.0;            ///< mm, spacing of the fill samples (0: the charge's element size)
+  std::vector<AlignmentRegion> regions; ///< boxes for the mean fibre alignment
 };
 
 /// Reference-mesh structure of a laminated (extruded) charge, built once. A *column* is a
@@ -121,11 +135,13 @@ struct FillResult {
   std::vector<std::int16_t> subdivisions;
   std::vector<std::int64_t> sample_offsets;
   std::vector<std::uint8_t> sample_state;
+  std::vector<std::int64_t> triangles;            ///< T*3: the sampled triangulation (frame_fill; empty from mold_fill)
 };
+/// spacing: sample spacing in mm (0: the charge's element size).
 FillResult mold_fill(const ChargeTopology& topo, std::span<const std::int64_t> hexahedra,
                      std::span<const double> positions, std::span<const double> tool_vertices,
                      std::span<const std::int64_t> tool_triangles, double tolerance,
-                     const std::vector<HalfSpace>& region);
+                     const std::vector<HalfSpace>& region, double spacing = 0.0);
 
 // ------------------------------------------------------------------------------------------
 // Per-run evaluation on results.h5
@@ -181,7 +197,9 @@ struct FrameMetrics {
 FrameMetrics frame_metrics(const RunContext& c, const FrameData& f);
 
 /// Fill of the lower mold at frame f; fraction NaN (and c.fill_note says why) when not
-/// evaluated (no fixed tool, an infinite plane, no frames).
+/// evaluated (no fixed tool, an infinite plane without a trim line in t, no frames). On a
+/// plane lower mold with a trim line (Thresholds::trim) the fill is that of the plane inside
+/// the trim rectangle.
 FillResult frame_fill(const RunContext& c, const FrameData& f, const Thresholds& t);
 
 /// Scalars of a whole run, the inputs of the verdict.
@@ -205,6 +223,21 @@ struct RunMetrics {
   double min_thickness = NaN, max_thickness = NaN;  ///< final frame, mm
   double added_mass_ratio = NaN, energy_error = NaN, max_volume_error = NaN, max_ke_ratio = NaN;
   double external_work = NaN;
+  // Final-frame and reference quantities of the whole part (a symmetric model's modelled part
+  // times 2 per symmetry plane), from add_part_metrics().
+  double symmetry_factor = 1.0;         ///< whole part / modelled part
+  double charge_area = NaN;             ///< mm^2, reference plan area of the charge (bottom skin)
+  double charge_volume = NaN;           ///< mm^3, reference volume
+  double charge_mass = NaN;             ///< tonne
+  double mold_area = NaN;               ///< mm^2, sampled area of the lower mold (whole part)
+  double unfilled_area = NaN;           ///< mm^2, (1 - fill) x mold area
+  int unfilled_regions = -1;            ///< edge-connected patches of mold triangles less than half covered
+  double overflow_volume = NaN;         ///< mm^3, charge outside the trim line at the final frame
+  double overflow_fraction = NaN;       ///< overflow volume / charge volume (final frame)
+  double overflow_mass = NaN;           ///< tonne
+  std::vector<double> trim;             ///< the trim line used, [xmin, xmax, ymin, ymax] (empty: none)
+  double mean_alignment = NaN;          ///< mean lambda1 of A over the suspension elements, final frame
+  std::vector<std::pair<std::string, double>> region_alignment;  ///< mean lambda1 per AlignmentRegion
 };
 
 /// Folds one frame's metrics into the run's (frames in increasing order; the last one folded
@@ -213,8 +246,27 @@ void accumulate(RunMetrics& m, const FrameData& f, const FrameMetrics& fm);
 /// History-based scalars (press, energies, added mass) and the failure record.
 void add_history_metrics(RunMetrics& m, const ResultsReader& r, const RunContext& c);
 
+/// Charge area, volume and mass (reference), unfilled area and regions of the fill, overflow
+/// beyond the trim line and the mean fibre alignment (final frame `last`, its fill `fill`).
+void add_part_metrics(RunMetrics& m, const RunContext& c, const FrameData& last, const FillResult& fill,
+                      const Thresholds& t);
+
+/// The trim line (plan rectangle) of t, else the default of Thresholds::trim; empty: none.
+std::vector<double> trim_line(const RunContext& c, const Thresholds& t);
+
 /// The whole evaluation in one call (reads positions, orientation and contact of every frame).
 RunMetrics evaluate_run(const ResultsReader& r, const Thresholds& t = {});
+
+/// One scalar of a run by name: what a study picks as objective, constraint or table column.
+struct NamedMetric {
+  std::string name, unit, doc;
+  double value = NaN;
+};
+/// Every metric of a run as a flat list, in a fixed order (README "Metrics" lists them);
+/// `alignment.<region>` for each AlignmentRegion of t.
+std::vector<NamedMetric> metric_list(const RunMetrics& m, const Thresholds& t);
+/// The names, units and docs without values (for validation and help): as metric_list.
+std::vector<NamedMetric> metric_catalog(const Thresholds& t = {});
 
 enum class CheckStatus { pass, fail, not_applicable };
 struct VerdictItem {
