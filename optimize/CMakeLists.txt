@@ -3,4 +3,4 @@
 find_package(NLopt REQUIRED)
 file(GLOB_RECURSE SRC CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
 add_library(lamiflow_optimize STATIC ${SRC})
-target_link_libraries(lamiflow_optimize PUBLIC lamiflow_core PRIVATE NLopt::nlopt)
+target_link_libraries(lamiflow_optimize PUBLIC lamiflow_core PRIVATE NLopt::nlopt fmt::fmt)
