@@ -12,3 +12,13 @@ find_package(nlohmann_json REQUIRED)
 target_link_libraries(lamiflow_app PRIVATE VTK::CommonCore VTK::CommonDataModel VTK::IOImage nlohmann_json::nlohmann_json)
 add_executable(lamiflow main.cpp)
 target_link_libraries(lamiflow PRIVATE lamiflow_app)
+# Studies (app/study*.cpp): `lamiflow doe` shares its cases over MPI ranks when started by
+# mpirun; MPI is optional (Debian's OpenMPI: libopenmpi-dev, openmpi-bin).
+find_package(MPI COMPONENTS CXX QUIET)
+if(MPI_CXX_FOUND)
+  target_compile_definitions(lamiflow_app PRIVATE LAMIFLOW_HAVE_MPI)
+  target_link_libraries(lamiflow_app PRIVATE MPI::MPI_CXX)
+  message(STATUS "lamiflow doe: MPI support (${MPI_CXX_LIBRARIES})")
+else()
+  message(STATUS "lamiflow doe: MPI not found, no MPI support (install libopenmpi-dev and openmpi-bin: scripts/setup.sh)")
+endif()

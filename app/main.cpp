@@ -11,6 +11,7 @@
 #include "app/orientation_tool.hpp"
 #include "app/kappa_tool.hpp"
 #include "app/rheology_tool.hpp"
+#include "app/study.hpp"
 #include "app/tensile_tool.hpp"
 #include "app/track_tool.hpp"
 
@@ -136,6 +137,21 @@ int main(int argc, char** argv) {
   c_kp->add_flag("--json", kp.json, "Print one JSON object");
   c_kp->add_option("--plots", kp.plots_dir, "Folder for SVG plots");
 
+  // Studies (README "Studies: optimization and design of experiments").
+  std::string opt_plan;
+  StudyRunOptions opt_o;
+  auto* c_opt = app.add_subcommand("optimize", "Optimize case keys with NLopt: PLAN.toml names the base case, variables, objective and constraints");
+  c_opt->add_option("plan", opt_plan, "Optimization plan (TOML; keys in README \"Studies\")")->required()->check(CLI::ExistingFile);
+  c_opt->add_option("-o,--output", opt_o.output_dir, "Study folder (default: the plan's study.output, else results/studies/<plan name>)");
+  c_opt->add_flag("-q,--quiet", opt_o.quiet, "No progress output");
+  std::string doe_plan;
+  StudyRunOptions doe_o;
+  auto* c_doe = app.add_subcommand("doe", "Design of experiments over case keys: full factorial, Latin hypercube or Sobol; cases in parallel, resumable, MPI under mpirun");
+  c_doe->add_option("plan", doe_plan, "DOE plan (TOML; keys in README \"Studies\")")->required()->check(CLI::ExistingFile);
+  c_doe->add_option("-o,--output", doe_o.output_dir, "Study folder (default: the plan's study.output, else results/studies/<plan name>)");
+  c_doe->add_option("-j,--jobs", doe_o.jobs, "Cases run at once (default: the plan's study.jobs; 0 there: the machine's cores, shared by the MPI ranks)");
+  c_doe->add_flag("-q,--quiet", doe_o.quiet, "No progress output");
+
   auto* c_bench = app.add_subcommand("bench", "Benchmarks");
   c_bench->require_subcommand(1);
   BenchOptions bo;
@@ -184,6 +200,8 @@ int main(int argc, char** argv) {
     if (*c_te) return run_tensile_tool(te, std::cout);
     if (*c_tr) return run_track_tool(tr, std::cout);
     if (*c_kp) return run_kappa_tool(kp, std::cout);
+    if (*c_opt) return optimize_study(opt_plan, opt_o);
+    if (*c_doe) return doe_study(doe_plan, doe_o);
     if (*c_kernel) return bench_kernel(bo);
     if (*c_sq) return bench_squeeze(sq, sq_scene);
   } catch (const std::exception& e) {

@@ -1,0 +1,50 @@
+#pragma once
+/// \file study_report.hpp
+/// Study outputs: the optimization history (history.csv, index.html with Chart.js plots,
+/// optimum.json) and the DOE summary (summary.csv, summary.h5, index.html with main-effect and
+/// scatter plots). The pages load only files in the study folder (chart.umd.min.js is the
+/// report's vendored copy, templates/report/).
+#include <string>
+#include <vector>
+
+#include "app/study.hpp"
+
+namespace lamiflow::app {
+
+/// One evaluation of an optimization (stage "search" on the coarse sets or "confirm" on the fine sets).
+struct OptimizationRecord {
+  std::string stage;
+  std::vector<double> x;
+  PointResult point;
+  double objective = 0.0;
+  std::vector<double> constraint_values;
+  bool feasible = false;
+};
+
+struct OptimizationSummary {
+  const StudyPlan* plan = nullptr;
+  std::vector<double> result_x;
+  std::string status, method;
+  int evaluations = 0;
+  double wall_seconds = 0.0;
+  const OptimizationRecord* best = nullptr;  ///< the reported optimum (nullptr: none feasible)
+};
+void write_optimization_outputs(const std::string& dir, const OptimizationSummary& s,
+                                const std::vector<OptimizationRecord>& history);
+
+struct DoeSummary {
+  const StudyPlan* plan = nullptr;
+  const std::vector<DoePoint>* points = nullptr;
+  const std::vector<PointResult>* results = nullptr;
+  double wall_seconds = 0.0;
+  int ranks = 1;
+};
+void write_doe_outputs(const std::string& dir, const DoeSummary& s);
+
+/// The metrics shown in a DOE page when the plan names none ([output] metrics).
+std::vector<std::string> default_doe_columns(const StudyPlan& p);
+
+/// A CSV field: quoted (with doubled quotes) when it has a comma, quote or newline.
+std::string csv_field(const std::string& s);
+
+}  // namespace lamiflow::app
