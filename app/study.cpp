@@ -334,6 +334,10 @@ StudyPlan read_plan(const std::string& path, const std::string& kind) {
     p.coarse_sets = fi.strings("coarse");
     p.fine_sets = fi.strings("fine");
     p.confirm = static_cast<int>(fi.integer("confirm", 1, 0, 100));
+    p.fine_evaluations = static_cast<int>(fi.integer("fine_evaluations", 0, 0, 100000));
+    p.fine_step = fi.number("fine_step", 0.02, 1e-6, 1.0);
+    if ((p.fine_evaluations > 0 || fi.table() && fi.table()->get("confirm")) && p.fine_sets.empty())
+      fi.fail(p.fine_evaluations > 0 ? "fine_evaluations" : "confirm", "needs fidelity.fine: the overrides of the fine level");
     fi.check_unknown();
     for (const auto* which : {&p.coarse_sets, &p.fine_sets}) {
       std::vector<std::string> sets = p.sets;
@@ -452,6 +456,7 @@ Json status_json(const PointResult& r) {
   j["message"] = r.message;
   j["sets"] = r.sets;
   j["wall_seconds"] = r.wall_seconds;
+  j["rank"] = r.rank;
   Json m = Json::object();
   for (const auto& [k, v] : r.metrics) m[k] = std::isfinite(v) ? Json(v) : Json(nullptr);
   j["metrics"] = m;
@@ -482,6 +487,7 @@ bool load_status(const fs::path& dir, const std::vector<std::string>& sets, Poin
     r.exit_code = j.at("exit_code").get<int>();
     r.message = j.at("message").get<std::string>();
     r.wall_seconds = j.at("wall_seconds").get<double>();
+    r.rank = j.value("rank", 0);
     for (const auto& [k, v] : j.at("metrics").items()) r.metrics[k] = v.is_number() ? v.get<double>() : NAN;
     return r.status == "done" || r.status == "failed";
   } catch (const std::exception&) {
@@ -556,6 +562,7 @@ std::vector<PointResult> run_points(const StudyPlan& plan, const std::string& st
   std::size_t next = 0;
   const auto finish = [&](const Running& r, int status, bool timed_out) {
     PointResult& p = res[r.index];
+    p.rank = o.rank;
     const fs::path dir = fs::path(study_dir) / p.folder;
     p.wall_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - r.start).count();
     p.exit_code = timed_out ? 124 : (WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status));
@@ -736,9 +743,26 @@ int optimize_study(const std::string& plan_file, const StudyRunOptions& o) {
     if (static_cast<int>(confirm.size()) >= p.confirm) break;
     if (std::find(confirm.begin(), confirm.end(), r->x) == confirm.end()) confirm.push_back(r->x);
   }
-  const bool multi = !p.fine_sets.empty() || !p.coarse_sets.empty();
-  if (multi)
+  const bool multi = !p.fine_sets.empty();
+  const char* last_stage = multi ? "confirm" : "search";
+  if (multi && p.fine_evaluations > 0 && !confirm.empty()) {
+    // Coarse to fine: the search goes on on the fine level from the coarse optimum.
+    optimize::MinimizeOptions fo = mo;
+    fo.max_evaluations = p.fine_evaluations;
+    fo.initial_step = p.fine_step;
+    last_stage = "fine";
+    try {
+      const auto fine = optimize::minimize([&](const std::vector<double>& x) { return to_eval(eval_point(x, p.fine_sets, "fine")); },
+                                           lo, hi, confirm.front(), p.constraints.size(), fo);
+      res.status += ", fine: " + fine.status;
+      res.evaluations += fine.evaluations;
+    } catch (const std::exception& e) {
+      fmt::print(stderr, "error: {}: {}\n", plan_file, e.what());
+      return 2;
+    }
+  } else if (multi) {
     for (const auto& x : confirm) eval_point(x, p.fine_sets, "confirm");
+  }
   OptimizationSummary sum;
   sum.plan = &p;
   sum.result_x = res.x;
@@ -748,7 +772,7 @@ int optimize_study(const std::string& plan_file, const StudyRunOptions& o) {
   sum.wall_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   const OptimizationRecord* best = nullptr;
   for (const auto& h : history) {
-    if (!h.feasible || h.stage != std::string(multi ? "confirm" : "search")) continue;
+    if (!h.feasible || h.stage != std::string(last_stage)) continue;
     if (!best || (p.maximize ? h.objective > best->objective : h.objective < best->objective)) best = &h;
   }
   sum.best = best;
@@ -827,6 +851,8 @@ int doe_study(const std::string& plan_file, const StudyRunOptions& o) {
     fmt::print(stderr, "note: {}; every rank runs every case\n", mpi_note());
   const std::string dir = o.output_dir.empty() ? p.output_dir : o.output_dir;
   fs::create_directories(dir);
+  StudyRunOptions ro = o;
+  ro.rank = mpi.rank;
   const auto t0 = std::chrono::steady_clock::now();
   const std::vector<DoePoint> pts = doe_points(p);
   std::vector<std::pair<std::string, std::vector<std::string>>> all, mine;
@@ -842,7 +868,7 @@ int doe_study(const std::string& plan_file, const StudyRunOptions& o) {
     fmt::print(stderr, "doe {}: {} design, {} cases, {} at a time{} -> {}\n", plan_file, p.design, all.size(), jobs,
                mpi.size > 1 ? fmt::format(" on each of {} MPI ranks", mpi.size) : "", dir);
   try {
-    run_points(p, dir, mine, o, jobs);
+    run_points(p, dir, mine, ro, jobs);
   } catch (const std::exception& e) {
     fmt::print(stderr, "error: {}\n", e.what());
     return 2;

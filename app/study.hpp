@@ -64,6 +64,8 @@ struct StudyPlan {
   int population = 0;
   std::vector<std::string> coarse_sets, fine_sets;  ///< [fidelity]: search on coarse, confirm on fine
   int confirm = 1;                       ///< best distinct feasible points confirmed on the fine sets
+  int fine_evaluations = 0;              ///< > 0: continue the search on the fine sets from the coarse optimum (instead of confirm)
+  double fine_step = 0.02;               ///< first step of that search, share of each range
   // doe
   std::string design = "factorial";      ///< factorial | lhs | sobol
   int points = 0;                        ///< lhs / sobol
@@ -85,6 +87,7 @@ struct PointResult {
   std::string message;                   ///< why it failed ("" when done)
   double wall_seconds = 0.0;
   bool cached = false;                   ///< found finished in the study folder, not rerun
+  int rank = 0;                          ///< MPI rank that ran it
   std::map<std::string, double> metrics; ///< reports::metric_list by name
 };
 
@@ -93,6 +96,7 @@ struct StudyRunOptions {
   std::string output_dir;                ///< overrides the plan's
   int jobs = -1;                         ///< overrides the plan's (-1: keep)
   bool quiet = false;
+  int rank = 0;                          ///< MPI rank of this process (recorded in status.json)
 };
 
 /// Runs the points (each `lamiflow run BASE -o DIR -q --no-report --set ...`), `jobs` at a

@@ -1,0 +1,129 @@
+/// Study metrics (reports::add_part_metrics, metric_list) on a block built here: charge area,
+/// volume and mass, the symmetry factor, overflow beyond the trim line, mean fibre alignment
+/// in boxes (with mirror images), unfilled regions, and the named list.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <set>
+
+#include "reports/metrics.hpp"
+
+using namespace lamiflow::reports;
+
+namespace {
+
+/// A 4 x 2 x 1 block of 40 x 20 x 4 mm as a run context (one suspension material).
+RunContext block_context() {
+  RunContext c;
+  const int nx = 4, ny = 2, nz = 1;
+  const double lx = 40, ly = 20, lz = 4;
+  for (int k = 0; k <= nz; ++k)
+    for (int j = 0; j <= ny; ++j)
+      for (int i = 0; i <= nx; ++i) c.reference.insert(c.reference.end(), {lx * i / nx, ly * j / ny, lz * k / nz});
+  const auto id = [&](int i, int j, int k) { return static_cast<std::int64_t>(i + (nx + 1) * (j + (ny + 1) * k)); };
+  for (int j = 0; j < ny; ++j)
+    for (int i = 0; i < nx; ++i)
+      c.hexahedra.insert(c.hexahedra.end(), {id(i, j, 0), id(i + 1, j, 0), id(i + 1, j + 1, 0), id(i, j + 1, 0), id(i, j, 1),
+                                             id(i + 1, j, 1), id(i + 1, j + 1, 1), id(i, j + 1, 1)});
+  c.material.assign(c.n_elements(), 0);
+  c.layer.assign(c.n_elements(), 0);
+  c.material_names = {"lft"};
+  c.material_types = {"suspension"};
+  c.info.materials["lft"].type = "suspension";
+  c.topo = build_topology(c.reference, c.hexahedra);
+  return c;
+}
+
+}  // namespace
+
+TEST(StudyMetrics, ChargeOverflowAndAlignmentOfABlock) {
+  RunContext c = block_context();
+  FrameData last;
+  last.positions = c.reference;
+  for (std::size_t i = 0; i < last.positions.size() / 3; ++i) last.positions[3 * i] += 10.0;  // moved to x in [10, 50]
+  // Element e = i + 4 j: A = diag(a, 1 - a, 0), lambda1 = max(a, 1 - a).
+  const double a[8] = {0.5, 0.6, 0.9, 0.2, 0.7, 0.55, 0.5, 1.0};
+  for (double v : a) last.orientation.insert(last.orientation.end(), {v, 1 - v, 0, 0, 0, 0});
+  Thresholds t;
+  t.trim = {-100.0, 40.0, -100.0, 100.0};
+  t.regions = {{"left", {10.0, 30.0, -1.0, 30.0}}, {"row1", {0.0, 100.0, 10.0, 20.0, 0.0, 4.0}}};
+  RunMetrics m;
+  add_part_metrics(m, c, last, FillResult{}, t);
+  EXPECT_DOUBLE_EQ(m.symmetry_factor, 1.0);
+  EXPECT_NEAR(m.charge_area, 800.0, 1e-9);
+  EXPECT_NEAR(m.charge_volume, 3200.0, 1e-9);
+  EXPECT_NEAR(m.charge_mass, 3200.0 * 1.455e-9, 1e-18);  // the solver's default LFT density (Table 2)
+  // x in [40, 50] of [10, 50] lies outside the trim line: a quarter.
+  EXPECT_NEAR(m.overflow_fraction, 0.25, 1e-12);
+  EXPECT_NEAR(m.overflow_volume, 800.0, 1e-9);
+  EXPECT_NEAR(m.overflow_mass, 800.0 * 1.455e-9, 1e-18);
+  double all = 0;
+  for (double v : a) all += std::max(v, 1 - v);
+  EXPECT_NEAR(m.mean_alignment, all / 8, 1e-12);
+  ASSERT_EQ(m.region_alignment.size(), 2u);
+  // "left": centres x = 15, 25 (columns 0, 1) of both rows.
+  EXPECT_NEAR(m.region_alignment[0].second, (0.5 + 0.6 + 0.7 + 0.55) / 4, 1e-12);
+  // "row1": centres y = 15 (elements 4..7).
+  EXPECT_NEAR(m.region_alignment[1].second, (0.7 + 0.55 + 0.5 + 1.0) / 4, 1e-12);
+  EXPECT_TRUE(std::isnan(m.unfilled_area));  // no fill evaluated
+
+  // A half model (modelled y >= 0): extensive quantities double; a box in y < 0 sees the
+  // mirror images (row 0 at y = -5, row 1 at y = -15).
+  c.region = {{1, 0.0, 1}};
+  t.regions = {{"mirror_row1", {0.0, 100.0, -20.0, -10.0}}};
+  RunMetrics h;
+  add_part_metrics(h, c, last, FillResult{}, t);
+  EXPECT_DOUBLE_EQ(h.symmetry_factor, 2.0);
+  EXPECT_NEAR(h.charge_area, 1600.0, 1e-9);
+  EXPECT_NEAR(h.overflow_volume, 1600.0, 1e-9);
+  EXPECT_NEAR(h.overflow_fraction, 0.25, 1e-12);
+  EXPECT_NEAR(h.region_alignment[0].second, (0.7 + 0.55 + 0.5 + 1.0) / 4, 1e-12);
+}
+
+TEST(StudyMetrics, UnfilledRegionsAreEdgeConnectedOpenPatches) {
+  RunContext c = block_context();
+  FrameData last;
+  last.positions = c.reference;
+  // A strip of 4 unit squares, 2 triangles each; squares 1 and 3 open: two separate regions.
+  FillResult f;
+  std::vector<std::int64_t> tri;
+  for (std::int64_t i = 0; i < 4; ++i) tri.insert(tri.end(), {i, i + 1, i + 6, i, i + 6, i + 5});
+  f.triangles = tri;
+  f.triangle_covered = {1, 1, 0, 0.2, 1, 1, 0.4, 0};
+  f.area = 4.0;
+  f.covered_area = 2.0 + 0.1 + 0.2;
+  f.fraction = f.covered_area / f.area;
+  RunMetrics m;
+  add_part_metrics(m, c, last, f, Thresholds{});
+  EXPECT_EQ(m.unfilled_regions, 2);
+  EXPECT_NEAR(m.unfilled_area, 1.7, 1e-12);
+  EXPECT_NEAR(m.mold_area, 4.0, 1e-12);
+  // Square 2 open too joins them: one region.
+  f.triangle_covered = {1, 1, 0, 0.2, 0.3, 0.3, 0.4, 0};
+  RunMetrics m2;
+  add_part_metrics(m2, c, last, f, Thresholds{});
+  EXPECT_EQ(m2.unfilled_regions, 1);
+}
+
+TEST(StudyMetrics, TheNamedListHasUniqueDocumentedNames) {
+  Thresholds t;
+  t.regions = {{"rib", {0, 1, 0, 1}}};
+  const auto l = metric_catalog(t);
+  std::set<std::string> names;
+  for (const auto& m : l) {
+    EXPECT_FALSE(m.unit.empty()) << m.name;
+    EXPECT_FALSE(m.doc.empty()) << m.name;
+    names.insert(m.name);
+  }
+  EXPECT_EQ(names.size(), l.size());
+  for (const char* n : {"fill", "unfilled_regions", "charge_area", "charge_mass", "max_press_force", "max_shear", "wrinkling",
+                        "overflow_fraction", "alignment", "alignment.rib", "feasible"})
+    EXPECT_TRUE(names.count(n)) << n;
+  RunMetrics m;
+  m.fill = 0.97;
+  m.max_press_force = 12.5;
+  for (const auto& x : metric_list(m, t)) {
+    if (x.name == "fill") EXPECT_EQ(x.value, 0.97);
+    if (x.name == "max_press_force") EXPECT_EQ(x.value, 12.5);
+  }
+}
