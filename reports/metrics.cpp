@@ -765,45 +765,115 @@ void add_part_metrics(RunMetrics& m, const RunContext& c, const FrameData& last,
     area += 0.5 * std::abs(cross(sub(cc, a), sub(d, b))[ax]);
   }
   m.charge_area = sf * area;
-  // Volumes by 4 x 4 x 4 sub-cells of each element (trilinear map), so that the overflow of a
-  // coarse mesh is resolved to a quarter element.
+  // Volumes at the final frame: whole elements (2 x 2 x 2 Gauss points, exact for the
+  // trilinear map) where the element lies inside or outside the trim line; where the trim line
+  // crosses its plan bounding box, lines along xi cut exactly by the trim rectangle (below).
   const std::vector<double> trim = trim_line(c, t);
   m.trim = trim;
-  constexpr int NS = 4;
+  const auto outside = [&](const double* x) { return x[0] < trim[0] || x[0] > trim[1] || x[1] < trim[2] || x[1] > trim[3]; };
+  /// Position and det J of the trilinear map of hex h at parametric point q.
+  const auto map_point = [&](const std::int64_t* h, const double q[3], double x[3]) {
+    Eigen::Matrix3d jac = Eigen::Matrix3d::Zero();
+    x[0] = x[1] = x[2] = 0.0;
+    for (int a = 0; a < 8; ++a) {
+      double nv = 0.125;
+      for (int d = 0; d < 3; ++d) nv *= 1 + HEX_SIGN[a][d] * q[d];
+      for (int r = 0; r < 3; ++r) {
+        const double xa = last.positions[3 * h[a] + r];
+        x[r] += nv * xa;
+        for (int d = 0; d < 3; ++d) {
+          double dn = 0.125 * HEX_SIGN[a][d];
+          for (int o = 0; o < 3; ++o)
+            if (o != d) dn *= 1 + HEX_SIGN[a][o] * q[o];
+          jac(r, d) += dn * xa;
+        }
+      }
+    }
+    return jac.determinant();
+  };
   double v0 = 0.0, mass = 0.0, v_final = 0.0, v_out = 0.0, mass_out = 0.0;
+  const double g = 1.0 / std::sqrt(3.0);
   for (std::size_t e = 0; e < ne; ++e) {
     const std::int64_t* h = &c.hexahedra[8 * e];
     const double rho = material_density(c, c.material[e]);
-    v0 += centroid_jacobian(c.reference, h).determinant() * 8.0;
-    double ve = 0.0, vo = 0.0;
-    for (int i = 0; i < NS; ++i)
-      for (int j = 0; j < NS; ++j)
-        for (int k = 0; k < NS; ++k) {
-          const double q[3] = {-1 + (2 * i + 1.0) / NS, -1 + (2 * j + 1.0) / NS, -1 + (2 * k + 1.0) / NS};
-          Eigen::Matrix3d jac = Eigen::Matrix3d::Zero();
-          double x[3] = {0, 0, 0};
-          for (int a = 0; a < 8; ++a) {
-            double nv = 0.125;
-            for (int d = 0; d < 3; ++d) nv *= 1 + HEX_SIGN[a][d] * q[d];
-            for (int r = 0; r < 3; ++r) {
-              const double xa = last.positions[3 * h[a] + r];
-              x[r] += nv * xa;
-              for (int d = 0; d < 3; ++d) {
-                double dn = 0.125 * HEX_SIGN[a][d];
-                for (int o = 0; o < 3; ++o)
-                  if (o != d) dn *= 1 + HEX_SIGN[a][o] * q[o];
-                jac(r, d) += dn * xa;
-              }
-            }
-          }
-          const double dv = jac.determinant() * (8.0 / (NS * NS * NS));
-          ve += dv;
-          if (trim.size() == 4 && (x[0] < trim[0] || x[0] > trim[1] || x[1] < trim[2] || x[1] > trim[3])) vo += dv;
-        }
-    mass += rho * centroid_jacobian(c.reference, h).determinant() * 8.0;
+    const double ve0 = centroid_jacobian(c.reference, h).determinant() * 8.0;  // exact for the extruded (prismatic) reference
+    v0 += ve0;
+    mass += rho * ve0;
+    double ve = 0.0, x[3];
+    for (int a = 0; a < 8; ++a) {
+      const double q[3] = {HEX_SIGN[a][0] * g, HEX_SIGN[a][1] * g, HEX_SIGN[a][2] * g};
+      ve += map_point(h, q, x);
+    }
     v_final += ve;
+    if (trim.size() != 4) continue;
+    double lo[2] = {1e300, 1e300}, hi[2] = {-1e300, -1e300};
+    for (int a = 0; a < 8; ++a)
+      for (int d = 0; d < 2; ++d) lo[d] = std::min(lo[d], last.positions[3 * h[a] + d]), hi[d] = std::max(hi[d], last.positions[3 * h[a] + d]);
+    double vo = 0.0;
+    if (hi[0] < trim[0] || lo[0] > trim[1] || hi[1] < trim[2] || lo[1] > trim[3]) {
+      vo = ve;
+    } else if (!(lo[0] >= trim[0] && hi[0] <= trim[1] && lo[1] >= trim[2] && hi[1] <= trim[3])) {
+      // Outside = the union of the half-planes x < xmin, x > xmax, y < ymin, y > ymax:
+      // the sum of their volumes less the four corners (two half-planes at once). The
+      // trilinear map is linear along each parametric line, so the part of a line in an
+      // intersection of half-planes is one interval, found exactly, on which det J (a
+      // quadratic along the line) is integrated exactly by 2-point Gauss. Each volume uses the
+      // lines of the in-plane parametric direction most aligned with its bound's normal (x for
+      // x bounds, y for y bounds), so the integrand is smooth across the lines: NP midpoints
+      // across, 2 Gauss points through the thickness.
+      constexpr int NP = 64;
+      const Eigen::Matrix3d jc = centroid_jacobian(last.positions, h);
+      const auto along = [&](int d) {  // parametric direction (0 or 1) most aligned with axis d
+        const double c0 = std::abs(jc(d, 0)) / std::max(jc.col(0).norm(), 1e-300);
+        const double c1 = std::abs(jc(d, 1)) / std::max(jc.col(1).norm(), 1e-300);
+        return c0 >= c1 ? 0 : 1;
+      };
+      struct HalfPlane {
+        int axis;
+        double bound;
+        int side;  // +1: x[axis] > bound, -1: x[axis] < bound
+      };
+      const auto volume = [&](int dir, std::initializer_list<HalfPlane> planes) {
+        double v = 0.0;
+        for (int j = 0; j < NP; ++j)
+          for (int k = 0; k < 2; ++k) {
+            double q[3];
+            q[1 - dir] = -1 + (2 * j + 1.0) / NP;
+            q[2] = k ? g : -g;
+            double xm[3], xp[3];
+            q[dir] = -1;
+            map_point(h, q, xm);
+            q[dir] = 1;
+            map_point(h, q, xp);
+            double a = -1, b = 1;
+            for (const HalfPlane& hp : planes) {
+              const double A = 0.5 * (xm[hp.axis] + xp[hp.axis]) - hp.bound, B = 0.5 * (xp[hp.axis] - xm[hp.axis]);
+              // hp.side * (A + B s) > 0
+              if (std::abs(B) < 1e-14 * (std::abs(A) + std::abs(hp.bound) + 1)) {
+                if (hp.side * A <= 0) a = b;
+                continue;
+              }
+              const double s0 = -A / B;
+              if (hp.side * B > 0) a = std::max(a, s0);
+              else b = std::min(b, s0);
+            }
+            if (!(a < b)) continue;
+            const double mid = 0.5 * (a + b), half = 0.5 * (b - a);
+            q[dir] = mid - half * g;
+            double f = map_point(h, q, x);
+            q[dir] = mid + half * g;
+            f += map_point(h, q, x);
+            v += half * f * (2.0 / NP);
+          }
+        return v;
+      };
+      const HalfPlane xl{0, trim[0], -1}, xh{0, trim[1], 1}, yl{1, trim[2], -1}, yh{1, trim[3], 1};
+      const int dx = along(0), dy = along(1);
+      vo = volume(dx, {xl}) + volume(dx, {xh}) + volume(dy, {yl}) + volume(dy, {yh}) - volume(dx, {xl, yl}) -
+           volume(dx, {xl, yh}) - volume(dx, {xh, yl}) - volume(dx, {xh, yh});
+    }
     v_out += vo;
-    mass_out += rho * vo * (ve > 0 ? centroid_jacobian(c.reference, h).determinant() * 8.0 / ve : 1.0);
+    mass_out += ve > 0 ? rho * ve0 * vo / ve : 0.0;
   }
   m.charge_volume = sf * v0;
   m.charge_mass = sf * mass;
