@@ -882,7 +882,7 @@ void add_part_metrics(RunMetrics& m, const RunContext& c, const FrameData& last,
     m.overflow_fraction = v_final > 0 ? v_out / v_final : NaN;
     m.overflow_mass = sf * mass_out;
   }
-  // Fill: unfilled area and edge-connected unfilled patches (triangles less than half covered).
+  // Fill: unfilled area and edge-connected unfilled patches (triangles with an open sample).
   if (!std::isnan(fill.fraction)) {
     m.mold_area = sf * fill.area;
     m.unfilled_area = sf * (fill.area - fill.covered_area);
@@ -890,7 +890,7 @@ void add_part_metrics(RunMetrics& m, const RunContext& c, const FrameData& last,
     if (fill.triangles.size() == 3 * nt) {
       UnionFind uf(nt);
       std::map<std::pair<std::int64_t, std::int64_t>, std::int64_t> edge_owner;
-      const auto open = [&](std::size_t k) { return !std::isnan(fill.triangle_covered[k]) && fill.triangle_covered[k] < 0.5; };
+      const auto open = [&](std::size_t k) { return !std::isnan(fill.triangle_covered[k]) && fill.triangle_covered[k] < 1.0 - 1e-9; };
       for (std::size_t k = 0; k < nt; ++k) {
         if (!open(k)) continue;
         for (int a = 0; a < 3; ++a) {
@@ -952,7 +952,7 @@ std::vector<NamedMetric> metric_list(const RunMetrics& m, const Thresholds& t) {
       {"feasible", "-", "1 when every applicable item of the feasibility verdict passes (judge())", b(judge(m, t).feasible)},
       {"fill", "-", "share of the lower mold covered by the charge at the final frame", m.fill},
       {"unfilled_area", "mm^2", "lower-mold area not covered at the final frame (whole part)", m.unfilled_area},
-      {"unfilled_regions", "-", "edge-connected patches of lower-mold triangles less than half covered (modelled part)",
+      {"unfilled_regions", "-", "edge-connected patches of lower-mold triangles with an open fill sample (modelled part)",
        m.unfilled_regions < 0 ? NaN : static_cast<double>(m.unfilled_regions)},
       {"mold_area", "mm^2", "sampled area of the lower mold (whole part)", m.mold_area},
       {"charge_area", "mm^2", "plan area of the charge before pressing (whole part)", m.charge_area},

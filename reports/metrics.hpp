@@ -231,7 +231,7 @@ struct RunMetrics {
   double charge_mass = NaN;             ///< tonne
   double mold_area = NaN;               ///< mm^2, sampled area of the lower mold (whole part)
   double unfilled_area = NaN;           ///< mm^2, (1 - fill) x mold area
-  int unfilled_regions = -1;            ///< edge-connected patches of mold triangles less than half covered
+  int unfilled_regions = -1;            ///< edge-connected patches of mold triangles with an open sample
   double overflow_volume = NaN;         ///< mm^3, charge outside the trim line at the final frame
   double overflow_fraction = NaN;       ///< overflow volume / charge volume (final frame)
   double overflow_mass = NaN;           ///< tonne

@@ -16,6 +16,12 @@ foreach(kind unit verification regression)
   endif()
 endforeach()
 
+# The MPI test of `lamiflow doe` (tests/regression/test_study_doe.cpp) only when MPI is found.
+find_package(MPI COMPONENTS CXX QUIET)
+if(MPI_CXX_FOUND AND MPIEXEC_EXECUTABLE AND TARGET lamiflow_regression_tests)
+  target_compile_definitions(lamiflow_regression_tests PRIVATE LAMIFLOW_MPIEXEC="${MPIEXEC_EXECUTABLE}")
+endif()
+
 find_package(benchmark QUIET)
 file(GLOB BENCH_SRC CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/benchmarks/*.cpp)
 if(benchmark_FOUND AND BENCH_SRC)

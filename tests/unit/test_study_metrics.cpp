@@ -84,22 +84,23 @@ TEST(StudyMetrics, UnfilledRegionsAreEdgeConnectedOpenPatches) {
   RunContext c = block_context();
   FrameData last;
   last.positions = c.reference;
-  // A strip of 4 unit squares, 2 triangles each; squares 1 and 3 open: two separate regions.
+  // A strip of 4 unit squares, 2 triangles each; squares 1 and 3 (partly) open, 0 and 2
+  // covered: two separate regions.
   FillResult f;
   std::vector<std::int64_t> tri;
   for (std::int64_t i = 0; i < 4; ++i) tri.insert(tri.end(), {i, i + 1, i + 6, i, i + 6, i + 5});
   f.triangles = tri;
-  f.triangle_covered = {1, 1, 0, 0.2, 1, 1, 0.4, 0};
+  f.triangle_covered = {1, 1, 0, 0.2, 1, 1, 0.9, 0};
   f.area = 4.0;
-  f.covered_area = 2.0 + 0.1 + 0.2;
+  f.covered_area = 2.0 + 0.1 + 0.45;
   f.fraction = f.covered_area / f.area;
   RunMetrics m;
   add_part_metrics(m, c, last, f, Thresholds{});
   EXPECT_EQ(m.unfilled_regions, 2);
-  EXPECT_NEAR(m.unfilled_area, 1.7, 1e-12);
+  EXPECT_NEAR(m.unfilled_area, 1.45, 1e-12);
   EXPECT_NEAR(m.mold_area, 4.0, 1e-12);
-  // Square 2 open too joins them: one region.
-  f.triangle_covered = {1, 1, 0, 0.2, 0.3, 0.3, 0.4, 0};
+  // Square 2 with open samples joins them: one region.
+  f.triangle_covered = {1, 1, 0, 0.2, 0.99, 0.95, 0.9, 0};
   RunMetrics m2;
   add_part_metrics(m2, c, last, f, Thresholds{});
   EXPECT_EQ(m2.unfilled_regions, 1);
