@@ -8,6 +8,7 @@ PKGS=(
   libhdf5-dev libnlopt-cxx-dev libnlopt-dev libgmsh-dev gmsh
   libvtk9-dev libosmesa6-dev xvfb
   libgtest-dev libgmock-dev libbenchmark-dev
+  libopenmpi-dev openmpi-bin
   python3-numpy python3-h5py python3-vtk9
   chromium
 )

@@ -4,6 +4,8 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <fstream>
+#include <iterator>
 #include <set>
 
 #include "reports/metrics.hpp"
@@ -127,4 +129,14 @@ TEST(StudyMetrics, TheNamedListHasUniqueDocumentedNames) {
     if (x.name == "fill") EXPECT_EQ(x.value, 0.97);
     if (x.name == "max_press_force") EXPECT_EQ(x.value, 12.5);
   }
+}
+
+TEST(StudyMetrics, EveryMetricIsDocumentedInTheReadme) {
+  std::ifstream in(std::string(LAMIFLOW_SOURCE_DIR) + "/README.md");
+  const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  const auto b = text.find("<!-- STUDY_METRICS_BEGIN -->"), e = text.find("<!-- STUDY_METRICS_END -->");
+  ASSERT_NE(b, std::string::npos);
+  ASSERT_NE(e, std::string::npos);
+  const std::string block = text.substr(b, e - b);
+  for (const auto& m : metric_catalog()) EXPECT_NE(block.find("`" + m.name + "`"), std::string::npos) << m.name;
 }

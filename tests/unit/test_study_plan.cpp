@@ -145,3 +145,18 @@ box = [-10.0, 10.0, -10.0, 10.0]
   EXPECT_EQ(set_value(0.1), "0.1");
   EXPECT_EQ(set_value(1e-5), "1e-05");
 }
+
+TEST(StudyPlan, EveryTemplatePlanReads) {
+  // templates/studies/*_optimize.toml and *_doe.toml: every key valid, every varied key tried
+  // on its base case at its bounds (no run).
+  int n = 0;
+  for (const auto& e : fs::directory_iterator(std::string(LAMIFLOW_SOURCE_DIR) + "/templates/studies")) {
+    const std::string name = e.path().stem().string();
+    const bool opt = name.size() > 9 && name.compare(name.size() - 9, 9, "_optimize") == 0;
+    const bool doe = name.size() > 4 && name.compare(name.size() - 4, 4, "_doe") == 0;
+    if (!opt && !doe) continue;
+    EXPECT_NO_THROW(read_plan(e.path().string(), opt ? "optimize" : "doe")) << e.path();
+    ++n;
+  }
+  EXPECT_GE(n, 4);
+}
