@@ -449,8 +449,9 @@ std::string last_error_line(const fs::path& log) {
   return err.empty() ? last : err;
 }
 
-Json status_json(const PointResult& r) {
+Json status_json(const PointResult& r, const std::string& hash) {
   Json j;
+  j["case_hash"] = hash;
   j["status"] = r.status;
   j["exit_code"] = r.exit_code;
   j["message"] = r.message;
@@ -476,13 +477,23 @@ std::map<std::string, double> read_metrics(const fs::path& dir, const reports::T
   return out;
 }
 
-/// A point already finished in `dir` with the same overrides.
-bool load_status(const fs::path& dir, const std::vector<std::string>& sets, PointResult& r) {
+/// Fingerprint of the base case file's text: a point run on another version of the case is
+/// not reused (files the case refers to, such as STL tools, are not included).
+std::string case_hash(const std::string& case_file) {
+  std::ifstream in(case_file, std::ios::binary);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return fmt::format("{:016x}", std::hash<std::string>{}(ss.str()));
+}
+
+/// A point already finished in `dir` with the same overrides on the same base case.
+bool load_status(const fs::path& dir, const std::vector<std::string>& sets, const std::string& hash, PointResult& r) {
   std::ifstream in(dir / "status.json");
   if (!in) return false;
   try {
     const Json j = Json::parse(in);
     if (j.at("sets").get<std::vector<std::string>>() != sets) return false;
+    if (j.value("case_hash", std::string()) != hash) return false;
     r.status = j.at("status").get<std::string>();
     r.exit_code = j.at("exit_code").get<int>();
     r.message = j.at("message").get<std::string>();
@@ -539,13 +550,14 @@ std::vector<PointResult> run_points(const StudyPlan& plan, const std::string& st
                                     const std::vector<std::pair<std::string, std::vector<std::string>>>& points,
                                     const StudyRunOptions& o, int jobs) {
   const std::string exe = o.executable.empty() ? self_executable() : o.executable;
+  const std::string hash = case_hash(plan.case_file);
   std::vector<PointResult> res(points.size());
   std::vector<std::size_t> todo;
   for (std::size_t i = 0; i < points.size(); ++i) {
     res[i].folder = points[i].first;
     res[i].sets = points[i].second;
     const fs::path dir = fs::path(study_dir) / points[i].first;
-    if (load_status(dir, res[i].sets, res[i])) {
+    if (load_status(dir, res[i].sets, hash, res[i])) {
       res[i].cached = true;
       if (res[i].status == "done" && fs::exists(dir / "results.h5")) {
         // Metrics again from results.h5: the plan's [metrics] may have changed since.
@@ -582,7 +594,7 @@ std::vector<PointResult> run_points(const StudyPlan& plan, const std::string& st
                   : p.exit_code == 3  ? "unstable run (exit 3): " + why
                                       : fmt::format("exit {}: {}", p.exit_code, why);
     }
-    std::ofstream(dir / "status.json") << status_json(p).dump(1) << "\n";
+    std::ofstream(dir / "status.json") << status_json(p, hash).dump(1) << "\n";
     if (!o.quiet)
       fmt::print(stderr, "  {} {} ({:.1f} s){}\n", p.folder, p.status, p.wall_seconds, p.message.empty() ? "" : ": " + p.message);
   };
@@ -661,6 +673,7 @@ int optimize_study(const std::string& plan_file, const StudyRunOptions& o) {
     if (!in) continue;
     try {
       const Json j = Json::parse(in);
+      // Folders of another version of the base case are rerun in place (run_points checks).
       folder_of[j.at("sets").get<std::vector<std::string>>()] = e.path().filename().string();
     } catch (const std::exception&) {
     }
@@ -779,7 +792,7 @@ int optimize_study(const std::string& plan_file, const StudyRunOptions& o) {
   write_optimization_outputs(dir, sum, history);
   if (!o.quiet) {
     if (best)
-      fmt::print(stderr, "optimum ({}, {}): {} = {:.6g} at {} ({} evaluations, {} run, {:.1f} s); history: {}\n",
+      fmt::print(stderr, "optimum ({}, {}): {} = {:.6g} at {} ({} evaluations, {} run, the others from the cache; {:.1f} s); history: {}\n",
                  best->stage, res.status, p.objective, best->objective, join(variable_sets(p, best->x), ", "),
                  history.size(), std::count_if(history.begin(), history.end(), [](const auto& h) { return !h.point.cached; }),
                  sum.wall_seconds, (fs::path(dir) / "history.csv").string());

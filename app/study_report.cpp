@@ -53,7 +53,12 @@ const char* PAGE_STYLE =
 
 /// A scatter/line chart helper in the page (datasets: {label, data: [{x, y}], line?, color}).
 const char* CHART_HELPER = R"JS(
+// Errors are recorded in body[data-study-status] so that a browser test (and a reader) sees them.
+const lfErrors = [];
+let lfCount = 0;
+window.addEventListener('error', e => { lfErrors.push(String(e.message)); document.body.dataset.studyStatus = 'error: ' + lfErrors.join('; '); });
 function lfChart(id, title, xlabel, ylabel, datasets) {
+  ++lfCount;
   const div = document.createElement('div'); div.className = 'chart';
   const c = document.createElement('canvas'); c.id = id; div.appendChild(c);
   document.getElementById('charts').appendChild(div);
@@ -64,6 +69,11 @@ function lfChart(id, title, xlabel, ylabel, datasets) {
       scales: {x: {title: {display: true, text: xlabel}}, y: {title: {display: true, text: ylabel}}}}});
 }
 const lfColors = ['#1f77b4', '#d62728', '#2ca02c', '#ff7f0e', '#9467bd', '#8c564b', '#e377c2', '#7f7f7f', '#bcbd22', '#17becf'];
+)JS";
+
+const char* SCRIPT_END = R"JS(} catch (e) { lfErrors.push(String(e)); }
+document.body.dataset.charts = String(lfCount);
+document.body.dataset.studyStatus = lfErrors.length ? 'error: ' + lfErrors.join('; ') : 'ok';
 )JS";
 
 }  // namespace
@@ -159,15 +169,16 @@ H.vars.forEach((v, k) => lfChart('var' + k, 'Variable ' + v, 'evaluation', v,
                                : std::string("<p class=\"fail\">No feasible point was found.");
   if (s.best)
     for (std::size_t i = 0; i < p.variables.size(); ++i) optimum += fmt::format(", {} = {:.6g}", html_escape(p.variables[i].key), s.best->x[i]);
-  optimum += fmt::format(". {}; NLopt: {}; {} evaluations in {:.1f} s.</p>\n", html_escape(s.method), html_escape(s.status),
-                         history.size(), s.wall_seconds);
+  const auto cached = std::count_if(history.begin(), history.end(), [](const OptimizationRecord& h) { return h.point.cached; });
+  optimum += fmt::format(". {}; NLopt: {}; {} evaluations ({} run, {} from the study folder's cache) in {:.1f} s.</p>\n",
+                         html_escape(s.method), html_escape(s.status), history.size(), history.size() - cached, cached, s.wall_seconds);
   std::ofstream html(dir / "index.html");
   html << "<!DOCTYPE html>\n<html><head><meta charset=\"utf-8\"><title>Optimization: " << html_escape(p.plan_file)
        << "</title><style>" << PAGE_STYLE << "</style><script src=\"chart.umd.min.js\"></script></head><body>\n"
        << "<h1>Optimization</h1>\n<p>Plan " << html_escape(p.plan_file) << ", base case " << html_escape(p.case_file) << ": "
        << (p.maximize ? "maximize " : "minimize ") << html_escape(p.objective) << "</p>\n"
        << optimum << "<div id=\"charts\" class=\"charts\"></div>\n<h2>History</h2>\n<table>\n" << head << rows
-       << "</table>\n<script>\n" << CHART_HELPER << data << script << "</script>\n</body></html>\n";
+       << "</table>\n<script>\n" << CHART_HELPER << data << "try {\n" << script << SCRIPT_END << "</script>\n</body></html>\n";
 }
 
 std::vector<std::string> default_doe_columns(const StudyPlan& p) {
@@ -338,8 +349,8 @@ D.metrics.forEach((mname, m) => D.factors.forEach((f, k) => {
        << ": " << p.design << " design, " << res.size() << " cases (" << res.size() - failed << " done, " << failed
        << " failed), " << fmt::format("{:.1f}", s.wall_seconds) << " s" << (s.ranks > 1 ? fmt::format(" on {} MPI ranks", s.ranks) : "")
        << ". Every metric of every case: summary.csv, summary.h5.</p>\n<div id=\"charts\" class=\"charts\"></div>\n"
-       << "<h2>Cases</h2>\n<table>\n" << head << rows << "</table>\n<script>\n" << CHART_HELPER << data << script
-       << "</script>\n</body></html>\n";
+       << "<h2>Cases</h2>\n<table>\n" << head << rows << "</table>\n<script>\n" << CHART_HELPER << data << "try {\n" << script
+       << SCRIPT_END << "</script>\n</body></html>\n";
 }
 
 }  // namespace lamiflow::app

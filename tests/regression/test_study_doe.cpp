@@ -14,6 +14,7 @@
 #include <nlohmann/json.hpp>
 
 #include "reports/table_file.hpp"
+#include "tests/support/browser.hpp"
 #include "tests/support/cli.hpp"
 
 namespace fs = std::filesystem;
@@ -124,6 +125,16 @@ type = "factorial"
   const std::string page((std::istreambuf_iterator<char>(html)), std::istreambuf_iterator<char>());
   EXPECT_NE(page.find("Main effects"), std::string::npos);
   EXPECT_NE(page.find("against"), std::string::npos);  // scatter plots
+  // In a browser: every chart drawn (11 default metrics: a main-effect plot each and a scatter
+  // plot per metric and factor), no script error.
+  const auto load = lamiflow::test::load_page(fs::path(out) / "index.html");
+  if (load.available) {
+    EXPECT_NE(load.body_tag.find("data-study-status=\"ok\""), std::string::npos) << load.body_tag << "\n" << load.console;
+    EXPECT_NE(load.body_tag.find("data-charts=\"33\""), std::string::npos) << load.body_tag;
+    EXPECT_EQ(load.console.find(":CONSOLE"), std::string::npos) << load.console;
+  } else {
+    std::printf("chromium is not installed: the DOE page was not loaded in a browser\n");
+  }
 
   // Resume: a rerun runs nothing; after removing one case's status it runs only that one.
   const fs::path c1 = fs::path(out) / "case_0001", c3 = fs::path(out) / "case_0003";

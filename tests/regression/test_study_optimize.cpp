@@ -26,6 +26,7 @@
 
 #include "reports/metrics.hpp"
 #include "reports/results_file.hpp"
+#include "tests/support/browser.hpp"
 #include "tests/support/cli.hpp"
 
 namespace fs = std::filesystem;
@@ -91,6 +92,11 @@ TEST(StudyOptimize, SmallestChargeThatFillsAFlatPartMatchesTheClosedForm) {
   EXPECT_NE(page.find("chart.umd.min.js"), std::string::npos);
   EXPECT_NE(page.find("Convergence"), std::string::npos);
   EXPECT_TRUE(fs::exists(fs::path(dir) / "chart.umd.min.js"));
+  const auto load = lamiflow::test::load_page(fs::path(dir) / "index.html");
+  if (load.available) {
+    EXPECT_NE(load.body_tag.find("data-study-status=\"ok\""), std::string::npos) << load.body_tag << "\n" << load.console;
+    EXPECT_NE(load.body_tag.find("data-charts=\"2\""), std::string::npos) << load.body_tag;  // convergence, the variable
+  }
   EXPECT_TRUE(fs::exists(best / "resolved.toml"));
 
   // Rerun: every point comes from the study folder's cache, nothing is run again.
