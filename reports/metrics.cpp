@@ -652,8 +652,13 @@ FillResult frame_fill(const RunContext& c, const FrameData& f, const Thresholds&
   if (f.tool_offsets.size() >= 3 * c.tools.size())
     for (std::size_t i = 0; i < v.size() / 3; ++i)
       for (int d = 0; d < 3; ++d) v[3 * i + d] += f.tool_offsets[3 * c.lower_tool + d];
+  // Samples outside the trim line are not part of the part (as those outside the modelled
+  // region of a symmetric model).
+  std::vector<HalfSpace> region = c.region;
+  if (t.trim.size() == 4)
+    region.insert(region.end(), {{0, t.trim[0], 1}, {0, t.trim[1], -1}, {1, t.trim[2], 1}, {1, t.trim[3], -1}});
   FillResult r = mold_fill(c.topo, c.hexahedra, f.positions, v, tri, t.fill_tolerance * c.topo.initial_thickness,
-                           c.region, spacing);
+                           region, spacing);
   r.triangles = std::move(tri);
   return r;
 }

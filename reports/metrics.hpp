@@ -40,8 +40,8 @@ struct Thresholds {
   double gap_tolerance = 0.01;          ///< mm, plus 1e-3 of the stroke: the mold counts as closed
   /// Trim line of the part (README "Metrics"): plan rectangle [xmin, xmax, ymin, ymax] in mm.
   /// Empty: a tray's outer flange edge (+-length/2, +-width/2), else the plan extent of the
-  /// lower mold when it is a disk or a mesh; a plane lower mold has none unless given (then
-  /// the fill is evaluated on the plane inside the trim line).
+  /// lower mold when it is a disk or a mesh; a plane lower mold has none unless given. When
+  /// given, the fill counts only the lower mold inside it (a plane: the rectangle itself).
   std::vector<double> trim;
   double fill_spacing = 0.0;            ///< mm, spacing of the fill samples (0: the charge's element size)
   std::vector<AlignmentRegion> regions; ///< boxes for the mean fibre alignment
@@ -197,9 +197,9 @@ struct FrameMetrics {
 FrameMetrics frame_metrics(const RunContext& c, const FrameData& f);
 
 /// Fill of the lower mold at frame f; fraction NaN (and c.fill_note says why) when not
-/// evaluated (no fixed tool, an infinite plane without a trim line in t, no frames). On a
-/// plane lower mold with a trim line (Thresholds::trim) the fill is that of the plane inside
-/// the trim rectangle.
+/// evaluated (no fixed tool, an infinite plane without a trim line in t, no frames). With a
+/// trim line given (Thresholds::trim) only the mold inside it counts; on a plane lower mold
+/// the fill is then that of the plane inside the trim rectangle.
 FillResult frame_fill(const RunContext& c, const FrameData& f, const Thresholds& t);
 
 /// Scalars of a whole run, the inputs of the verdict.

@@ -140,3 +140,29 @@ TEST(StudyMetrics, EveryMetricIsDocumentedInTheReadme) {
   const std::string block = text.substr(b, e - b);
   for (const auto& m : metric_catalog()) EXPECT_NE(block.find("`" + m.name + "`"), std::string::npos) << m.name;
 }
+
+TEST(StudyMetrics, TheTrimLineRestrictsTheFill) {
+  // The 40 x 20 mm block on a fixed 80 x 40 mm plate mold (mesh tool, 4 triangles): fill is
+  // the covered share, 1/4 of the plate; with the trim line on the block's footprint, 1.
+  RunContext c = block_context();
+  c.tools = {"lower_mold"};
+  c.tool_moving = {false};
+  c.tool_vertices = {{-20, -10, 0, 60, -10, 0, 60, 30, 0, -20, 30, 0, 20, 10, 0}};
+  c.tool_triangles = {{0, 1, 4, 1, 2, 4, 2, 3, 4, 3, 0, 4}};
+  c.lower_tool = 0;
+  c.info.tools = {{"lower_mold", "mesh", false, 0.0, ""}};
+  FrameData f;
+  f.positions = c.reference;
+  Thresholds t;
+  t.fill_spacing = 0.5;
+  const FillResult all = frame_fill(c, f, t);
+  EXPECT_NEAR(all.fraction, 0.25, 0.01);
+  EXPECT_NEAR(all.area, 3200.0, 1e-6);
+  t.trim = {0.0, 40.0, 0.0, 20.0};
+  const FillResult part = frame_fill(c, f, t);
+  EXPECT_NEAR(part.area, 800.0, 16.0);  // the samples' sub-triangles inside the trim line
+  EXPECT_GT(part.fraction, 0.99);
+  EXPECT_EQ(trim_line(c, t), t.trim);
+  t.trim.clear();
+  EXPECT_EQ(trim_line(c, t), (std::vector<double>{-20.0, 60.0, -10.0, 30.0}));  // the mesh mold's plan extent
+}
