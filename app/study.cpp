@@ -336,7 +336,7 @@ StudyPlan read_plan(const std::string& path, const std::string& kind) {
     p.confirm = static_cast<int>(fi.integer("confirm", 1, 0, 100));
     p.fine_evaluations = static_cast<int>(fi.integer("fine_evaluations", 0, 0, 100000));
     p.fine_step = fi.number("fine_step", 0.02, 1e-6, 1.0);
-    if ((p.fine_evaluations > 0 || fi.table() && fi.table()->get("confirm")) && p.fine_sets.empty())
+    if ((p.fine_evaluations > 0 || (fi.table() && fi.table()->get("confirm"))) && p.fine_sets.empty())
       fi.fail(p.fine_evaluations > 0 ? "fine_evaluations" : "confirm", "needs fidelity.fine: the overrides of the fine level");
     fi.check_unknown();
     for (const auto* which : {&p.coarse_sets, &p.fine_sets}) {

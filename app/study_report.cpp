@@ -128,13 +128,19 @@ void write_optimization_outputs(const std::string& dir_s, const OptimizationSumm
   // index.html
   copy_chart_js(dir);
   std::string data = "const H = {objective: " + js_str(p.objective) + ", unit: " + js_str(unit_of(p, p.objective)) + ", vars: [";
-  for (std::size_t i = 0; i < p.variables.size(); ++i) data += (i ? "," : "") + js_str(p.variables[i].key);
+  for (std::size_t i = 0; i < p.variables.size(); ++i) {
+    if (i) data += ",";
+    data += js_str(p.variables[i].key);
+  }
   data += "], rows: [";
   for (std::size_t i = 0; i < history.size(); ++i) {
     const auto& h = history[i];
     data += fmt::format("{}{{n:{},stage:{},ok:{},feasible:{},f:{},x:[", i ? "," : "", i + 1, js_str(h.stage),
                         h.point.status == "done" ? "true" : "false", h.feasible ? "true" : "false", js(h.objective));
-    for (std::size_t k = 0; k < h.x.size(); ++k) data += (k ? "," : "") + js(h.x[k]);
+    for (std::size_t k = 0; k < h.x.size(); ++k) {
+      if (k) data += ",";
+      data += js(h.x[k]);
+    }
     data += "]}";
   }
   data += "]};\n";
@@ -264,11 +270,17 @@ void write_doe_outputs(const std::string& dir_s, const DoeSummary& s) {
   for (std::size_t k = 0; k < p.variables.size(); ++k) {
     const auto& v = p.variables[k];
     data += fmt::format("{}{{name:{},numeric:{},levels:[", k ? "," : "", js_str(v.key), v.numeric ? "true" : "false");
-    for (std::size_t i = 0; i < v.levels.size(); ++i) data += (i ? "," : "") + js_str(v.levels[i]);
+    for (std::size_t i = 0; i < v.levels.size(); ++i) {
+      if (i) data += ",";
+      data += js_str(v.levels[i]);
+    }
     data += fmt::format("],lo:{},hi:{}}}", js(v.lower), js(v.upper));
   }
   data += "], metrics: [";
-  for (std::size_t m = 0; m < shown.size(); ++m) data += (m ? "," : "") + js_str(shown[m]);
+  for (std::size_t m = 0; m < shown.size(); ++m) {
+    if (m) data += ",";
+    data += js_str(shown[m]);
+  }
   data += "], rows: [";
   for (std::size_t i = 0; i < res.size(); ++i) {
     data += fmt::format("{}{{ok:{},x:[", i ? "," : "", res[i].status == "done" ? "true" : "false");
@@ -282,12 +294,14 @@ void write_doe_outputs(const std::string& dir_s, const DoeSummary& s) {
             x = static_cast<double>(std::find(lv.begin(), lv.end(), val) - lv.begin());
           }
       }
-      data += (k ? "," : "") + js(x);
+      if (k) data += ",";
+      data += js(x);
     }
     data += "],m:[";
     for (std::size_t m = 0; m < shown.size(); ++m) {
       const auto it = res[i].metrics.find(shown[m]);
-      data += (m ? "," : "") + js(it == res[i].metrics.end() ? NAN : it->second);
+      if (m) data += ",";
+      data += js(it == res[i].metrics.end() ? NAN : it->second);
     }
     data += "]}";
   }

@@ -13,8 +13,9 @@
 /// tuned: (a) the fill samples (metrics.fill_spacing = 0.25 mm) make the fill a staircase in L
 /// with steps of ~0.2 % in fill, 0.1 % in L; (b) the solver's final charge is 0.1 % larger in
 /// area than the homogeneous closed form (penalty and mass-scaling inertia; the test measures
-/// it from the final node positions), -0.05 % in L; (c) COBYLA's xtol (1e-4 of the range).
-/// Measured: -0.07 %.
+/// it from the final node positions), -0.06 % in L; (c) COBYLA's xtol_rel (1e-3 of the scaled
+/// variable, 0.02 mm).
+/// Measured: -0.06 %.
 #include <gtest/gtest.h>
 
 #include <chrono>
