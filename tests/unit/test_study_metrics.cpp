@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 #include <fstream>
 #include <iterator>
 #include <set>
@@ -165,4 +166,60 @@ TEST(StudyMetrics, TheTrimLineRestrictsTheFill) {
   EXPECT_EQ(trim_line(c, t), t.trim);
   t.trim.clear();
   EXPECT_EQ(trim_line(c, t), (std::vector<double>{-20.0, 60.0, -10.0, 30.0}));  // the mesh mold's plan extent
+}
+
+TEST(StudyMetrics, OverflowOfDistortedElementsMatchesFineSampling) {
+  // The block deformed by a non-affine map (shear, a bulge and a twist), so that element edges
+  // are neither straight nor axis-aligned, against 400 x 400 x 4 midpoint samples of each element.
+  RunContext c = block_context();
+  FrameData last;
+  last.positions = c.reference;
+  for (std::size_t i = 0; i < last.positions.size() / 3; ++i) {
+    double& x = last.positions[3 * i];
+    double& y = last.positions[3 * i + 1];
+    const double z = last.positions[3 * i + 2], x0 = x, y0 = y;
+    x = x0 + 0.3 * y0 + 0.002 * y0 * y0 + 0.1 * z;
+    y = y0 + 0.15 * x0 - 0.001 * x0 * x0;
+  }
+  Thresholds t;
+  t.trim = {2.0, 37.0, 3.0, 21.0};
+  RunMetrics m;
+  add_part_metrics(m, c, last, FillResult{}, t);
+  // Reference: midpoint sampling of the same trilinear elements.
+  constexpr int S[8][3] = {{-1, -1, -1}, {1, -1, -1}, {1, 1, -1}, {-1, 1, -1}, {-1, -1, 1}, {1, -1, 1}, {1, 1, 1}, {-1, 1, 1}};
+  const int n = 400, nz = 4;
+  double out = 0.0, total = 0.0;
+  for (std::size_t e = 0; e < c.n_elements(); ++e) {
+    const std::int64_t* h = &c.hexahedra[8 * e];
+    for (int i = 0; i < n; ++i)
+      for (int j = 0; j < n; ++j)
+        for (int k = 0; k < nz; ++k) {
+          const double q[3] = {-1 + (2 * i + 1.0) / n, -1 + (2 * j + 1.0) / n, -1 + (2 * k + 1.0) / nz};
+          double x[3] = {0, 0, 0}, J[3][3] = {};
+          for (int a = 0; a < 8; ++a) {
+            const double N = 0.125 * (1 + S[a][0] * q[0]) * (1 + S[a][1] * q[1]) * (1 + S[a][2] * q[2]);
+            for (int r = 0; r < 3; ++r) {
+              const double xa = last.positions[3 * h[a] + r];
+              x[r] += N * xa;
+              for (int d = 0; d < 3; ++d) {
+                double dn = 0.125 * S[a][d];
+                for (int o = 0; o < 3; ++o)
+                  if (o != d) dn *= 1 + S[a][o] * q[o];
+                J[r][d] += dn * xa;
+              }
+            }
+          }
+          const double det = J[0][0] * (J[1][1] * J[2][2] - J[1][2] * J[2][1]) - J[0][1] * (J[1][0] * J[2][2] - J[1][2] * J[2][0]) +
+                             J[0][2] * (J[1][0] * J[2][1] - J[1][1] * J[2][0]);
+          const double dv = det * 8.0 / (static_cast<double>(n) * n * nz);
+          total += dv;
+          if (x[0] < t.trim[0] || x[0] > t.trim[1] || x[1] < t.trim[2] || x[1] > t.trim[3]) out += dv;
+        }
+  }
+  ASSERT_GT(out, 0.1 * total);
+  std::printf("overflow %.6g mm^3 (lines), %.6g mm^3 (samples), %+.2e relative\n", m.overflow_volume, out, m.overflow_volume / out - 1);
+  // Tolerance 5e-4: the sampling's own error (a fraction of a 0.05 mm sample along the trim
+  // line) and the 64 lines across of the metric; measured 4e-5.
+  EXPECT_NEAR(m.overflow_volume, out, 5e-4 * out);
+  EXPECT_NEAR(m.overflow_fraction, out / total, 5e-4 * out / total);
 }
