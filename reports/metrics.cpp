@@ -775,7 +775,6 @@ void add_part_metrics(RunMetrics& m, const RunContext& c, const FrameData& last,
   // crosses its plan bounding box, lines along xi cut exactly by the trim rectangle (below).
   const std::vector<double> trim = trim_line(c, t);
   m.trim = trim;
-  const auto outside = [&](const double* x) { return x[0] < trim[0] || x[0] > trim[1] || x[1] < trim[2] || x[1] > trim[3]; };
   /// Position and det J of the trilinear map of hex h at parametric point q.
   const auto map_point = [&](const std::int64_t* h, const double q[3], double x[3]) {
     Eigen::Matrix3d jac = Eigen::Matrix3d::Zero();
@@ -825,7 +824,8 @@ void add_part_metrics(RunMetrics& m, const RunContext& c, const FrameData& last,
       // quadratic along the line) is integrated exactly by 2-point Gauss. Each volume uses the
       // lines of the in-plane parametric direction most aligned with its bound's normal (x for
       // x bounds, y for y bounds), so the integrand is smooth across the lines: NP midpoints
-      // across, 2 Gauss points through the thickness.
+      // across, 2 Gauss points through the thickness (README "Studies", "Metrics": 6e-5 against
+      // converged sampling on a coarse charge).
       constexpr int NP = 64;
       const Eigen::Matrix3d jc = centroid_jacobian(last.positions, h);
       const auto along = [&](int d) {  // parametric direction (0 or 1) most aligned with axis d
@@ -838,12 +838,12 @@ void add_part_metrics(RunMetrics& m, const RunContext& c, const FrameData& last,
         double bound;
         int side;  // +1: x[axis] > bound, -1: x[axis] < bound
       };
-      const auto volume = [&](int dir, std::initializer_list<HalfPlane> planes) {
+      const auto volume = [&](int dir, std::initializer_list<HalfPlane> planes, int np) {
         double v = 0.0;
-        for (int j = 0; j < NP; ++j)
+        for (int j = 0; j < np; ++j)
           for (int k = 0; k < 2; ++k) {
             double q[3];
-            q[1 - dir] = -1 + (2 * j + 1.0) / NP;
+            q[1 - dir] = -1 + (2 * j + 1.0) / np;
             q[2] = k ? g : -g;
             double xm[3], xp[3];
             q[dir] = -1;
@@ -868,14 +868,22 @@ void add_part_metrics(RunMetrics& m, const RunContext& c, const FrameData& last,
             double f = map_point(h, q, x);
             q[dir] = mid + half * g;
             f += map_point(h, q, x);
-            v += half * f * (2.0 / NP);
+            v += half * f * (2.0 / np);
           }
         return v;
       };
       const HalfPlane xl{0, trim[0], -1}, xh{0, trim[1], 1}, yl{1, trim[2], -1}, yh{1, trim[3], 1};
       const int dx = along(0), dy = along(1);
-      vo = volume(dx, {xl}) + volume(dx, {xh}) + volume(dy, {yl}) + volume(dy, {yh}) - volume(dx, {xl, yl}) -
-           volume(dx, {xl, yh}) - volume(dx, {xh, yl}) - volume(dx, {xh, yh});
+      // A corner: along the lines of the bound that crosses the element (the other one is then
+      // met or not by whole lines); when both cross, 8 times the lines.
+      const auto corner = [&](const HalfPlane& a, const HalfPlane& b) {
+        const bool cross_x = lo[0] < a.bound && a.bound < hi[0], cross_y = lo[1] < b.bound && b.bound < hi[1];
+        if (!cross_x) return volume(dy, {a, b}, NP);
+        if (!cross_y) return volume(dx, {a, b}, NP);
+        return volume(dx, {a, b}, 8 * NP);
+      };
+      vo = volume(dx, {xl}, NP) + volume(dx, {xh}, NP) + volume(dy, {yl}, NP) + volume(dy, {yh}, NP) - corner(xl, yl) -
+           corner(xl, yh) - corner(xh, yl) - corner(xh, yh);
     }
     v_out += vo;
     mass_out += ve > 0 ? rho * ve0 * vo / ve : 0.0;

@@ -219,7 +219,7 @@ TEST(StudyMetrics, OverflowOfDistortedElementsMatchesFineSampling) {
   ASSERT_GT(out, 0.1 * total);
   std::printf("overflow %.6g mm^3 (lines), %.6g mm^3 (samples), %+.2e relative\n", m.overflow_volume, out, m.overflow_volume / out - 1);
   // Tolerance 5e-4: the sampling's own error (a fraction of a 0.05 mm sample along the trim
-  // line) and the 64 lines across of the metric; measured 4e-5.
+  // line) and the 64 lines across of the metric; measured 6e-5.
   EXPECT_NEAR(m.overflow_volume, out, 5e-4 * out);
   EXPECT_NEAR(m.overflow_fraction, out / total, 5e-4 * out / total);
 }
