@@ -127,8 +127,12 @@ TEST(StudyMetrics, TheNamedListHasUniqueDocumentedNames) {
   m.fill = 0.97;
   m.max_press_force = 12.5;
   for (const auto& x : metric_list(m, t)) {
-    if (x.name == "fill") EXPECT_EQ(x.value, 0.97);
-    if (x.name == "max_press_force") EXPECT_EQ(x.value, 12.5);
+    if (x.name == "fill") {
+      EXPECT_EQ(x.value, 0.97);
+    }
+    if (x.name == "max_press_force") {
+      EXPECT_EQ(x.value, 12.5);
+    }
   }
 }
 
