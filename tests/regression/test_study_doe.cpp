@@ -161,6 +161,19 @@ TEST(StudyDoe, ABadPlanExitsWithTwoAndNamesTheKey) {
   EXPECT_NE(r.out.find("bad.toml:"), std::string::npos) << r.out;
   EXPECT_NE(r.out.find("factors[0].lower"), std::string::npos) << r.out;
   EXPECT_NE(r.out.find("lower < upper"), std::string::npos) << r.out;
+  // A level the case reader accepts but the model builder refuses (a rotated charge in a
+  // quarter model): that case fails with exit 2 and its message; the other one is done.
+  const std::string plan2 = (fs::path(dir) / "rotation.toml").string();
+  std::ofstream(plan2) << "[study]\ncase = \"" << CASE << "\"\nsets = [\"output.frames=1\", \"charges[0].mesh_size=10.0\"]\n"
+                       << "[[factors]]\nkey = \"charges[0].rotation\"\nlevels = [0.0, 45.0]\n";
+  const auto r2 = run_cli("doe " + plan2 + " -o " + (fs::path(dir) / "rotation").string());
+  EXPECT_EQ(r2.rc, 1) << r2.out;
+  const auto rows = read_csv(fs::path(dir) / "rotation" / "summary.csv");
+  ASSERT_EQ(rows.size(), 2u);
+  EXPECT_EQ(rows[0].at("status"), "done");
+  EXPECT_EQ(rows[1].at("status"), "failed");
+  EXPECT_NE(rows[1].at("message").find("bad input (exit 2)"), std::string::npos) << rows[1].at("message");
+  EXPECT_NE(rows[1].at("message").find("rotated by 0 or 90 deg"), std::string::npos) << rows[1].at("message");
   const auto h = run_cli("doe --help");
   EXPECT_EQ(h.rc, 0);
   EXPECT_NE(h.out.find("--jobs"), std::string::npos);
