@@ -379,15 +379,7 @@ void check_admissible(const Simulation& s, StabilityResult& r) {
 
 }  // namespace
 
-double kinetic_ratio(const Simulation& s) {
-  const auto& h = s.history();
-  const auto& t = h.at("time");
-  double r = 0.0;
-  for (std::size_t i = 0; i < t.size(); ++i)
-    if (t[i] >= 0.5 * t.back() && std::abs(h.at("external_work")[i]) > 0.0)
-      r = std::max(r, h.at("kinetic_energy")[i] / std::abs(h.at("external_work")[i]));
-  return r;
-}
+double kinetic_ratio(const Simulation& s) { return quasi_static(s.history()).ke_w_max_late; }
 
 std::vector<StabilityCase> stability_cases(bool quick) {
   std::vector<StabilityCase> out;

@@ -1039,6 +1039,38 @@ double Simulation::estimated_end_time() const {
   return t + m_spec.press.ramp_time / 2.0 + m_spec.press.dwell;
 }
 
+QuasiStatic quasi_static(const std::map<std::string, std::vector<double>>& h) {
+  QuasiStatic q;
+  const auto& ke = h.at("kinetic_energy");
+  const auto& ie = h.at("internal_energy");
+  const auto& dv = h.at("viscous_dissipation");
+  const auto& hg = h.at("hourglass_energy");
+  const auto& w = h.at("external_work");
+  const auto& th = h.at("time");
+  // IE: the internal work (stored + viscous dissipation + hourglass), as an explicit code's
+  // ALLIE for a viscous material.
+  const auto ratio = [&](std::size_t i) {
+    const double e = ie[i] + dv[i] + hg[i];
+    return e > 0.0 ? ke[i] / e : std::numeric_limits<double>::infinity();
+  };
+  const std::size_t n = ke.size();
+  if (n == 0) return q;
+  q.ke_ie_final = ratio(n - 1);
+  for (std::size_t i = 0; i < n; ++i)
+    if (th[i] >= 0.5 * th.back()) {
+      q.ke_ie_max_late = std::max(q.ke_ie_max_late, ratio(i));
+      if (std::abs(w[i]) > 0.0) q.ke_w_max_late = std::max(q.ke_w_max_late, ke[i] / std::abs(w[i]));
+    }
+  q.gap = std::numeric_limits<double>::quiet_NaN();
+  const auto g = h.find("gap");
+  if (g != h.end() && g->second.size() == n)
+    for (std::size_t i = n; i-- > 0;) {
+      if (!(ratio(i) < 0.05)) break;
+      q.gap = g->second[i];
+    }
+  return q;
+}
+
 RunSummary Simulation::run(OutputSink* sink) {
   using clock = std::chrono::steady_clock;
   const auto t0 = clock::now();
@@ -1056,6 +1088,7 @@ RunSummary Simulation::run(OutputSink* sink) {
   if (sink) sink->on_start(*this);
   RunSummary sum;
   const long cycles0 = m_element_cycles;
+  double dt_free = m_dt;  // the last step the stability estimate allowed (before any landing)
   try {
     bool done = false;
     while (!done) {
@@ -1067,17 +1100,22 @@ RunSummary Simulation::run(OutputSink* sink) {
       check_failure(s);
       const auto te1 = clock::now();
       sum.element_seconds += std::chrono::duration<double>(te1 - te0).count();
-      const double dt_est = tc.dt > 0.0 ? tc.dt : std::min(tc.safety * s.dt_min, 1.1 * m_dt);
-      if (dt_est < tc.dt_floor * m_dt_report.used) {
+      // Growth limited to 10 % a step from the last step the stability allowed (dt_free), not
+      // from a step shortened to land on the end time or the final gap: after such a landing
+      // the run goes on at its stable step (a dwell), and the floor check sees the estimate.
+      const double dt_stable = tc.safety * s.dt_min;
+      const double dt_est = tc.dt > 0.0 ? tc.dt : std::min(dt_stable, 1.1 * dt_free);
+      if (tc.dt <= 0.0 && dt_stable < tc.dt_floor * m_dt_report.used) {
         const auto p = element_centroid(static_cast<std::size_t>(s.dt_elem));
         throw SimulationError(
             fmt::format("step {}, t = {:.6g} s: the stable step {:.3g} s fell below time.dt_floor = {:g} "
                         "of the initial step, limited by element {} (layer {}) at ({:.4g}, {:.4g}, {:.4g}) mm "
                         "(excessive distortion or an instability)",
-                        m_step, m_time, dt_est, tc.dt_floor, s.dt_elem, m_spec.mesh.layer[s.dt_elem], p[0], p[1], p[2]),
+                        m_step, m_time, dt_stable, tc.dt_floor, s.dt_elem, m_spec.mesh.layer[s.dt_elem], p[0], p[1], p[2]),
             m_step, s.dt_elem, m_time, p);
       }
       double dt_new = dt_est;
+      dt_free = dt_est;
       if (!press_ends && !last && m_time + dt_new > t_end) dt_new = std::max(t_end - m_time, 1e-3 * dt_est);
       if (m_spec.press.enabled) {
         m_press.observe(press_force());
@@ -1158,29 +1196,11 @@ RunSummary Simulation::run(OutputSink* sink) {
   sum.max_volume_error = m_max_volume_error;
   sum.element_cycles_per_second = static_cast<double>(m_element_cycles - cycles0) / std::max(sum.wall_seconds, 1e-9);
   sum.contact_seconds = m_contact_seconds;
-  {
-    // Quasi-static check from the history samples.
-    const auto& ke = h.at("kinetic_energy");
-    const auto& ie = h.at("internal_energy");
-    const auto& dv = h.at("viscous_dissipation");
-    const auto& hg = h.at("hourglass_energy");
-    const auto& th = h.at("time");
-    const auto ratio = [&](std::size_t i) {
-      const double e = ie[i] + dv[i] + hg[i];
-      return e > 0.0 ? ke[i] / e : std::numeric_limits<double>::infinity();
-    };
-    const std::size_t n = ke.size();
-    sum.ke_ie_final = n ? ratio(n - 1) : 0.0;
-    sum.ke_ie_max_late = 0.0;
-    for (std::size_t i = 0; i < n; ++i)
-      if (th[i] >= 0.5 * m_time) sum.ke_ie_max_late = std::max(sum.ke_ie_max_late, ratio(i));
-    sum.quasi_static_gap = std::numeric_limits<double>::quiet_NaN();
-    if (m_spec.press.enabled && h.count("gap"))
-      for (std::size_t i = n; i-- > 0;) {
-        if (!(ratio(i) < 0.05)) break;
-        sum.quasi_static_gap = h.at("gap")[i];
-      }
-  }
+  const QuasiStatic q = quasi_static(h);
+  sum.ke_ie_final = q.ke_ie_final;
+  sum.ke_ie_max_late = q.ke_ie_max_late;
+  sum.quasi_static_gap = q.gap;
+  sum.ke_w_max_late = q.ke_w_max_late;
   if (sink) sink->on_finish(*this, sum);
   return sum;
 }

@@ -56,7 +56,15 @@ struct RunSummary {
   double ke_ie_max_late = 0.0;       ///< max over the second half of the run (by time)
   /// With a press: the largest gap from which KE/IE stays below 5 % to the end (mm; NaN: never).
   double quasi_static_gap = 0.0;
+  double ke_w_max_late = 0.0;        ///< max kinetic energy / external work over the second half
 };
+
+/// The quasi-static figures of RunSummary (ke_ie_final, ke_ie_max_late, quasi_static_gap,
+/// ke_w_max_late) from a run's history samples; "second half" is by time.
+struct QuasiStatic {
+  double ke_ie_final = 0.0, ke_ie_max_late = 0.0, gap = 0.0, ke_w_max_late = 0.0;
+};
+QuasiStatic quasi_static(const std::map<std::string, std::vector<double>>& history);
 
 /// Stable-step limits of the initial mesh (documented in the README, "Time step").
 struct StableStepReport {
