@@ -195,6 +195,28 @@ struct StepIn {
   bool store, energy;
 };
 
+/// Nodal positions and velocities of the pack of elements e .. e+n (n <= W), [node][lane]:
+/// the connectivity is transposed, and lanes past n repeat element e + n - 1 so that they
+/// compute finite values (their results are not stored).
+[[gnu::always_inline]] inline void gather_nodes(const StepIn& in, std::size_t e, int n, Pack (&x)[8], Pack (&y)[8],
+                                                Pack (&z)[8], Pack (&vx)[8], Pack (&vy)[8], Pack (&vz)[8]) {
+  std::int32_t c[8][W];
+  for (int i = 0; i < W; ++i) {
+    const std::int32_t* ce = in.conn + 8 * (e + (i < n ? i : n - 1));
+#pragma GCC unroll 8
+    for (int a = 0; a < 8; ++a) c[a][i] = ce[a];
+  }
+#pragma GCC unroll 8
+  for (int a = 0; a < 8; ++a) {
+    x[a] = Pack::gather(in.x, c[a]);
+    y[a] = Pack::gather(in.y, c[a]);
+    z[a] = Pack::gather(in.z, c[a]);
+    vx[a] = Pack::gather(in.vx, c[a]);
+    vy[a] = Pack::gather(in.vy, c[a]);
+    vz[a] = Pack::gather(in.vz, c[a]);
+  }
+}
+
 /// Scatter-add the batch forces into the node arrays. Serial within the chunk; chunks of one
 /// colour share no nodes, so this needs no atomics and the sum order is fixed (deterministic).
 inline void scatter(const std::int32_t* conn, std::size_t e0, int nb, const Batch& b, double* fx,

@@ -54,22 +54,8 @@ inline Mat3<T> gram_schmidt(const Mat3<T>& m) {
 inline void orthotropic_pack(const StepIn& in, const std::array<double, 36>& C, double mwave, const OrthotropicData& d,
                              std::size_t e, int n, int l, Batch& b, BatchSums& s) {
   using P = Pack;
-  std::int32_t c[8][W];
-  for (int i = 0; i < W; ++i) {
-    const std::int32_t* ce = in.conn + 8 * (e + (i < n ? i : n - 1));
-#pragma GCC unroll 8
-    for (int a = 0; a < 8; ++a) c[a][i] = ce[a];
-  }
   P x[8], y[8], z[8], vx[8], vy[8], vz[8];
-#pragma GCC unroll 8
-  for (int a = 0; a < 8; ++a) {
-    x[a] = P::gather(in.x, c[a]);
-    y[a] = P::gather(in.y, c[a]);
-    z[a] = P::gather(in.z, c[a]);
-    vx[a] = P::gather(in.vx, c[a]);
-    vy[a] = P::gather(in.vy, c[a]);
-    vz[a] = P::gather(in.vz, c[a]);
-  }
+  gather_nodes(in, e, n, x, y, z, vx, vy, vz);
   Mat3<P> je;
   P hx[4][3];
   hex8::gradient_and_moments(x, y, z, je, hx);

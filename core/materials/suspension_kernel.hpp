@@ -48,24 +48,8 @@ inline void suspension_pack(const StepIn& in, const SuspensionParams& mp, const 
                             BatchSums& s) {
   using P = Pack;
   const P dt = in.dt;
-  // Gather the nodes: connectivity transposed to [node][lane]; lanes past n repeat element
-  // e + n - 1 so that they compute finite values (their results are not stored).
-  std::int32_t c[8][W];
-  for (int i = 0; i < W; ++i) {
-    const std::int32_t* ce = in.conn + 8 * (e + (i < n ? i : n - 1));
-#pragma GCC unroll 8
-    for (int a = 0; a < 8; ++a) c[a][i] = ce[a];
-  }
   P x[8], y[8], z[8], vx[8], vy[8], vz[8];
-#pragma GCC unroll 8
-  for (int a = 0; a < 8; ++a) {
-    x[a] = P::gather(in.x, c[a]);
-    y[a] = P::gather(in.y, c[a]);
-    z[a] = P::gather(in.z, c[a]);
-    vx[a] = P::gather(in.vx, c[a]);
-    vy[a] = P::gather(in.vy, c[a]);
-    vz[a] = P::gather(in.vz, c[a]);
-  }
+  gather_nodes(in, e, n, x, y, z, vx, vy, vz);
   // Parametric gradients and hourglass moments of x (end of step) and v.
   Mat3<P> je, gv;
   P hx[4][3], hv[4][3];
