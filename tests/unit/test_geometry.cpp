@@ -89,8 +89,9 @@ TEST(Tray, HintedSearchGivesTheSameDistanceAsTheFullSearch) {
     }
     ++finite;
     ASSERT_NEAR(d1, d0, 1e-12) << i;
-    if (std::abs(d0) > 1e-6)
+    if (std::abs(d0) > 1e-6) {
       for (int d = 0; d < 3; ++d) ASSERT_NEAR(n1[d], n0[d], 1e-9) << i;
+    }
     EXPECT_GE(hint, 0);
   }
   EXPECT_GT(finite, 5000);
@@ -116,7 +117,9 @@ TEST(Tray, HintedSearchGivesTheSameDistanceAsTheFullSearch) {
     const double d0 = g.signed_distance(p, n0);
     const double d1 = g.signed_distance(p, n1, &h);
     ASSERT_NEAR(d1, d0, 1e-12) << i;
-    for (int d = 0; d < 3; ++d) ASSERT_NEAR(n1[d], n0[d], 1e-9) << i;
+    for (int d = 0; d < 3; ++d) {
+      ASSERT_NEAR(n1[d], n0[d], 1e-9) << i;
+    }
     settled += h == static_cast<std::int32_t>(k);
   }
   EXPECT_GT(settled, 10000);
