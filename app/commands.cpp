@@ -224,19 +224,21 @@ int run_case(const RunOptions& o) {
                        "\"energy_balance_error\": {:.6g}, \"max_volume_error\": {:.6g}, \"element_cycles_per_s\": {:.6g}, "
                        "\"contact_seconds\": {:.6g}, \"element_seconds\": {:.6g}, \"node_seconds\": {:.6g}, "
                        "\"output_seconds\": {:.6g}, \"kinetic_ratio\": {:.6g}, \"ke_ie_final\": {}, \"ke_ie_max_late\": {}, "
-                       "\"quasi_static_gap\": {}}}\n",
+                       "\"quasi_static_gap\": {}, \"selective_mass_ratio\": {:.6g}}}\n",
                        s.steps, s.time, s.wall_seconds, s.added_mass_ratio, s.energy_balance_error,
                        s.max_volume_error, s.element_cycles_per_second, s.contact_seconds, s.element_seconds,
                        s.node_seconds, s.output_seconds, ke_ratio, num(s.ke_ie_final), num(s.ke_ie_max_late),
-                       num(s.quasi_static_gap));
+                       num(s.quasi_static_gap), s.selective_mass_ratio);
     if (!o.quiet) {
       const double w = std::max(s.wall_seconds, 1e-12);
       fmt::print(stderr,
                  "done: {} steps, {:.3f} s wall (elements {:.1f} %, contact {:.1f} %, nodes {:.1f} %, output {:.1f} %), "
-                 "{:.3g} element-cycles/s, energy balance error {:.3g} %, max |J-1| {:.3g}, added mass {:.3g}\n",
+                 "{:.3g} element-cycles/s, energy balance error {:.3g} %, max |J-1| {:.3g}, added mass {:.3g}{}\n",
                  s.steps, s.wall_seconds, 100.0 * s.element_seconds / w, 100.0 * s.contact_seconds / w,
                  100.0 * s.node_seconds / w, 100.0 * s.output_seconds / w, s.element_cycles_per_second,
-                 100 * s.energy_balance_error, s.max_volume_error, s.added_mass_ratio);
+                 100 * s.energy_balance_error, s.max_volume_error, s.added_mass_ratio,
+                 s.selective_mass_ratio > 0.0 ? fmt::format(" (translational; relative modes {:.3g})", s.selective_mass_ratio)
+                                              : std::string());
       fmt::print(stderr, "quasi-static check: KE/IE {:.3g} at the end, at most {:.3g} over the second half{}\n", s.ke_ie_final,
                  s.ke_ie_max_late,
                  std::isfinite(s.quasi_static_gap) ? fmt::format(", below 5 % from a {:.4g} mm gap on", s.quasi_static_gap) : std::string());

@@ -163,6 +163,7 @@ void TimeSection::visit(Visitor& v) {
   v.value({"safety", "-", "Factor on the estimated stable step (> 1 only for stability studies).", 0.0, 100.0, true}, safety);
   v.value({"dt", "s", "Fixed time step; 0 = automatic.", 0.0, INF}, dt);
   v.value({"mass_scaling", "-", "off; fixed: scale element densities once so the step reaches target_dt; dynamic: also rescale every 100 steps.", -INF, INF, false, false, {"off", "fixed", "dynamic"}}, mass_scaling);
+  v.value({"selective_mass", "-", "With mass scaling on: off (lumped: the added mass moves with the charge); columns: the mass a thin layer needs for target_dt goes only to the relative motion of the nodes of each through-thickness column, and the translational mass is what the in-plane element size needs (README \"Selective mass scaling\"). Tools with friction are not supported with columns.", -INF, INF, false, false, {"off", "columns"}}, selective_mass);
   v.value({"target_dt", "s", "Target stable step for mass scaling; 0 with mass scaling on: from time.accuracy.", 0.0, INF}, target_dt);
   v.value({"accuracy", "-", "Preset for what the case leaves open: with mass scaling on and target_dt = 0, the target that keeps the V10 inertia term of the squeeze below 5e-2 (draft), 1e-2 (standard) or 2e-3 (fine); README \"Accuracy presets\".", -INF, INF, false, false, {"draft", "standard", "fine"}}, accuracy);
   v.value({"bulk_q1", "-", "Linear bulk viscosity coefficient.", 0.0, 10.0}, bulk_q1);
@@ -426,6 +427,9 @@ ModelSpec build_model(const Case& c, Mesh external_mesh, std::vector<ToolSpec> e
   s.time.mass_scaling = c.time.mass_scaling == "fixed" ? MassScaling::fixed
                         : c.time.mass_scaling == "dynamic" ? MassScaling::dynamic : MassScaling::off;
   s.time.target_dt = c.time.target_dt;
+  s.time.selective_mass = c.time.selective_mass == "columns";
+  if (s.time.selective_mass && s.time.mass_scaling == MassScaling::off)
+    throw std::invalid_argument("time.selective_mass = \"columns\" needs time.mass_scaling = \"fixed\" or \"dynamic\" (it decides where the scaled mass goes)");
   s.time.bulk_q1 = c.time.bulk_q1;
   s.time.bulk_q2 = c.time.bulk_q2;
   s.time.max_steps = c.time.max_steps;

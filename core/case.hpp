@@ -171,6 +171,7 @@ struct TimeSection {
   double safety = 0.9;
   double dt = 0.0;
   std::string mass_scaling = "off";
+  std::string selective_mass = "off";  ///< off | columns
   double target_dt = 0.0;
   double bulk_q1 = 0.06, bulk_q2 = 1.5;
   long max_steps = 50'000'000;

@@ -51,6 +51,7 @@ struct TimeControl {
   double dt = 0.0;                   ///< fixed step (s) if > 0, else automatic
   MassScaling mass_scaling = MassScaling::off;
   double target_dt = 0.0;            ///< s, for mass scaling
+  bool selective_mass = false;       ///< mass scaling on the relative motion of node columns only (core/time/selective_mass.hpp)
   double bulk_q1 = 0.06;             ///< linear bulk viscosity coefficient (-)
   double bulk_q2 = 1.5;              ///< quadratic bulk viscosity coefficient (-)
   long max_steps = 50'000'000;

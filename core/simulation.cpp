@@ -340,9 +340,13 @@ void Simulation::setup_bcs() {
 
 /// P-wave modulus M, viscous modulus E_v and characteristic length L = V / A_max of element e
 /// in the current configuration (no bulk viscosity: used for the step estimate and mass scaling).
+/// With Lin: also the in-plane limits of selective mass scaling, the length Lin = V / (largest
+/// side face) and the viscous modulus Ev_in that adds the viscous hourglass bound to lambda
+/// (nu / (rho V) with nu = c_hg 8/3 eta sqrt(A_max) and eta <= 0.6 E_v, E_v = 4/3 1.25 eta_max).
 static void element_limits(const Simulation& sim, const std::vector<std::int32_t>& conn,
                            const std::vector<double>& wave, const std::vector<double>& kappa,
-                           std::size_t e, double& M, double& Ev, double& L) {
+                           std::size_t e, double& M, double& Ev, double& L, double* Lin = nullptr,
+                           double* Ev_in = nullptr) {
   double x[8], y[8], z[8];
   for (int a = 0; a < 8; ++a) {
     x[a] = sim.x()[conn[8 * e + a]];
@@ -350,26 +354,40 @@ static void element_limits(const Simulation& sim, const std::vector<std::int32_t
     z[a] = sim.z()[conn[8 * e + a]];
   }
   const double vol = 8.0 * det(hex8::parametric_gradient(x, y, z));
-  L = vol / std::sqrt(hex8::max_face_area_sq(x, y, z));
+  double side = 0.0;
+  const double amax = std::sqrt(hex8::max_face_area_sq(x, y, z, side));
+  L = vol / amax;
   const MaterialSpec& ms = sim.spec().materials[sim.element_material(e)];
+  double nu = 0.0;
   if (const auto* s = std::get_if<SuspensionParams>(&ms.law)) {
     M = kappa[e];
     const auto A = [&](int k) { return sim.orientation(k)[e]; };
     Ev = viscous_modulus(*s, Sym3<double>{A(0), A(1), A(2), A(3), A(4), A(5)});
+    nu = s->hourglass * (8.0 / 3.0) * 0.6 * Ev * std::sqrt(amax);
   } else {
     M = wave[sim.element_material(e)];
     Ev = 0.0;
+  }
+  if (Lin) {
+    *Lin = vol / std::sqrt(side);
+    *Ev_in = Ev + nu * *Lin * *Lin / (4.0 * vol);
   }
 }
 
 void Simulation::setup_mass() {
   const std::size_t ne = n_elements();
   const TimeControl& tc = m_spec.time;
+  const bool scale = tc.mass_scaling != MassScaling::off && tc.target_dt > 0.0;
+  const bool sms = scale && tc.selective_mass;
+  if (sms) {
+    m_columns = build_mass_columns(m_conn, n_nodes(), m_dof_bc);
+    m_rho_in = m_rho_phys;
+  }
   m_dt_report = {};
   double wave = 1e300, visc = 1e300, comb = 1e300;
   for (std::size_t e = 0; e < ne; ++e) {
-    double M, Ev, L;
-    element_limits(*this, m_conn, m_wave_modulus, m_kappa, e, M, Ev, L);
+    double M, Ev, L, Lin, Ev_in;
+    element_limits(*this, m_conn, m_wave_modulus, m_kappa, e, M, Ev, L, &Lin, &Ev_in);
     const double rho = m_rho_phys[e];
     wave = std::min(wave, L / std::sqrt(M / rho));
     if (Ev > 0.0) visc = std::min(visc, rho * L * L / (2.0 * Ev));
@@ -378,8 +396,13 @@ void Simulation::setup_mass() {
       comb = dte;
       m_dt_report.limiting_element = static_cast<long>(e);
     }
-    if (tc.mass_scaling != MassScaling::off && tc.target_dt > 0.0 && dte * tc.safety < tc.target_dt)
+    if (scale && dte * tc.safety < tc.target_dt)
       m_rho[e] = std::max(rho, density_for_stable_dt(M, Ev, L, tc.target_dt / tc.safety));
+    if (sms) {
+      // The translational density: what the in-plane modes need; the relative modes get m_rho.
+      m_rho_in[e] = std::max(rho, density_for_stable_dt(M, Ev_in, Lin, tc.target_dt / tc.safety));
+      m_rho[e] = std::max(m_rho[e], m_rho_in[e]);
+    }
   }
   m_dt_report.wave = wave;
   m_dt_report.viscous = visc < 1e299 ? visc : std::numeric_limits<double>::infinity();
@@ -394,34 +417,77 @@ void Simulation::setup_mass() {
     for (int a = 0; a < 8; ++a) m_mass[m_conn[8 * e + a]] += 0.125 * me;
   }
   m_mass_phys = phys;
-  for (std::size_t i = 0; i < n_nodes(); ++i) {
+  for (std::size_t i = 0; i < n_nodes(); ++i)
     if (!(m_mass[i] > 0.0))
       throw std::invalid_argument(fmt::format("node {} belongs to no element (zero mass)", i));
-    m_inv_mass[i] = 1.0 / m_mass[i];
+  if (sms) {
+    // Columns: translational masses from rho_in, relative masses up to the lumped ones.
+    m_mass_full = m_mass;
+    m_mass_trans.assign(n_nodes(), 0.0);
+    for (std::size_t e = 0; e < ne; ++e)
+      for (int a = 0; a < 8; ++a) m_mass_trans[m_conn[8 * e + a]] += 0.125 * m_rho_in[e] * m_V0[e];
+    update_column_masses();
   }
+  for (std::size_t i = 0; i < n_nodes(); ++i) m_inv_mass[i] = 1.0 / m_mass[i];
   double used = 1e300;
   for (std::size_t e = 0; e < ne; ++e) {
-    double M, Ev, L;
-    element_limits(*this, m_conn, m_wave_modulus, m_kappa, e, M, Ev, L);
+    double M, Ev, L, Lin, Ev_in;
+    element_limits(*this, m_conn, m_wave_modulus, m_kappa, e, M, Ev, L, &Lin, &Ev_in);
     used = std::min(used, element_stable_dt(M, Ev, m_rho[e], L));
+    if (sms) used = std::min(used, element_stable_dt(M, Ev_in, m_rho_in[e], Lin));
   }
   m_dt = tc.dt > 0.0 ? tc.dt : tc.safety * used;
   m_dt_report.used = m_dt;
 }
 
+void Simulation::update_column_masses() {
+  set_column_masses(m_columns, m_mass_trans, m_mass_full);
+  for (std::size_t i = 0; i < n_nodes(); ++i) {
+    m_mass[i] = m_columns.coupled(i) ? m_mass_trans[i] : m_mass_full[i];
+    m_inv_mass[i] = 1.0 / m_mass[i];
+  }
+}
+
+double Simulation::kinetic_energy() const {
+  double ke = 0.0;
+  for (std::size_t i = 0; i < n_nodes(); ++i)
+    ke += 0.5 * m_mass[i] * (m_vx[i] * m_vx[i] + m_vy[i] * m_vy[i] + m_vz[i] * m_vz[i]);
+  if (!m_rho_in.empty()) {
+    const double* v[3] = {m_vx.data(), m_vy.data(), m_vz.data()};
+    ke += relative_kinetic_energy(m_columns, v);
+  }
+  return ke;
+}
+
 void Simulation::apply_dynamic_mass_scaling() {
   const TimeControl& tc = m_spec.time;
+  const bool sms = !m_rho_in.empty();
   bool changed = false;
   const double target = tc.target_dt / tc.safety * 1.1;  // 10 % margin: rescaled every 100 steps
+  const double ke0 = sms ? kinetic_energy() : 0.0;
   for (std::size_t e = 0; e < n_elements(); ++e) {
     if (m_dte[e] >= tc.target_dt / tc.safety) continue;
-    double M, Ev, L;
-    element_limits(*this, m_conn, m_wave_modulus, m_kappa, e, M, Ev, L);
-    const double need = density_for_stable_dt(M, Ev, L, target);
+    double M, Ev, L, Lin, Ev_in;
+    element_limits(*this, m_conn, m_wave_modulus, m_kappa, e, M, Ev, L, &Lin, &Ev_in);
+    double need = density_for_stable_dt(M, Ev, L, target);
+    if (sms) {
+      const double need_in = density_for_stable_dt(M, Ev_in, Lin, target);
+      need = std::max(need, need_in);
+      if (need_in > m_rho_in[e]) {
+        const double dm = 0.125 * (need_in - m_rho_in[e]) * m_V0[e];
+        for (int a = 0; a < 8; ++a) m_mass_trans[m_conn[8 * e + a]] += dm;
+        m_rho_in[e] = need_in;
+        changed = true;
+      }
+    }
     if (need > m_rho[e]) {
       const double dm = 0.125 * (need - m_rho[e]) * m_V0[e];
       for (int a = 0; a < 8; ++a) {
         const std::int32_t n = m_conn[8 * e + a];
+        if (sms) {
+          m_mass_full[n] += dm;
+          continue;
+        }
         m_mass[n] += dm;
         // Mass added at the current velocity carries kinetic energy that no force supplied:
         // book it so that the energy balance stays a real check.
@@ -431,8 +497,13 @@ void Simulation::apply_dynamic_mass_scaling() {
       changed = true;
     }
   }
-  if (changed)
+  if (!changed) return;
+  if (sms) {
+    update_column_masses();
+    m_e_mass += kinetic_energy() - ke0;  // the same booking, for the translational and relative masses
+  } else {
     for (std::size_t i = 0; i < n_nodes(); ++i) m_inv_mass[i] = 1.0 / m_mass[i];
+  }
 }
 
 std::array<double, 3> Simulation::element_centroid(std::size_t e) const {
@@ -452,7 +523,8 @@ std::array<double, 3> Simulation::element_centroid(std::size_t e) const {
 
 Simulation::StepSums Simulation::element_pass(bool store, bool energy) {
   const StepIn in{m_x.data(), m_y.data(), m_z.data(), m_vx.data(), m_vy.data(), m_vz.data(),
-                  m_conn.data(), m_dt, m_spec.time.bulk_q1, m_spec.time.bulk_q2, store, energy};
+                  m_conn.data(), m_dt, m_spec.time.bulk_q1, m_spec.time.bulk_q2, store, energy,
+                  m_rho_in.empty() ? nullptr : m_rho_in.data()};
   SuspensionData sd{{m_A[0].data(), m_A[1].data(), m_A[2].data(), m_A[3].data(), m_A[4].data(), m_A[5].data()},
                     m_kappa.data(), m_dte.data(), m_V0.data(), m_rho.data(),
                     {m_sig[0].data(), m_sig[1].data(), m_sig[2].data(), m_sig[3].data(), m_sig[4].data(), m_sig[5].data()},
@@ -680,6 +752,13 @@ void Simulation::record_history(const StepSums& s) {
   h["external_work"].push_back(m_w_ext);
   double mass = 0.0;
   for (std::size_t e = 0; e < n_elements(); ++e) mass += m_rho[e] * m_V0[e];
+  if (!m_rho_in.empty()) {
+    // Selective: the added mass that moves with the charge is the translational one; the
+    // relative modes' mass is reported apart.
+    h["selective_mass_ratio"].push_back(mass / m_mass_phys - 1.0);
+    mass = 0.0;
+    for (const double m : m_mass) mass += m;
+  }
   h["added_mass_ratio"].push_back(mass / m_mass_phys - 1.0);
   h["mass_scaling_energy"].push_back(m_e_mass);
   const double bal = m_w_ext + m_e_mass - (s.ke + s.e_stored + m_e_visc + m_e_hg + s.e_hg_stored);
@@ -822,6 +901,31 @@ void Simulation::setup_contact() {
   m_contact_tri.assign(m_surface_nodes.size() * m_tools.size(), -1);
   m_tool_velocity.assign(3 * m_tools.size(), 0.0);
   m_tool_force.assign(3 * m_tools.size(), 0.0);
+  if (!m_rho_in.empty()) {
+    for (const ToolSpec& t : m_spec.tools)
+      if (t.friction > 0.0)
+        throw std::invalid_argument(fmt::format(
+            "tool '{}' has friction = {:g}: time.selective_mass = \"columns\" supports frictionless tools only "
+            "(set friction = 0 or time.selective_mass = \"off\")", t.name, t.friction));
+    // The surface nodes of each column, for the column contact solve.
+    const std::size_t ns = m_surface_nodes.size();
+    m_ct_alpha.assign(ns * m_tools.size(), 0.0);
+    m_ct_kind.assign(ns * m_tools.size(), 0);
+    m_ct_n.assign(3 * ns * m_tools.size(), 0.0);
+    std::vector<std::pair<std::int32_t, std::int32_t>> by_col;
+    for (std::size_t s = 0; s < ns; ++s)
+      if (const std::int32_t c = m_columns.column_of[m_surface_nodes[s]]; c >= 0)
+        by_col.emplace_back(c, static_cast<std::int32_t>(s));
+    std::sort(by_col.begin(), by_col.end());
+    for (std::size_t j = 0; j < by_col.size(); ++j) {
+      if (j == 0 || by_col[j].first != by_col[j - 1].first) {
+        m_ct_cols.push_back(by_col[j].first);
+        m_ct_col_start.push_back(static_cast<std::int32_t>(j));
+      }
+      m_ct_col_surf.push_back(by_col[j].second);
+    }
+    m_ct_col_start.push_back(static_cast<std::int32_t>(by_col.size()));
+  }
   // A charge that starts inside a tool is an input error (it would be expelled violently).
   const double tol = 1e-6 * std::max(1.0, band);
   for (std::size_t k = 0; k < m_tools.size(); ++k)
@@ -876,6 +980,11 @@ void Simulation::contact_pass(double dt_old, double dt_new, bool measure) {
     for (std::int64_t s = 0; s < ns; ++s) {
       const std::int32_t i = m_surface_nodes[s];
       m_contact_force[i] = 0.0;
+      // A node of a coupled column (selective mass) only records its constraints here; they
+      // are solved per column below (contact_columns), where the column's masses couple them.
+      const bool coupled = !m_rho_in.empty() && m_columns.coupled(static_cast<std::size_t>(i));
+      if (coupled)
+        for (std::size_t k = 0; k < nt; ++k) m_ct_kind[static_cast<std::size_t>(s) * nt + k] = 0;
       // Components with a prescribed velocity (symmetry planes, supports) keep it: contact
       // acts on the free components only.
       const double free[3] = {m_dof_bc[3 * i] < 0 ? 1.0 : 0.0, m_dof_bc[3 * i + 1] < 0 ? 1.0 : 0.0,
@@ -899,6 +1008,11 @@ void Simulation::contact_pass(double dt_old, double dt_new, bool measure) {
                                           std::sqrt(vt[0] * vt[0] + vt[1] * vt[1] + vt[2] * vt[2]));
           if (margin > travel) {
             margin -= travel;
+            if (coupled) {  // clear by at least the margin: a bound the column solve may need to refine
+              const std::size_t r = static_cast<std::size_t>(s) * nt + k;
+              m_ct_kind[r] = 2;
+              m_ct_alpha[r] = -margin / (dt_new * dt_avg);
+            }
             continue;
           }
         }
@@ -914,6 +1028,15 @@ void Simulation::contact_pass(double dt_old, double dt_new, bool measure) {
         double n[3];
         const double d = m_tools[k].signed_distance(p, n, &m_contact_tri[static_cast<std::size_t>(s) * nt + k]);
         if (meshed) margin = std::isfinite(d) ? std::max(d, 0.0) : m_contact_band;
+        if (coupled) {  // recorded for the column solve, penetrating or not
+          const std::size_t r = static_cast<std::size_t>(s) * nt + k;
+          if (std::isfinite(d)) {
+            m_ct_kind[r] = 1;
+            m_ct_alpha[r] = -d / (dt_new * dt_avg);
+            for (int c = 0; c < 3; ++c) m_ct_n[3 * r + c] = free[c] * n[c];
+          }
+          continue;
+        }
         if (!(d < 0.0)) continue;
         // Hard (kinematic) contact: the normal velocity change that puts the node back on the
         // surface at the end of the step; tension is never applied (only d < 0 acts).
@@ -955,10 +1078,130 @@ void Simulation::contact_pass(double dt_old, double dt_new, bool measure) {
       pen = std::max(pen, pen_loc);
     }
   }
+  if (!m_rho_in.empty()) contact_columns(dt_old, dt_new, force, work);
   std::copy(force, force + 3 * nt, m_tool_force.begin());
   m_w_ext += work;  // the tools' work on the charge is external work
   if (measure) m_max_penetration = pen;
   m_contact_seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+void Simulation::contact_columns(double dt_old, double dt_new, double* tool_force, double& work) {
+  // Hard contact of the coupled columns (selective mass scaling): the normal forces that keep
+  // every surface node of a column out of the tools, through the column's mass matrix
+  // (solve_column_contacts: a push on one node moves its column, and may press another node
+  // of the column into a tool, so every surface node of the column takes part). Forces are
+  // applied as lumped-equivalent forces m_i Delta a_i.
+  const std::size_t nt = m_tools.size();
+  const double dt_avg = 0.5 * (dt_old + dt_new);
+  const double to_acc = 1.0 / (dt_new * dt_avg);  // a distance (mm) as an acceleration change
+  const double tol = 1e-10 * to_acc;              // 1e-10 mm of penetration
+  const auto ncols = static_cast<std::int64_t>(m_ct_cols.size());
+  constexpr int MAX_C = static_cast<int>(MAX_COLUMN_CONTACTS);
+  double* const F[3] = {m_fx.data(), m_fy.data(), m_fz.data()};
+#pragma omp parallel if (m_parallel)
+  {
+    double f_loc[3 * MAX_TOOLS] = {};
+    double w_loc = 0.0;
+    ColumnContact cs[MAX_C];
+    std::size_t pending[MAX_C];
+#pragma omp for schedule(static)
+    for (std::int64_t j = 0; j < ncols; ++j) {
+      const auto col = static_cast<std::size_t>(m_ct_cols[j]);
+      if (m_columns.inv_q[col] == 0.0) continue;
+      int nc = 0, np = 0;
+      bool any = false;
+      for (std::int32_t q = m_ct_col_start[j]; q < m_ct_col_start[j + 1]; ++q) {
+        const std::int32_t sidx = m_ct_col_surf[q];
+        for (std::size_t k = 0; k < nt; ++k) {
+          const std::size_t r = static_cast<std::size_t>(sidx) * nt + k;
+          if (m_ct_kind[r] == 2 && np < MAX_C) pending[np++] = r;
+          if (m_ct_kind[r] != 1 || nc >= MAX_C) continue;
+          const double* nn = &m_ct_n[3 * r];
+          if (nn[0] * nn[0] + nn[1] * nn[1] + nn[2] * nn[2] < 1e-12) continue;
+          cs[nc++] = ColumnContact{m_columns.slot_of[m_surface_nodes[sidx]], sidx, static_cast<std::int32_t>(k),
+                                   {nn[0], nn[1], nn[2]}, m_ct_alpha[r], 0.0, false};
+          any = any || m_ct_alpha[r] > 0.0;
+        }
+      }
+      if (!any) continue;  // nothing penetrates: the column moves as predicted
+      double sq[3];
+      solve_column_contacts(m_columns, col, m_mass, std::span<ColumnContact>(cs, static_cast<std::size_t>(nc)), tol, sq);
+      // A node searched only up to its margin: searched now if the column's motion may take it
+      // past that margin, and the column solved again with its condition.
+      for (bool again = true; again;) {
+        again = false;
+        for (int q = 0; q < np; ++q) {
+          const std::size_t r = pending[q];
+          if (r == static_cast<std::size_t>(-1)) continue;
+          const auto sidx = static_cast<std::int32_t>(r / nt);
+          const std::size_t k = r % nt;
+          const std::int32_t i = m_surface_nodes[sidx], p = m_columns.slot_of[i];
+          double da[3];
+          column_contact_acceleration(m_columns, m_mass, std::span<const ColumnContact>(cs, static_cast<std::size_t>(nc)), sq, p, da);
+          if (std::sqrt(da[0] * da[0] + da[1] * da[1] + da[2] * da[2]) <= -m_ct_alpha[r]) continue;
+          pending[q] = static_cast<std::size_t>(-1);
+          const double* u = &m_tool_offset[3 * k];
+          const double* vt = &m_tool_velocity[3 * k];
+          const double xo[3] = {m_x[i], m_y[i], m_z[i]}, vo[3] = {m_vx[i], m_vy[i], m_vz[i]};
+          double pp[3], n[3];
+          for (int c = 0; c < 3; ++c) pp[c] = xo[c] + dt_new * (vo[c] + dt_avg * F[c][i] * m_inv_mass[i]) - u[c] - dt_new * vt[c];
+          const double d = m_tools[k].signed_distance(pp, n, &m_contact_tri[r]);
+          if (!std::isfinite(d) || nc >= MAX_C) continue;
+          const std::uint8_t fd = m_columns.free_dirs[col];
+          cs[nc++] = ColumnContact{p, sidx, static_cast<std::int32_t>(k),
+                                   {(fd & 1u) ? n[0] : 0.0, (fd & 2u) ? n[1] : 0.0, (fd & 4u) ? n[2] : 0.0},
+                                   -d * to_acc, 0.0, false};
+          const double* nn = cs[nc - 1].nt;
+          if (nn[0] * nn[0] + nn[1] * nn[1] + nn[2] * nn[2] < 1e-12) {
+            --nc;
+            continue;
+          }
+          again = true;
+        }
+        if (again)
+          solve_column_contacts(m_columns, col, m_mass, std::span<ColumnContact>(cs, static_cast<std::size_t>(nc)), tol, sq);
+      }
+      const std::span<const ColumnContact> sol(cs, static_cast<std::size_t>(nc));
+      // Velocities before the forces change (for the work), then the lumped-equivalent forces.
+      for (std::int32_t p = m_columns.start[col]; p < m_columns.start[col + 1]; ++p) {
+        const std::int32_t i = m_columns.nodes[p];
+        double da[3];
+        column_contact_acceleration(m_columns, m_mass, sol, sq, p, da);
+        for (int c = 0; c < 3; ++c) F[c][i] += m_mass[i] * da[c];
+      }
+      // Unsearched margins shrink by the extra travel of the column's motion; a node on a tool
+      // is searched again next step.
+      for (std::int32_t q = m_ct_col_start[j]; q < m_ct_col_start[j + 1]; ++q) {
+        const std::int32_t sidx = m_ct_col_surf[q];
+        const std::int32_t p = m_columns.slot_of[m_surface_nodes[sidx]];
+        double da[3];
+        column_contact_acceleration(m_columns, m_mass, sol, sq, p, da);
+        const double extra = dt_new * dt_avg * std::sqrt(da[0] * da[0] + da[1] * da[1] + da[2] * da[2]);
+        for (std::size_t k = 0; k < nt; ++k) m_contact_margin[static_cast<std::size_t>(sidx) * nt + k] -= extra;
+      }
+      // Contact force on the tools, the pressure field and the work, with the final velocities.
+      for (const ColumnContact& k : sol) {
+        if (!k.active || !(k.lambda > 0.0)) continue;
+        const std::int32_t i = m_columns.nodes[k.slot];
+        const double vo[3] = {m_vx[i], m_vy[i], m_vz[i]};
+        double pw = 0.0, nn = 0.0;
+        for (int c = 0; c < 3; ++c) {
+          const double fc = k.lambda * k.nt[c];
+          const double v = vo[c] + dt_avg * F[c][i] * m_inv_mass[i];
+          f_loc[3 * k.tool + c] -= fc;
+          pw += fc * (0.5 * dt_old * vo[c] + 0.5 * dt_new * v);
+          nn += k.nt[c] * k.nt[c];
+        }
+        w_loc += pw;
+        m_contact_force[i] += k.lambda * nn;
+      }
+    }
+#pragma omp critical(lamiflow_contact_columns)
+    {
+      for (std::size_t c = 0; c < 3 * nt; ++c) tool_force[c] += f_loc[c];
+      work += w_loc;
+    }
+  }
 }
 
 std::vector<double> Simulation::contact_pressure() const {
@@ -1125,18 +1368,25 @@ RunSummary Simulation::run(OutputSink* sink) {
       }
       if (last) dt_new = m_dt;  // the final pass only evaluates the state
       if (!last) {
+        if (!m_rho_in.empty()) {
+          // Selective mass: forces to lumped-equivalent ones (a = M^-1 f), before the contact
+          // prediction and the node update that use a = f / m.
+          double* f[3] = {m_fx.data(), m_fy.data(), m_fz.data()};
+          to_lumped_equivalent_forces(m_columns, m_mass, f, m_parallel);
+        }
         contact_pass(m_dt, dt_new, hist_due);
         const auto tn0 = clock::now();
         node_pass(m_dt, dt_new, s);
+        if (hist_due && !m_rho_in.empty()) {
+          const double* v[3] = {m_vx.data(), m_vy.data(), m_vz.data()};
+          s.ke += relative_kinetic_energy(m_columns, v);
+        }
         advance_tools(dt_new);
         sum.node_seconds += std::chrono::duration<double>(clock::now() - tn0).count();
         m_e_visc += s.p_visc * m_dt;
         m_e_hg += s.p_hg * m_dt;
       } else {
-        double ke = 0.0;
-        for (std::size_t i = 0; i < n_nodes(); ++i)
-          ke += 0.5 * m_mass[i] * (m_vx[i] * m_vx[i] + m_vy[i] * m_vy[i] + m_vz[i] * m_vz[i]);
-        s.ke = ke;
+        s.ke = kinetic_energy();
         std::fill(m_fx.begin(), m_fx.end(), 0.0);
         std::fill(m_fy.begin(), m_fy.end(), 0.0);
         std::fill(m_fz.begin(), m_fz.end(), 0.0);
@@ -1191,6 +1441,7 @@ RunSummary Simulation::run(OutputSink* sink) {
   sum.wall_seconds = std::chrono::duration<double>(clock::now() - t0).count();
   const auto& h = m_history;
   sum.added_mass_ratio = h.at("added_mass_ratio").back();
+  if (const auto it = h.find("selective_mass_ratio"); it != h.end()) sum.selective_mass_ratio = it->second.back();
   const double w = std::abs(h.at("external_work").back());
   sum.energy_balance_error = std::abs(h.at("energy_error").back()) / std::max(w, 1e-300);
   sum.max_volume_error = m_max_volume_error;

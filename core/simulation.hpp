@@ -23,6 +23,7 @@
 #include <vector>
 
 #include "core/model.hpp"
+#include "core/time/selective_mass.hpp"
 
 namespace lamiflow {
 
@@ -42,7 +43,8 @@ struct RunSummary {
   long steps = 0;
   double time = 0.0;
   double wall_seconds = 0.0;
-  double added_mass_ratio = 0.0;     ///< (scaled mass - physical mass) / physical mass
+  double added_mass_ratio = 0.0;     ///< (scaled mass - physical mass) / physical mass; selective: the translational mass
+  double selective_mass_ratio = 0.0; ///< selective mass scaling: (mass of the relative modes - physical) / physical (0: off)
   double energy_balance_error = 0.0; ///< |W_ext - (KE + IE + D_visc + E_hg)| / max(|W_ext|, tiny)
   double max_volume_error = 0.0;     ///< max over elements and history samples of |J - 1|
   double element_cycles_per_second = 0.0;
@@ -181,6 +183,9 @@ class Simulation {
   void setup_bcs();
   void setup_contact();
   void contact_pass(double dt_old, double dt_new, bool measure);
+  void contact_columns(double dt_old, double dt_new, double* tool_force, double& work);
+  double kinetic_energy() const;
+  void update_column_masses();
   void advance_tools(double dt);
   StepSums element_pass(bool store, bool energy);
   void node_pass(double dt_old, double dt_new, StepSums& sums);
@@ -198,6 +203,10 @@ class Simulation {
   std::vector<double> m_V0;              ///< reference volume, mm^3
   std::vector<double> m_rho;             ///< density including mass scaling, tonne/mm^3
   std::vector<double> m_rho_phys;        ///< physical density
+  std::vector<double> m_rho_in;          ///< selective mass scaling: translational density (empty: off)
+  std::vector<double> m_mass_full;       ///< selective mass scaling: lumped masses of the relative modes
+  std::vector<double> m_mass_trans;      ///< selective mass scaling: translational lumped masses (from m_rho_in)
+  MassColumns m_columns;                 ///< selective mass scaling: through-thickness node columns
   std::vector<double> m_A[6];            ///< orientation tensor (suspension)
   std::vector<double> m_kappa;           ///< penalty modulus per element (suspension), MPa
   std::vector<double> m_J0inv[9];        ///< reference inverse Jacobian (orthotropic)
@@ -232,6 +241,10 @@ class Simulation {
   std::vector<double> m_contact_force;              ///< per node: normal contact force, N (last step)
   std::vector<double> m_contact_margin;             ///< per surface node and mesh tool: distance it can move unsearched, mm
   std::vector<std::int32_t> m_contact_tri;          ///< per surface node and mesh tool: closest triangle last found (-1: none)
+  std::vector<double> m_ct_alpha;                   ///< per surface node and tool: column contact constraint (0: none)
+  std::vector<std::uint8_t> m_ct_kind;              ///< per surface node and tool: 0 far, 1 distance known, 2 clear by the margin
+  std::vector<double> m_ct_n;                       ///< 3 per surface node and tool: its normal (free components)
+  std::vector<std::int32_t> m_ct_col_start, m_ct_col_surf, m_ct_cols;  ///< coupled columns with surface nodes
   double m_contact_band = 0.0;                      ///< search band of the mesh tools, mm
   double m_max_penetration = 0.0;                   ///< at the last measured step, mm
   double m_contact_seconds = 0.0;                   ///< wall time in contact passes

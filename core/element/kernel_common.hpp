@@ -193,6 +193,9 @@ struct StepIn {
   double dt;
   double q1, q2;
   bool store, energy;
+  /// Translational density per element under selective mass scaling (nullptr: lumped mass
+  /// only); the stable step then also covers the in-plane modes at this density.
+  const double* rho_in = nullptr;
 };
 
 /// Nodal positions and velocities of the pack of elements e .. e+n (n <= W), [node][lane]:

@@ -60,7 +60,8 @@ inline void orthotropic_pack(const StepIn& in, const std::array<double, 36>& C, 
   P hx[4][3];
   hex8::gradient_and_moments(x, y, z, je, hx);
   const Mat3<P> gv = hex8::parametric_gradient(vx, vy, vz);
-  const P amax = sqrt(hex8::max_face_area_sq(x, y, z));
+  P aside;
+  const P amax = sqrt(hex8::max_face_area_sq(x, y, z, aside));
   const P dete = det(je);
   const P vol = 8.0 * dete;
   const P v0 = load(d.V0 + e, n);
@@ -152,7 +153,18 @@ inline void orthotropic_pack(const StepIn& in, const std::array<double, 36>& C, 
   const P lc2 = lc * lc;
   const P w2 = 4.0 * mwave / (rho * lc2);
   const P lam = 4.0 * evm / (rho * lc2);
-  store(d.dte + e, 4.0 / (lam + sqrt(lam * lam + 4.0 * w2)), n);
+  P dte = 4.0 / (lam + sqrt(lam * lam + 4.0 * w2));
+  if (in.rho_in) {
+    // Selective mass scaling: the in-plane modes with the translational density (see the
+    // suspension kernel); the physical hourglass stiffness of those modes is within 4M/(rho L^2).
+    const P rin = load(in.rho_in + e, n);
+    const P lin = vol / sqrt(aside);
+    const P li2 = lin * lin;
+    const P w2i = 4.0 * mwave / (rin * li2);
+    const P lami = 4.0 * evm / (rin * li2);
+    dte = smaller(dte, 4.0 / (lami + sqrt(lami * lami + 4.0 * w2i)));
+  }
+  store(d.dte + e, dte, n);
   const Mask ok = (dete > 0.0) & isfinite(pw);
   store(b.bad + l, select(ok, 0.0, 1.0), W);
   store(s.vol_err + l, abs(jac - 1.0), W);

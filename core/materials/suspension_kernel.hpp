@@ -58,7 +58,8 @@ inline void suspension_pack(const StepIn& in, const SuspensionParams& mp, const 
   // Largest face (characteristic length V / A_max) while the nodal coordinates are at hand:
   // the nodal fields are not used after this point (GCC does not reorder for register
   // pressure on x86, so the order of the source decides how much is spilled).
-  const P amax = sqrt(hex8::max_face_area_sq(x, y, z));
+  P aside;
+  const P amax = sqrt(hex8::max_face_area_sq(x, y, z, aside));
   // Velocity gradient at the mid-step configuration, L = (dv/dxi)(dx/dxi)^-1 (A2.1), with
   // dx/dxi at mid-step = J - dt/2 dv/dxi (the gradient is linear in the nodal positions).
   Mat3<P> jm;
@@ -183,7 +184,19 @@ inline void suspension_pack(const StepIn& in, const SuspensionParams& mp, const 
   const P lc2 = lc * lc;
   const P w2 = 4.0 * kap / (rho * lc2);
   const P lam = 4.0 * ev / (rho * lc2);
-  store(d.dte + e, 4.0 / (lam + sqrt(lam * lam + 4.0 * w2)), n);
+  P dte = 4.0 / (lam + sqrt(lam * lam + 4.0 * w2));
+  if (in.rho_in) {
+    // Selective mass scaling (README "Mass scaling"): the modes in which each zeta edge moves
+    // rigidly carry only the translational density rho_in, over the in-plane length
+    // L_in = V / (largest side face); the viscous hourglass adds nu / (rho_in V) to lambda.
+    const P rin = load(in.rho_in + e, n);
+    const P lin = vol / sqrt(aside);
+    const P li2 = lin * lin;
+    const P w2i = 4.0 * kap / (rin * li2);
+    const P lami = 4.0 * ev / (rin * li2) + nu / (rin * vol);
+    dte = smaller(dte, 4.0 / (lami + sqrt(lami * lami + 4.0 * w2i)));
+  }
+  store(d.dte + e, dte, n);
   // Admissibility of A: symmetric by storage, unit trace above; PSD via principal minors.
   const P m2 = min3(an.xx * an.yy - an.xy * an.xy, an.xx * an.zz - an.xz * an.xz, an.yy * an.zz - an.yz * an.yz);
   const P m1 = min3(an.xx, an.yy, an.zz);

@@ -72,6 +72,79 @@ TEST(V4Rheometer, ForceHistoryAndApparentViscosity) {
 }
 
 // ---------------------------------------------------------------------------------------------
+// Selective mass scaling (README "Selective mass scaling"): the rheometer with thin layers
+// (4 x 2.4 mm against about 6 mm in plane) at a coarse mass-scaling target, lumped and by
+// columns. The V10 inertia term of the squeeze is the radial (in-plane) inertia, which the
+// columns carry with their translational mass only.
+// ---------------------------------------------------------------------------------------------
+struct InertiaRun {
+  double max_dev = 0.0;      ///< max over t >= 5 s of |F / F_exact(V10 with the sample's density) - 1|
+  double max_err = 0.0;      ///< max over t >= 5 s of |F / F_inertia-free - 1|
+  double added = 0.0, relative = 0.0, energy = 0.0, pen = 0.0, ke_w = 0.0;
+  long steps = 0;
+};
+InertiaRun rheometer_inertia(const std::string& mode) {
+  auto r = run_scene("rheometer.toml", {"layers[0].divisions=4", "time.target_dt=3e-3",
+                                        "time.selective_mass=\"" + mode + "\""});
+  const Simulation& s = *r->sim;
+  const auto& h = s.history();
+  const double a0 = meshed_quarter_area(s.mesh());
+  const double v = 0.1, h0 = 9.5, R0 = 50.0;
+  InertiaRun out;
+  for (std::size_t i = 0; i < h.at("time").size(); ++i) {
+    out.pen = std::max(out.pen, h.at("max_penetration")[i]);
+    if (h.at("time")[i] < 5.0) continue;  // ramp (1 s) and the decay of its start-up transient
+    const double gap = h.at("gap")[i];
+    const double rho = 1.455e-9 * (1.0 + h.at("added_mass_ratio")[i]);  // translational with columns
+    const double R = R0 * std::sqrt(h0 / gap);
+    const double f0 = 3.0 * ETA_STAR * v / gap * a0 * h0 / gap;
+    const double v10 = rho * (v / gap) * R * R / (16.0 * ETA_STAR);
+    out.max_dev = std::max(out.max_dev, std::abs(h.at("press_force")[i] / (f0 * (1.0 + v10)) - 1.0));
+    out.max_err = std::max(out.max_err, std::abs(h.at("press_force")[i] / f0 - 1.0));
+  }
+  out.added = h.at("added_mass_ratio").back();
+  out.relative = r->summary.selective_mass_ratio;
+  out.energy = std::abs(h.at("energy_error").back()) / h.at("external_work").back();
+  out.ke_w = r->summary.ke_w_max_late;
+  out.steps = r->summary.steps;
+  return out;
+}
+
+/// With columns the force follows V10 with the translational density: the homogeneous squeeze
+/// has no other error on this mesh than the volume error and the decaying start-up transient
+/// (measured 8e-5 from t = 5 s on, 2.9e-4 at 4.2 s); 5e-4.
+constexpr double TOL_V10_COLUMNS = 5e-4;
+
+TEST(SelectiveMass, RheometerInertiaFollowsTheTranslationalMass) {
+  const InertiaRun lumped = rheometer_inertia("off");
+  const InertiaRun cols = rheometer_inertia("columns");
+  // The same stable step (the relative modes get the lumped mass) ...
+  EXPECT_NEAR(static_cast<double>(cols.steps) / static_cast<double>(lumped.steps), 1.0, 0.05);
+  EXPECT_NEAR(cols.relative / lumped.added, 1.0, 0.05);
+  // ... with a translational mass the in-plane size sets: measured 11x less (2.0e6 -> 1.8e5).
+  EXPECT_LT(cols.added, lumped.added / 5.0);
+  // The force is the closed form with the V10 term of that mass; the lumped run rings (its
+  // mass is 11x larger) and carries up to 2.4 % of inertia; with columns 0.22 %.
+  EXPECT_LE(cols.max_dev, TOL_V10_COLUMNS);
+  EXPECT_LT(cols.max_err, 0.004);
+  EXPECT_GT(lumped.max_err, 0.015);
+  EXPECT_LT(cols.ke_w, lumped.ke_w / 4.0);
+  EXPECT_LE(cols.energy, 1e-3);  // V8
+  EXPECT_LE(cols.pen, TOL_PENETRATION);
+}
+
+TEST(SelectiveMass, StableAtTheEstimateAndStopsCleanlyBeyondIt) {
+  // Eight 1.2 mm layers (in-plane 6 mm): measured stable at 1.2 x the estimated step,
+  // unstable at 1.4 x. At the default safety (0.9) it runs; at 2 x it stops with an error.
+  auto ok = run_scene("rheometer.toml", {"layers[0].divisions=8", "time.target_dt=3e-3", "press.final_gap=8",
+                                         "time.selective_mass=\"columns\""});
+  EXPECT_LE(std::abs(last_value(*ok->sim, "energy_error")) / last_value(*ok->sim, "external_work"), 1e-3);
+  EXPECT_THROW(run_scene("rheometer.toml", {"layers[0].divisions=8", "time.target_dt=3e-3", "press.final_gap=8",
+                                            "time.safety=2.0", "time.selective_mass=\"columns\""}),
+               SimulationError);
+}
+
+// ---------------------------------------------------------------------------------------------
 // Seed Fig. A6 with rigid molds: 50 mm disk, 5 -> 2.5 mm.
 // ---------------------------------------------------------------------------------------------
 struct Front {
