@@ -82,6 +82,31 @@ TEST(BatteryCarrierSmall, FormsIntoTheTrayWithoutInvertedElements) {
   EXPECT_GT(change_max, 0.05);
   EXPECT_LT(change_centre, 0.5 * change_max);
   EXPECT_LE(std::abs(h.at("energy_error").back()) / h.at("external_work").back(), 0.01);
+  // Quasi-static (the KE/IE < 5 %) over the second half: measured 3.9 % (below 5 %
+  // from a 13 mm gap on).
+  EXPECT_LT(r->summary.ke_ie_max_late, 0.05);
+}
+
+TEST(BatteryCarrierSmall, SelectiveMassFormsItWithLessInertia) {
+  // The same tray with selective mass scaling by columns: the same conditions, and the
+  // translational mass 6x smaller (measured 4.4e4 against 2.75e5), KE/IE over the second half
+  // 1.4 % (lumped 3.9 %), below 5 % from a 33 mm gap on (lumped 13 mm).
+  auto sets = SMALL_TRAY;
+  sets.push_back("time.selective_mass=\"columns\"");
+  auto r = run_scene("battery_carrier.toml", sets);
+  const auto& h = r->sim->history();
+  EXPECT_NEAR(h.at("gap").back(), 3.0, 1e-9);
+  const Frame& last = r->rec.frames.back();
+  EXPECT_GT(*std::min_element(last.jac.begin(), last.jac.end()), 0.25);
+  EXPECT_LT(r->summary.added_mass_ratio, 1e5);
+  EXPECT_GT(r->summary.selective_mass_ratio, 2e5);
+  EXPECT_LT(r->summary.ke_ie_max_late, 0.025);
+  EXPECT_GT(r->summary.quasi_static_gap, 20.0);
+  EXPECT_LE(std::abs(h.at("energy_error").back()) / h.at("external_work").back(), 0.01);
+  // Penetration: a column's contact condition is linear in the tool normal at the predicted
+  // point, so a node that the column's motion slides over a fillet of the triangulated mold
+  // can end slightly inside (pushed out the next step); measured 1.3e-3 mm (lumped: 1e-6).
+  EXPECT_LE(*std::max_element(h.at("max_penetration").begin(), h.at("max_penetration").end()), 5e-3);
 }
 
 }  // namespace
