@@ -41,7 +41,7 @@ inline Pack min3(Pack a, Pack b, Pack c) {
 /// viscosity (Eqs. 11-14), orientation (Eq. 9), penalty pressure (Eqs. 17, 19), viscous
 /// hourglass and nodal forces. Written with P = Pack, lane i being element e + i; the scalar
 /// laws of tensor.hpp, hex8.hpp and closure_inline.hpp are instantiated with P, the laws that
-/// exist for double only (general closures, IISO's guarded quotient) run lane by lane.
+/// exist for double only (general closures) run lane by lane.
 template <bool TENSOR, bool ADAPTIVE, bool FAST>
 inline void suspension_pack(const StepIn& in, const SuspensionParams& mp, const SuspensionCoeffs& k,
                             const SuspensionData& d, std::size_t e, int n, int l, Batch& b,
@@ -102,8 +102,9 @@ inline void suspension_pack(const StepIn& in, const SuspensionParams& mp, const 
     eta = select(dsq > 1e-300, eta, k.eta_S);
   } else {
     // Eq. (14): eta = eta_S + (eta_E - 3 eta_S) D:A4:D / (2 D:D).
-    eta = lanewise([&k](double dad, double dd2) { return iiso_viscosity(k.eta_E, k.eta_S, dad, dd2); },
-                   ddot(a4d, dd), dsq);
+    // In the lanes: the guarded quotient of iiso_viscosity, with max(D:D, tiny) for its test
+    // (the same operations in the same order, so the same values).
+    eta = P(k.eta_S) + P(k.eta_E - 3.0 * k.eta_S) * ddot(a4d, dd) / (2.0 * larger(dsq, P(1e-300)));
     tau = (2.0 * eta) * dd;  // Eq. (12)
   }
   // Orientation update, Eq. (9), explicit as in A2.1, then trace renormalisation.
