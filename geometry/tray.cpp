@@ -206,6 +206,44 @@ TrayMolds make_tray_molds(const TraySpec& t) {
   return out;
 }
 
+namespace {
+/// True when the polygon's vertex set is its own mirror image across the axis-k coordinate
+/// plane (k = 0: x = 0, k = 1: y = 0), to 1e-9 of its size.
+bool mirror_symmetric(const std::vector<std::array<double, 2>>& p, int k) {
+  double size = 0.0;
+  for (const auto& q : p) size = std::max({size, std::abs(q[0]), std::abs(q[1])});
+  for (const auto& q : p) {
+    bool found = false;
+    for (const auto& r : p)
+      found = found || (std::abs(r[k] + q[k]) <= 1e-9 * size && std::abs(r[1 - k] - q[1 - k]) <= 1e-9 * size);
+    if (!found) return false;
+  }
+  return true;
+}
+/// The part of a polygon with coordinate k >= 0 (Sutherland-Hodgman), counter-clockwise kept.
+std::vector<std::array<double, 2>> clip_half_plane(const std::vector<std::array<double, 2>>& p, int k) {
+  std::vector<std::array<double, 2>> out;
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    const auto& a = p[i];
+    const auto& b = p[(i + 1) % p.size()];
+    const bool ina = a[k] >= 0.0, inb = b[k] >= 0.0;
+    if (ina) out.push_back(a);
+    if (ina != inb) {
+      const double t = a[k] / (a[k] - b[k]);
+      std::array<double, 2> c{a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1])};
+      c[k] = 0.0;
+      out.push_back(c);
+    }
+  }
+  // Drop repeated points (a vertex on the cut line).
+  std::vector<std::array<double, 2>> u;
+  for (const auto& q : out)
+    if (u.empty() || std::hypot(q[0] - u.back()[0], q[1] - u.back()[1]) > 1e-9) u.push_back(q);
+  while (u.size() > 1 && std::hypot(u.front()[0] - u.back()[0], u.front()[1] - u.back()[1]) <= 1e-9) u.pop_back();
+  return u;
+}
+}  // namespace
+
 Mesh make_charge_mesh(const std::vector<ChargeSpec>& charges, const std::vector<LayerSpec>& stack, double z0,
                       Symmetry symmetry) {
   if (charges.empty()) throw std::invalid_argument("[[charges]]: at least one charge is needed");
@@ -269,11 +307,20 @@ Mesh make_charge_mesh(const std::vector<ChargeSpec>& charges, const std::vector<
       gmsh::model::mesh::setRecombine(2, s);
       surfaces.push_back(s);
     } else if (c.shape == "polygon") {
-      if (symmetry != Symmetry::none)
-        throw std::invalid_argument(fmt::format("charges[{}]: polygon charges need symmetry = \"none\"", i));
       if (c.points.size() < 3) throw std::invalid_argument(fmt::format("charges[{}].points: a polygon needs at least 3 points", i));
+      std::vector<std::array<double, 2>> poly = c.points;
+      if (symmetry != Symmetry::none) {
+        // A symmetric model meshes the part of a mirror-symmetric polygon in y >= 0 (and x >= 0).
+        if (!mirror_symmetric(poly, 1) || (symmetry == Symmetry::quarter && !mirror_symmetric(poly, 0)))
+          throw std::invalid_argument(fmt::format(
+              "charges[{}].points: a symmetric model (symmetry = {}) needs a polygon symmetric about {}", i,
+              symmetry == Symmetry::half ? "half" : "quarter", symmetry == Symmetry::half ? "y = 0" : "x = 0 and y = 0"));
+        poly = clip_half_plane(poly, 1);
+        if (symmetry == Symmetry::quarter) poly = clip_half_plane(poly, 0);
+        if (poly.size() < 3) throw std::invalid_argument(fmt::format("charges[{}].points: nothing of the polygon lies in the symmetric part", i));
+      }
       std::vector<int> pts, lines;
-      for (const auto& p : c.points) pts.push_back(gmsh::model::occ::addPoint(p[0], p[1], z0, c.mesh_size));
+      for (const auto& p : poly) pts.push_back(gmsh::model::occ::addPoint(p[0], p[1], z0, c.mesh_size));
       for (std::size_t k = 0; k < pts.size(); ++k) lines.push_back(gmsh::model::occ::addLine(pts[k], pts[(k + 1) % pts.size()]));
       const int loop = gmsh::model::occ::addCurveLoop(lines);
       const int s = gmsh::model::occ::addPlaneSurface({loop});

@@ -168,6 +168,32 @@ TEST(Charge, PolygonChargeIsAllHexahedra) {
   EXPECT_EQ(m.hex.size(), 8 * m.n_elements());
 }
 
+TEST(Charge, SymmetricPolygonIsClippedToTheQuarter) {
+  // A chamfered rectangle (an octagon, the corners cut by 100 mm): the quarter model meshes its
+  // part in x >= 0, y >= 0, whose area is a quarter of the octagon's (exact: the mesh is planar
+  // with straight boundary segments; round-off 1e-9).
+  ChargeSpec c;
+  c.shape = "polygon";
+  c.points = {{700, -350}, {700, 350}, {600, 450}, {-600, 450}, {-700, 350}, {-700, -350}, {-600, -450}, {600, -450}};
+  c.mesh_size = 25.0;
+  const Mesh q = make_charge_mesh({c}, {{2.0, 1}}, 0.0, Symmetry::quarter);
+  double area = 0.0;
+  for (std::size_t e = 0; e < q.n_elements(); ++e) {  // bottom face 0-1-2-3 of each hexahedron
+    const std::int32_t* h = &q.hex[8 * e];
+    const double ax = q.x[h[2]] - q.x[h[0]], ay = q.y[h[2]] - q.y[h[0]], bx = q.x[h[3]] - q.x[h[1]], by = q.y[h[3]] - q.y[h[1]];
+    area += 0.5 * std::abs(ax * by - ay * bx);
+  }
+  const double octagon = 1400.0 * 900.0 - 4 * 0.5 * 100.0 * 100.0;
+  EXPECT_NEAR(area / (0.25 * octagon), 1.0, 1e-9);
+  EXPECT_FALSE(q.node_sets.at("x0").empty());
+  EXPECT_FALSE(q.node_sets.at("y0").empty());
+  for (double x : q.x) EXPECT_GE(x, -1e-9);
+  for (double y : q.y) EXPECT_GE(y, -1e-9);
+  // A polygon that is not symmetric about x = 0 cannot be a quarter model.
+  c.points[0][0] = 720.0;
+  EXPECT_THROW(make_charge_mesh({c}, {{2.0, 1}}, 0.0, Symmetry::quarter), std::invalid_argument);
+}
+
 TEST(Charge, ChargeOutsideTheMoldIsAnError) {
   const std::string text = R"(
 [mesh]
