@@ -166,6 +166,7 @@ void TimeSection::visit(Visitor& v) {
   v.value({"selective_mass", "-", "With mass scaling on: off (lumped: the added mass moves with the charge); columns: the mass a thin layer needs for target_dt goes only to the relative motion of the nodes of each through-thickness column, and the translational mass is what the in-plane element size needs (README \"Selective mass scaling\"). Tools with friction are not supported with columns.", -INF, INF, false, false, {"off", "columns"}}, selective_mass);
   v.value({"target_dt", "s", "Target stable step for mass scaling; 0 with mass scaling on: from time.accuracy.", 0.0, INF}, target_dt);
   v.value({"accuracy", "-", "Preset for what the case leaves open: with mass scaling on and target_dt = 0, the target that keeps the V10 inertia term of the squeeze below 5e-2 (draft), 1e-2 (standard) or 2e-3 (fine); README \"Accuracy presets\".", -INF, INF, false, false, {"draft", "standard", "fine"}}, accuracy);
+  v.value({"orientation_interval", "-", "Steps between updates of the fibre orientation A of the suspension layers (Eq. 9): A advances over the time accumulated since its last update with the velocity gradient of that step, the viscosity uses the latest A in between; frame steps also update A. 1: every step (seed A2.1); README \"Run time against error\".", 1, 1e9}, orientation_interval);
   v.value({"bulk_q1", "-", "Linear bulk viscosity coefficient.", 0.0, 10.0}, bulk_q1);
   v.value({"bulk_q2", "-", "Quadratic bulk viscosity coefficient.", 0.0, 100.0}, bulk_q2);
   v.value({"max_steps", "-", "Stop after this many steps.", 1, 1e12}, max_steps);
@@ -436,6 +437,7 @@ ModelSpec build_model(const Case& c, Mesh external_mesh, std::vector<ToolSpec> e
   s.time.dt_floor = c.time.dt_floor;
   s.time.energy_tolerance = c.time.energy_tolerance;
   s.time.max_volume_change = c.time.max_volume_change;
+  s.time.orientation_interval = c.time.orientation_interval;
   if (s.time.mass_scaling != MassScaling::off && !(s.time.target_dt > 0.0))
     s.time.target_dt = inertia_target_dt(s, accuracy_inertia_budget(c.time.accuracy)).target_dt;
   s.output.frames = static_cast<int>(c.output.frames);

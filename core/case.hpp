@@ -177,6 +177,7 @@ struct TimeSection {
   long max_steps = 50'000'000;
   double dt_floor = 1e-3, energy_tolerance = 0.2, max_volume_change = 0.5;
   std::string accuracy = "standard";  ///< draft | standard | fine (core/time/accuracy.hpp)
+  long orientation_interval = 1;      ///< steps between updates of A (Eq. 9)
   void visit(Visitor& v);
 };
 

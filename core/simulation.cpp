@@ -522,9 +522,15 @@ std::array<double, 3> Simulation::element_centroid(std::size_t e) const {
 // ---------------------------------------------------------------------------------------------
 
 Simulation::StepSums Simulation::element_pass(bool store, bool energy) {
+  // Eq. (9) every time.orientation_interval steps over the time accumulated since the last
+  // update, and on frame steps (stored fields carry the A of their time).
+  const long k_orient = m_spec.time.orientation_interval;
+  const bool orient_due = k_orient <= 1 || m_step % k_orient == 0 || store;
+  const double dt_orient = orient_due ? m_orient_elapsed + m_dt : 0.0;
+  m_orient_elapsed = orient_due ? 0.0 : m_orient_elapsed + m_dt;
   const StepIn in{m_x.data(), m_y.data(), m_z.data(), m_vx.data(), m_vy.data(), m_vz.data(),
                   m_conn.data(), m_dt, m_spec.time.bulk_q1, m_spec.time.bulk_q2, store, energy,
-                  m_rho_in.empty() ? nullptr : m_rho_in.data()};
+                  m_rho_in.empty() ? nullptr : m_rho_in.data(), dt_orient};
   SuspensionData sd{{m_A[0].data(), m_A[1].data(), m_A[2].data(), m_A[3].data(), m_A[4].data(), m_A[5].data()},
                     m_kappa.data(), m_dte.data(), m_V0.data(), m_rho.data(),
                     {m_sig[0].data(), m_sig[1].data(), m_sig[2].data(), m_sig[3].data(), m_sig[4].data(), m_sig[5].data()},
@@ -1223,9 +1229,11 @@ void Simulation::refresh_fields() {
   const double dt = m_dt;
   const std::vector<double> A[6] = {m_A[0], m_A[1], m_A[2], m_A[3], m_A[4], m_A[5]};
   const std::vector<double> kap = m_kappa;
+  const double orient_elapsed = m_orient_elapsed;
   StepSums s = element_pass(true, true);
   for (int k = 0; k < 6; ++k) m_A[k] = A[k];
   m_kappa = kap;
+  m_orient_elapsed = orient_elapsed;
   std::fill(m_fx.begin(), m_fx.end(), 0.0);
   std::fill(m_fy.begin(), m_fy.end(), 0.0);
   std::fill(m_fz.begin(), m_fz.end(), 0.0);

@@ -226,6 +226,7 @@ class Simulation {
   // Time and energies.
   double m_time = 0.0, m_dt = 0.0;
   long m_step = 0;
+  double m_orient_elapsed = 0.0;  ///< s since the last update of A (time.orientation_interval)
   double m_w_ext = 0.0, m_e_visc = 0.0, m_e_hg = 0.0, m_w_int = 0.0;
   double m_mass_phys = 0.0;
   double m_e_mass = 0.0;    ///< kinetic energy of the mass added by dynamic mass scaling, mJ

@@ -196,6 +196,10 @@ struct StepIn {
   /// Translational density per element under selective mass scaling (nullptr: lumped mass
   /// only); the stable step then also covers the in-plane modes at this density.
   const double* rho_in = nullptr;
+  /// Time over which this step advances the fibre orientation, Eq. (9) (s): the accumulated
+  /// time of the last time.orientation_interval steps on an update step, 0 on the steps
+  /// between (A kept); < 0: dt (every step).
+  double dt_orient = -1.0;
 };
 
 /// Nodal positions and velocities of the pack of elements e .. e+n (n <= W), [node][lane]:

@@ -107,16 +107,21 @@ inline void suspension_pack(const StepIn& in, const SuspensionParams& mp, const 
     eta = P(k.eta_S) + P(k.eta_E - 3.0 * k.eta_S) * ddot(a4d, dd) / (2.0 * larger(dsq, P(1e-300)));
     tau = (2.0 * eta) * dd;  // Eq. (12)
   }
-  // Orientation update, Eq. (9), explicit as in A2.1, then trace renormalisation.
-  Sym3<P> an;
-  if constexpr (FAST) {
-    const Sym3<P> adot = orientation::jeffery_rate_quadratic(A, dd, w, P(k.xi));
-    an = A + dt * adot;
-    an = (1.0 / trace(an)) * an;
-  } else {
-    for (int i = 0; i < W; ++i)
-      set_lane(an, i, orientation::advance(mp.orientation, lane(A, i), lane(dd, i), lane(w, i), in.dt,
-                                           mp.scheme, 1));
+  // Orientation update, Eq. (9), explicit as in A2.1, then trace renormalisation; over the
+  // accumulated time dto on every time.orientation_interval-th step (D, W of this step), A
+  // kept in between (StepIn::dt_orient).
+  const double dto = in.dt_orient < 0.0 ? in.dt : in.dt_orient;
+  Sym3<P> an = A;
+  if (dto > 0.0) {
+    if constexpr (FAST) {
+      const Sym3<P> adot = orientation::jeffery_rate_quadratic(A, dd, w, P(k.xi));
+      an = A + P(dto) * adot;
+      an = (1.0 / trace(an)) * an;
+    } else {
+      for (int i = 0; i < W; ++i)
+        set_lane(an, i, orientation::advance(mp.orientation, lane(A, i), lane(dd, i), lane(w, i), dto,
+                                             mp.scheme, 1));
+    }
   }
   // Penalty pressure, Eq. (17), and bulk viscosity (compression only).
   P kap = load(d.kappa + e, n);

@@ -69,6 +69,15 @@ TEST(CaseFile, MissingRequiredKey) {
   expect_contains(error_of("[materials.lft]\ntype = \"suspension\"\n[time]\nsafety = 0.5\n"), {"time.end_time = 0"});
 }
 
+TEST(CaseFile, OrientationIntervalIsAnIntegerOfAtLeastOne) {
+  EXPECT_EQ(build_model(parse_case(MINIMAL, "case.toml")).time.orientation_interval, 1);
+  EXPECT_EQ(build_model(parse_case(MINIMAL, "case.toml", {"time.orientation_interval=10"})).time.orientation_interval, 10);
+  expect_contains(error_of(std::string(MINIMAL) + "orientation_interval = 0\n"),
+                  {"case.toml:8", "time.orientation_interval = 0", "[1, 1e+09]"});
+  expect_contains(error_of(MINIMAL, {"time.orientation_interval=2.5"}), {"time.orientation_interval", "integer"});
+  expect_contains(error_of(MINIMAL, {"time.orientation_interval=-3"}), {"time.orientation_interval = -3"});
+}
+
 TEST(CaseFile, InvalidOrientationTensor) {
   expect_contains(error_of(MINIMAL, {"materials.lft.A0=[0.6, 0.6, 0.0, 0.0, 0.0, 0.0]"}), {"A0", "trace 1"});
   expect_contains(error_of(MINIMAL, {"materials.lft.A0=[0.6, 0.6, -0.2, 0.0, 0.0, 0.0]"}), {"A0", "negative eigenvalue"});
