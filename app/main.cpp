@@ -6,6 +6,7 @@
 #include <CLI/CLI.hpp>
 #include <fmt/format.h>
 
+#include "app/carrier_bench.hpp"
 #include "app/case_file.hpp"
 #include "app/commands.hpp"
 #include "app/orientation_tool.hpp"
@@ -184,6 +185,25 @@ int main(int argc, char** argv) {
   c_sq->add_option("--accuracy", sq.accuracy, "Accuracy presets (draft, standard, fine) instead of --target-dt")->delimiter(',')->check(CLI::IsMember({"draft", "standard", "fine"}));
   c_sq->add_option("--set", sq.sets, "Override a case key in every row: key.path=value (repeatable)");
 
+  CarrierBenchOptions cb;
+  bool cb_no_coarse = false;
+  auto* c_cb = c_bench->add_subcommand("carrier", "Run time against error on a reduced battery carrier: a fine reference run and one coarser control at a time (Markdown table)");
+  c_cb->add_option("--scene", cb.scene, "Battery-carrier scene")->capture_default_str();
+  c_cb->add_option("--ref-target-dt", cb.reference.target_dt, "Reference: time.target_dt (s)")->capture_default_str();
+  c_cb->add_option("--ref-mesh-size", cb.reference.mesh_size, "Reference: charge mesh size (mm)")->capture_default_str();
+  c_cb->add_option("--ref-layers", cb.reference.layer_divisions, "Reference: elements through each layer")->capture_default_str();
+  c_cb->add_option("--ref-interval", cb.reference.orientation_interval, "Reference: time.orientation_interval")->capture_default_str();
+  c_cb->add_option("--ref-closure", cb.reference.closure, "Reference: closure")->capture_default_str();
+  c_cb->add_option("--target-dt", cb.target_dt, "Variants: mass-scaling targets (s)")->delimiter(',')->capture_default_str();
+  c_cb->add_option("--mesh-size", cb.mesh_size, "Variants: charge mesh sizes (mm)")->delimiter(',')->capture_default_str();
+  c_cb->add_option("--layers", cb.layer_divisions, "Variants: elements through each layer")->delimiter(',')->capture_default_str();
+  c_cb->add_option("--interval", cb.orientation_interval, "Variants: orientation update intervals (steps)")->delimiter(',')->capture_default_str();
+  c_cb->add_option("--closure", cb.closure, "Variants: closures")->delimiter(',')->capture_default_str();
+  c_cb->add_flag("--no-all-coarse", cb_no_coarse, "No row with every control at its coarsest value");
+  c_cb->add_flag("--quick", cb.quick, "A tiny option set (seconds): the test of the machinery");
+  c_cb->add_option("--set", cb.sets, "Override a case key in every run: key.path=value (repeatable)");
+  c_cb->add_option("--threads", cb.threads, "OpenMP threads")->capture_default_str();
+
   StabilityBenchOptions st;
   auto* c_st = c_bench->add_subcommand("stability", "Stability stress tests: each case ends on its closed form or a clean error (Markdown table; exit 1 on a failure)");
   c_st->add_option("--scenes", st.scenes, "Folder of the scene files")->capture_default_str();
@@ -229,6 +249,10 @@ int main(int argc, char** argv) {
     if (*c_kernel) return bench_kernel(bo);
     if (*c_sq) return bench_squeeze(sq, sq_scene);
     if (*c_st) return bench_stability(st);
+    if (*c_cb) {
+      cb.all_coarse = !cb_no_coarse;
+      return bench_carrier(cb);
+    }
   } catch (const std::exception& e) {
     fmt::print(stderr, "error: {}\n", e.what());
     return 2;

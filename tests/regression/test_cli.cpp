@@ -87,7 +87,7 @@ TEST(Cli, UnstableRunStopsAndKeepsItsLastGoodFrame) {
 }
 
 TEST(Cli, EveryCommandHasHelp) {
-  for (const char* c : {"", "run", "check", "help", "report", "history", "geometry", "orientation", "bench", "bench kernel", "bench squeeze"}) {
+  for (const char* c : {"", "run", "check", "help", "report", "history", "geometry", "orientation", "bench", "bench kernel", "bench squeeze", "bench carrier"}) {
     const Cmd h = run(std::string(c) + " --help");
     EXPECT_EQ(h.rc, 0) << c;
     EXPECT_NE(h.out.find("Usage"), std::string::npos) << c;

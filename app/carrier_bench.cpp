@@ -1,0 +1,381 @@
+#include "app/carrier_bench.hpp"
+
+#include <algorithm>
+#include <array>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <limits>
+#include <optional>
+#include <variant>
+
+#include <fmt/format.h>
+#include <omp.h>
+
+#include "app/case_file.hpp"
+#include "app/model_builder.hpp"
+#include "core/element/hex8.hpp"
+#include "core/simulation.hpp"
+
+namespace lamiflow::app {
+
+namespace {
+
+/// Elements binned by their initial plan bounding box, for finding the element that holds a
+/// material point of another mesh.
+class PointLocator {
+ public:
+  explicit PointLocator(const Mesh& m) : m_mesh(m) {
+    const std::size_t ne = m.n_elements();
+    if (ne == 0) return;
+    double x0 = std::numeric_limits<double>::max(), y0 = x0, x1 = -x0, y1 = -x0, hsum = 0.0;
+    m_box.resize(ne);
+    for (std::size_t e = 0; e < ne; ++e) {
+      std::array<double, 6> b{x0, y0, std::numeric_limits<double>::max(), x1, y1, -std::numeric_limits<double>::max()};
+      for (int a = 0; a < 8; ++a) {
+        const std::int32_t n = m.hex[8 * e + a];
+        b[0] = std::min(b[0], m.x[n]);
+        b[1] = std::min(b[1], m.y[n]);
+        b[2] = std::min(b[2], m.z[n]);
+        b[3] = std::max(b[3], m.x[n]);
+        b[4] = std::max(b[4], m.y[n]);
+        b[5] = std::max(b[5], m.z[n]);
+      }
+      m_box[e] = b;
+      x0 = std::min(x0, b[0]);
+      y0 = std::min(y0, b[1]);
+      x1 = std::max(x1, b[3]);
+      y1 = std::max(y1, b[4]);
+      hsum += std::max(b[3] - b[0], b[4] - b[1]);
+    }
+    m_h = std::max(hsum / static_cast<double>(ne), 1e-9);
+    m_x0 = x0 - 1e-6;
+    m_y0 = y0 - 1e-6;
+    m_nx = static_cast<int>((x1 - m_x0) / m_h) + 2;
+    m_ny = static_cast<int>((y1 - m_y0) / m_h) + 2;
+    m_cells.assign(static_cast<std::size_t>(m_nx) * m_ny, {});
+    for (std::size_t e = 0; e < ne; ++e) {
+      const auto& b = m_box[e];
+      for (int i = cell(b[0], m_x0); i <= cell(b[3], m_x0); ++i)
+        for (int j = cell(b[1], m_y0); j <= cell(b[4], m_y0); ++j)
+          m_cells[static_cast<std::size_t>(i) * m_ny + j].push_back(static_cast<std::int32_t>(e));
+    }
+  }
+
+  /// The element holding p in the initial configuration and p's natural coordinates there;
+  /// the candidate with the smallest excursion |xi|_inf when p lies in none (a point on the
+  /// outline of another discretisation). -1 when there is no candidate.
+  long find(const std::array<double, 3>& p, std::array<double, 3>& xi) const {
+    if (m_cells.empty()) return -1;
+    const int i = std::clamp(cell(p[0], m_x0), 0, m_nx - 1), j = std::clamp(cell(p[1], m_y0), 0, m_ny - 1);
+    long best = -1;
+    double best_ex = std::numeric_limits<double>::max();
+    for (int di = -1; di <= 1; ++di)
+      for (int dj = -1; dj <= 1; ++dj) {
+        const int a = i + di, b = j + dj;
+        if (a < 0 || b < 0 || a >= m_nx || b >= m_ny) continue;
+        for (std::int32_t e : m_cells[static_cast<std::size_t>(a) * m_ny + b]) {
+          const auto& bx = m_box[e];
+          const double tol = 1e-6 * m_h;
+          if (p[0] < bx[0] - m_h || p[0] > bx[3] + m_h || p[1] < bx[1] - m_h || p[1] > bx[4] + m_h ||
+              p[2] < bx[2] - tol - m_h || p[2] > bx[5] + tol + m_h)
+            continue;
+          std::array<double, 3> s;
+          const double ex = natural(e, p, s);
+          if (ex < best_ex) {
+            best_ex = ex;
+            best = e;
+            xi = s;
+          }
+          if (ex <= 1.0 + 1e-9) return e;
+        }
+      }
+    return best;
+  }
+
+ private:
+  int cell(double v, double v0) const { return static_cast<int>(std::floor((v - v0) / m_h)); }
+
+  /// Newton on x(xi) = p (trilinear map of element e); returns max |xi_i|.
+  double natural(std::size_t e, const std::array<double, 3>& p, std::array<double, 3>& s) const {
+    double X[8], Y[8], Z[8];
+    for (int a = 0; a < 8; ++a) {
+      const std::int32_t n = m_mesh.hex[8 * e + a];
+      X[a] = m_mesh.x[n];
+      Y[a] = m_mesh.y[n];
+      Z[a] = m_mesh.z[n];
+    }
+    s = {0.0, 0.0, 0.0};
+    for (int it = 0; it < 20; ++it) {
+      double r[3] = {-p[0], -p[1], -p[2]}, J[3][3] = {};
+      for (int a = 0; a < 8; ++a) {
+        const double fx = 1.0 + hex8::XI[a] * s[0], fy = 1.0 + hex8::ETA[a] * s[1], fz = 1.0 + hex8::ZETA[a] * s[2];
+        const double N = 0.125 * fx * fy * fz;
+        const double d[3] = {0.125 * hex8::XI[a] * fy * fz, 0.125 * hex8::ETA[a] * fx * fz, 0.125 * hex8::ZETA[a] * fx * fy};
+        const double q[3] = {X[a], Y[a], Z[a]};
+        for (int i = 0; i < 3; ++i) {
+          r[i] += N * q[i];
+          for (int k = 0; k < 3; ++k) J[i][k] += q[i] * d[k];
+        }
+      }
+      const double det = J[0][0] * (J[1][1] * J[2][2] - J[1][2] * J[2][1]) - J[0][1] * (J[1][0] * J[2][2] - J[1][2] * J[2][0]) +
+                         J[0][2] * (J[1][0] * J[2][1] - J[1][1] * J[2][0]);
+      if (!(std::abs(det) > 0.0)) return std::numeric_limits<double>::max();
+      const double inv[3][3] = {
+          {(J[1][1] * J[2][2] - J[1][2] * J[2][1]) / det, (J[0][2] * J[2][1] - J[0][1] * J[2][2]) / det, (J[0][1] * J[1][2] - J[0][2] * J[1][1]) / det},
+          {(J[1][2] * J[2][0] - J[1][0] * J[2][2]) / det, (J[0][0] * J[2][2] - J[0][2] * J[2][0]) / det, (J[0][2] * J[1][0] - J[0][0] * J[1][2]) / det},
+          {(J[1][0] * J[2][1] - J[1][1] * J[2][0]) / det, (J[0][1] * J[2][0] - J[0][0] * J[2][1]) / det, (J[0][0] * J[1][1] - J[0][1] * J[1][0]) / det}};
+      double step = 0.0;
+      for (int i = 0; i < 3; ++i) {
+        const double d = inv[i][0] * r[0] + inv[i][1] * r[1] + inv[i][2] * r[2];
+        s[i] -= d;
+        step = std::max(step, std::abs(d));
+      }
+      for (double& v : s) v = std::clamp(v, -3.0, 3.0);
+      if (step < 1e-12) break;
+    }
+    return std::max({std::abs(s[0]), std::abs(s[1]), std::abs(s[2])});
+  }
+
+  const Mesh& m_mesh;
+  std::vector<std::array<double, 6>> m_box;
+  std::vector<std::vector<std::int32_t>> m_cells;
+  double m_h = 1.0, m_x0 = 0.0, m_y0 = 0.0;
+  int m_nx = 0, m_ny = 0;
+};
+
+std::array<double, 3> centroid(const Mesh& m, std::size_t e, const std::vector<double>& x, const std::vector<double>& y,
+                               const std::vector<double>& z) {
+  std::array<double, 3> c{0.0, 0.0, 0.0};
+  for (int a = 0; a < 8; ++a) {
+    const std::int32_t n = m.hex[8 * e + a];
+    c[0] += 0.125 * x[n];
+    c[1] += 0.125 * y[n];
+    c[2] += 0.125 * z[n];
+  }
+  return c;
+}
+
+/// Value at gap g of a history whose gap does not increase with time (linear in the gap).
+double at_gap(const std::vector<double>& gap, const std::vector<double>& v, double g) {
+  if (gap.empty()) return std::numeric_limits<double>::quiet_NaN();
+  if (g >= gap.front()) return v.front();
+  for (std::size_t j = 1; j < gap.size(); ++j) {
+    if (gap[j] > g) continue;
+    const double d = gap[j - 1] - gap[j];
+    if (!(d > 0.0)) return v[j];
+    const double w = (gap[j - 1] - g) / d;
+    return (1.0 - w) * v[j - 1] + w * v[j];
+  }
+  return v.back();
+}
+
+std::string fmt_controls(const CarrierControls& c) {
+  return fmt::format("target_dt {:g} s, mesh {:g} mm, {} per layer, k = {}, {}", c.target_dt, c.mesh_size,
+                     c.layer_divisions, c.orientation_interval, c.closure);
+}
+
+}  // namespace
+
+std::vector<std::string> reduced_carrier_sets(const CarrierControls& c) {
+  const long d = c.layer_divisions;
+  return {"mesh.charge.symmetry=\"quarter\"", "tray.length=500", "tray.width=400", "tray.depth=40",
+          "tray.flange_width=80", "tray.corner_radius=30", "tray.bottom_fillet=10", "tray.flange_fillet=6",
+          "tray.mesh_size=15", "charges[0].length=420", "charges[0].width=320",
+          fmt::format("charges[0].mesh_size={:g}", c.mesh_size), fmt::format("layers[0].divisions={}", d),
+          fmt::format("layers[1].divisions={}", d), fmt::format("layers[2].divisions={}", d),
+          "press.schedule=[[41.0, 20.0], [7.0, 20.0], [5.0, 2.0], [3.0, 2.0]]",
+          fmt::format("time.target_dt={:g}", c.target_dt),
+          fmt::format("time.orientation_interval={}", c.orientation_interval),
+          "materials.lft.closure=\"" + c.closure + "\"",
+          // First and last frame only, no sink: the last pass stores the fields (and brings
+          // A up to date) and nothing is written.
+          "output.frames=0", "output.progress_seconds=0"};
+}
+
+CarrierRun run_carrier(const std::string& scene, const CarrierControls& c, const std::vector<std::string>& extra) {
+  CarrierRun r;
+  r.controls = c;
+  std::vector<std::string> sets = reduced_carrier_sets(c);
+  sets.insert(sets.end(), extra.begin(), extra.end());
+  try {
+    Simulation sim(make_model(read_case(scene, sets)));
+    r.n_elements = sim.n_elements();
+    r.mesh = sim.mesh();
+    const RunSummary s = sim.run(nullptr);
+    r.steps = s.steps;
+    r.wall = s.wall_seconds;
+    r.added_mass = s.added_mass_ratio;
+    r.energy_error = s.energy_balance_error;
+    r.x.assign(sim.x().begin(), sim.x().end());
+    r.y.assign(sim.y().begin(), sim.y().end());
+    r.z.assign(sim.z().begin(), sim.z().end());
+    r.A.resize(sim.n_elements());
+    r.lft.resize(sim.n_elements());
+    for (std::size_t e = 0; e < sim.n_elements(); ++e) {
+      for (int k = 0; k < 6; ++k) r.A[e][k] = sim.orientation(k)[e];
+      r.lft[e] = std::holds_alternative<SuspensionParams>(sim.spec().materials[sim.element_material(e)].law);
+    }
+    r.gap = sim.history().at("gap");
+    r.force = sim.history().at("press_force");
+    r.ok = true;
+  } catch (const std::exception& e) {
+    r.message = e.what();
+  }
+  return r;
+}
+
+CarrierErrors compare_carrier_runs(const CarrierRun& ref, const CarrierRun& r) {
+  CarrierErrors e;
+  // Press force.
+  const double fmax_ref = *std::max_element(ref.force.begin(), ref.force.end());
+  const double fmax = *std::max_element(r.force.begin(), r.force.end());
+  e.f_max = std::abs(fmax / fmax_ref - 1.0);
+  e.f_end = std::abs(r.force.back() / ref.force.back() - 1.0);
+  double num = 0.0, den = 0.0;
+  for (std::size_t i = 0; i < ref.gap.size(); ++i) {
+    const double g0 = ref.gap[i > 0 ? i - 1 : i], g1 = ref.gap[i + 1 < ref.gap.size() ? i + 1 : i];
+    const double w = 0.5 * std::abs(g0 - g1);
+    const double d = at_gap(r.gap, r.force, ref.gap[i]) - ref.force[i];
+    num += w * d * d;
+    den += w * ref.force[i] * ref.force[i];
+  }
+  e.f_l2 = den > 0.0 ? std::sqrt(num / den) : 0.0;
+  // Orientation at the reference's LFT centroids, shape at the reference's nodes.
+  const PointLocator loc(r.mesh);
+  double sa = 0.0;
+  std::size_t na = 0;
+  for (std::size_t el = 0; el < ref.mesh.n_elements(); ++el) {
+    if (!ref.lft[el]) continue;
+    std::array<double, 3> xi{0.0, 0.0, 0.0};
+    const long f = loc.find(centroid(ref.mesh, el, ref.mesh.x, ref.mesh.y, ref.mesh.z), xi);
+    if (f < 0) continue;
+    const auto& a = ref.A[el];
+    const auto& b = r.A[f];
+    double d2 = 0.0;
+    for (int k = 0; k < 6; ++k) d2 += (k < 3 ? 1.0 : 2.0) * (a[k] - b[k]) * (a[k] - b[k]);
+    sa += d2;
+    e.a_max = std::max(e.a_max, std::sqrt(d2));
+    ++na;
+    ++e.a_points;
+  }
+  e.a_rms = na ? std::sqrt(sa / static_cast<double>(na)) : 0.0;
+  double sx = 0.0;
+  for (std::size_t n = 0; n < ref.mesh.n_nodes(); ++n) {
+    std::array<double, 3> xi{0.0, 0.0, 0.0};
+    const long f = loc.find({ref.mesh.x[n], ref.mesh.y[n], ref.mesh.z[n]}, xi);
+    if (f < 0) continue;
+    std::array<double, 3> p{0.0, 0.0, 0.0};
+    for (int a = 0; a < 8; ++a) {
+      const double N = 0.125 * (1.0 + hex8::XI[a] * xi[0]) * (1.0 + hex8::ETA[a] * xi[1]) * (1.0 + hex8::ZETA[a] * xi[2]);
+      const std::int32_t m = r.mesh.hex[8 * f + a];
+      p[0] += N * r.x[m];
+      p[1] += N * r.y[m];
+      p[2] += N * r.z[m];
+    }
+    const double d2 = (p[0] - ref.x[n]) * (p[0] - ref.x[n]) + (p[1] - ref.y[n]) * (p[1] - ref.y[n]) +
+                      (p[2] - ref.z[n]) * (p[2] - ref.z[n]);
+    sx += d2;
+    ++e.x_points;
+    e.x_max = std::max(e.x_max, std::sqrt(d2));
+  }
+  e.x_rms = e.x_points ? std::sqrt(sx / static_cast<double>(e.x_points)) : 0.0;
+  return e;
+}
+
+int bench_carrier(const CarrierBenchOptions& opt) {
+  CarrierBenchOptions o = opt;
+  if (o.quick) {
+    // Seconds: a coarse reference and one variant per control.
+    o.reference = {2e-4, 30.0, 1, 1, "quadratic"};
+    o.target_dt = {4e-4};
+    o.mesh_size = {40.0};
+    o.layer_divisions = {};
+    o.orientation_interval = {10};
+    o.closure = {"hybrid"};
+    o.all_coarse = false;
+  }
+  if (o.threads > 0) omp_set_num_threads(o.threads);
+  std::vector<std::pair<std::string, std::pair<std::string, CarrierControls>>> plan;
+  plan.push_back({"reference", {"-", o.reference}});
+  for (double v : o.target_dt) {
+    CarrierControls c = o.reference;
+    c.target_dt = v;
+    plan.push_back({"time.target_dt", {fmt::format("{:g} s", v), c}});
+  }
+  for (double v : o.mesh_size) {
+    CarrierControls c = o.reference;
+    c.mesh_size = v;
+    plan.push_back({"in-plane mesh", {fmt::format("{:g} mm", v), c}});
+  }
+  for (long v : o.layer_divisions) {
+    CarrierControls c = o.reference;
+    c.layer_divisions = v;
+    plan.push_back({"elements per layer", {fmt::format("{}", v), c}});
+  }
+  for (long v : o.orientation_interval) {
+    CarrierControls c = o.reference;
+    c.orientation_interval = v;
+    plan.push_back({"time.orientation_interval", {fmt::format("{}", v), c}});
+  }
+  for (const std::string& v : o.closure) {
+    CarrierControls c = o.reference;
+    c.closure = v;
+    plan.push_back({"closure (model)", {v, c}});
+  }
+  if (o.all_coarse) {
+    CarrierControls c = o.reference;
+    if (!o.target_dt.empty()) c.target_dt = *std::max_element(o.target_dt.begin(), o.target_dt.end());
+    if (!o.mesh_size.empty()) c.mesh_size = *std::max_element(o.mesh_size.begin(), o.mesh_size.end());
+    if (!o.layer_divisions.empty()) c.layer_divisions = *std::min_element(o.layer_divisions.begin(), o.layer_divisions.end());
+    plan.push_back({"all coarse", {fmt::format("{:g} s, {:g} mm, {} per layer", c.target_dt, c.mesh_size, c.layer_divisions), c}});
+  }
+  std::string extra;
+  for (const auto& x : o.sets) extra += (extra.empty() ? "" : ", ") + x;
+  fmt::print("Reduced carrier ({}): reference {}{}\n\n", o.scene, fmt_controls(o.reference),
+             extra.empty() ? "" : "; overrides in every run: " + extra);
+  std::optional<CarrierRun> ref;
+  int rc = 0;
+  bool header = false;
+  for (std::size_t i = 0; i < plan.size(); ++i) {
+    const auto& [group, pc] = plan[i];
+    fmt::print(stderr, "bench carrier: run {}/{}: {} {} ({})\n", i + 1, plan.size(), group, pc.first, fmt_controls(pc.second));
+    CarrierRun r = run_carrier(o.scene, pc.second, o.sets);
+    if (i == 0) {
+      if (!r.ok) {
+        fmt::print("reference run failed: {}\n", r.message);
+        return 1;
+      }
+      ref = std::move(r);
+      fmt::print("Reference: {} elements, {} steps, {:.1f} s, added mass {:.3g}, energy balance {:.1e}; max press force "
+                 "{:.4g} N, final {:.4g} N at gap {:.4g} mm\n\n",
+                 ref->n_elements, ref->steps, ref->wall, ref->added_mass, ref->energy_error,
+                 *std::max_element(ref->force.begin(), ref->force.end()), ref->force.back(), ref->gap.back());
+      continue;
+    }
+    if (!header) {
+      fmt::print("| control | value | elements | steps | added mass | wall (s) | max force error | final force error | "
+                 "force L2 over gap | A RMS | A max | shape RMS (mm) | shape max (mm) |\n"
+                 "|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
+      fmt::print("| reference | {} | {} | {} | {:.3g} | {:.2f} | 0 | 0 | 0 | 0 | 0 | 0 | 0 |\n",
+                 fmt_controls(ref->controls), ref->n_elements, ref->steps, ref->added_mass, ref->wall);
+      header = true;
+    }
+    if (!r.ok) {
+      std::string m = r.message;
+      std::replace(m.begin(), m.end(), '|', '/');
+      std::replace(m.begin(), m.end(), '\n', ' ');
+      fmt::print("| {} | {} | - | - | - | - | failed: {} | | | | | | |\n", group, pc.first, m);
+      std::fflush(stdout);
+      continue;
+    }
+    const CarrierErrors e = compare_carrier_runs(*ref, r);
+    fmt::print("| {} | {} | {} | {} | {:.3g} | {:.2f} | {:.2e} | {:.2e} | {:.2e} | {:.2e} | {:.2e} | {:.2e} | {:.2e} |\n",
+               group, pc.first, r.n_elements, r.steps, r.added_mass, r.wall, e.f_max, e.f_end, e.f_l2, e.a_rms, e.a_max,
+               e.x_rms, e.x_max);
+    std::fflush(stdout);
+  }
+  return rc;
+}
+
+}  // namespace lamiflow::app

@@ -1,0 +1,96 @@
+#pragma once
+/// \file carrier_bench.hpp
+/// `lamiflow bench carrier` (issue 8, README "Run time against error"): work against precision
+/// on a reduced battery carrier (a small quarter tray from templates/scenes/battery_carrier.toml
+/// with --set overrides). A reference run, fine in every control, is compared with runs that
+/// coarsen one control at a time: the mass-scaling target (time.target_dt), the charge's
+/// in-plane mesh size, the elements through each layer, the orientation update interval
+/// (time.orientation_interval) and the closure (a model change, not a numerical error).
+///
+/// Errors against the reference, all at common material points so that different meshes
+/// compare (the charge is flat at the start, and the solver is Lagrangian):
+///  - press force: max and final force relative to the reference's, and the L2 difference over
+///    the gap history (both forces interpolated on the reference's gap samples) relative to the
+///    L2 norm of the reference force;
+///  - fibre orientation at the end: RMS and max over the reference's LFT elements of
+///    |A - A_ref| (Frobenius, off-diagonals counted twice), A_ref of the element and A of the
+///    run's element that holds the reference element's centroid in the initial configuration
+///    (the same element when the mesh is the same);
+///  - final shape: RMS and max over the reference's nodes of the distance between the
+///    reference's final node position and the run's final position of the same material point
+///    (trilinear interpolation in the run's element that holds it initially; the node itself
+///    when the mesh is the same).
+#include <array>
+#include <string>
+#include <vector>
+
+#include "core/mesh/mesh.hpp"
+
+namespace lamiflow::app {
+
+/// The controls one run of the benchmark varies.
+struct CarrierControls {
+  double target_dt = 2.5e-5;          ///< time.target_dt (s), dynamic mass scaling
+  double mesh_size = 10.0;            ///< charges[0].mesh_size (mm)
+  long layer_divisions = 2;           ///< elements through each of the three layers
+  long orientation_interval = 1;      ///< time.orientation_interval
+  std::string closure = "quadratic";  ///< materials.lft.closure
+};
+
+struct CarrierBenchOptions {
+  std::string scene = "templates/scenes/battery_carrier.toml";
+  CarrierControls reference;          ///< the finest run, compared against
+  std::vector<double> target_dt{5e-5, 1e-4, 2e-4};
+  std::vector<double> mesh_size{15.0, 20.0, 30.0};
+  std::vector<long> layer_divisions{1};
+  std::vector<long> orientation_interval{10, 100, 1000};
+  std::vector<std::string> closure{"linear", "hybrid", "ibof", "orf"};
+  /// Also a row with every control at its coarsest value (the small-tray test's charge).
+  bool all_coarse = true;
+  /// A tiny option set that runs in seconds (the ctest of the machinery).
+  bool quick = false;
+  std::vector<std::string> sets;      ///< --set overrides appended to every run
+  int threads = 1;
+};
+
+/// What is kept of one run for the comparison.
+struct CarrierRun {
+  CarrierControls controls;
+  bool ok = false;
+  std::string message;                   ///< the error of a failed run
+  long steps = 0;
+  double wall = 0.0;                     ///< solver wall time (s), model building excluded
+  double added_mass = 0.0, energy_error = 0.0;
+  std::size_t n_elements = 0;
+  Mesh mesh;                             ///< initial configuration
+  std::vector<double> x, y, z;           ///< final node positions (mm)
+  std::vector<std::array<double, 6>> A;  ///< final orientation per element (11,22,33,12,13,23)
+  std::vector<char> lft;                 ///< per element: a suspension (LFT) element
+  std::vector<double> gap, force;        ///< history: gap (mm), press force (N)
+};
+
+/// Errors of a run against the reference (see the file comment).
+struct CarrierErrors {
+  double f_max = 0.0, f_end = 0.0, f_l2 = 0.0;  ///< relative
+  double a_rms = 0.0, a_max = 0.0;              ///< |A - A_ref| (-)
+  double x_rms = 0.0, x_max = 0.0;              ///< mm
+  std::size_t a_points = 0, x_points = 0;       ///< material points compared
+};
+
+/// Runs the reduced carrier with the controls (and extra overrides); a failed run has
+/// ok = false and its message.
+CarrierRun run_carrier(const std::string& scene, const CarrierControls& c, const std::vector<std::string>& sets);
+
+/// r against ref at the reference's material points (LFT centroids, nodes).
+CarrierErrors compare_carrier_runs(const CarrierRun& ref, const CarrierRun& r);
+
+/// The --set overrides of the reduced carrier: a 500 x 400 x 40 mm tray (quarter model) whose
+/// molds are meshed at 15 mm in every run, a 420 x 320 mm charge, closing from 41 mm at
+/// 20 mm/s, slowing from 5 mm to 2 mm/s until the 3 mm final gap (the small-tray test's scene).
+std::vector<std::string> reduced_carrier_sets(const CarrierControls& c);
+
+/// `lamiflow bench carrier`: the Markdown table on stdout; exit 0, or 1 when the reference
+/// run fails (a failed variant is reported in its row).
+int bench_carrier(const CarrierBenchOptions& o);
+
+}  // namespace lamiflow::app

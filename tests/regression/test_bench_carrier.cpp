@@ -1,0 +1,120 @@
+/// `lamiflow bench carrier` (app/carrier_bench.cpp): the comparison at common material points
+/// and the command's quick option set. The full benchmark's table is in the README
+/// ("Run time against error").
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "app/carrier_bench.hpp"
+#include "app/case_file.hpp"
+#include "app/model_builder.hpp"
+#include "core/simulation.hpp"
+#include "tests/support/cli.hpp"
+
+namespace lamiflow::test {
+namespace {
+
+/// Round-off of the trilinear inverse map and interpolation (Newton to 1e-12 in natural
+/// coordinates, coordinates of a few 100 mm): 1e-9 mm.
+constexpr double TOL_POSITION = 1e-9;
+
+std::string scene() { return std::string(LAMIFLOW_SOURCE_DIR) + "/templates/scenes/battery_carrier.toml"; }
+
+/// The reduced carrier's initial state as if it were a finished run: positions = the
+/// initial ones, A = A0 + a layer-dependent constant, a force history linear in the gap.
+app::CarrierRun unrun(const app::CarrierControls& c, double force_scale) {
+  const ModelSpec spec = app::make_model(app::read_case(scene(), app::reduced_carrier_sets(c)));
+  app::CarrierRun r;
+  r.controls = c;
+  r.ok = true;
+  r.mesh = spec.mesh;
+  r.n_elements = spec.mesh.n_elements();
+  r.x = spec.mesh.x;
+  r.y = spec.mesh.y;
+  r.z = spec.mesh.z;
+  r.A.resize(r.n_elements);
+  r.lft.resize(r.n_elements);
+  for (std::size_t e = 0; e < r.n_elements; ++e) {
+    r.lft[e] = std::holds_alternative<SuspensionParams>(spec.materials[spec.element_material[e]].law);
+    const double d = 0.1 * spec.mesh.layer[e];
+    r.A[e] = {0.5 - d, 0.5, d, 0.0, 0.0, 0.0};
+  }
+  for (int i = 0; i <= 100; ++i) {
+    r.gap.push_back(41.0 - 0.38 * i);
+    r.force.push_back(force_scale * 1000.0 * i);
+  }
+  return r;
+}
+
+TEST(BenchCarrier, SameStateOnAnotherMeshComparesToZero) {
+  // Material points of the 10 mm, 2-per-layer charge located in the 30 mm, 1-per-layer one:
+  // the identity map is trilinear, so the interpolated initial positions are exact, and A
+  // constant per layer is the same at every point of the layer.
+  const app::CarrierRun fine = unrun({2.5e-5, 10.0, 2, 1, "quadratic"}, 1.0);
+  const app::CarrierRun coarse = unrun({2.5e-5, 30.0, 1, 1, "quadratic"}, 1.0);
+  ASSERT_GT(fine.n_elements, 4 * coarse.n_elements);
+  const app::CarrierErrors e = app::compare_carrier_runs(fine, coarse);
+  EXPECT_EQ(e.x_points, fine.mesh.n_nodes());  // every node found
+  EXPECT_GT(e.a_points, 0u);
+  EXPECT_LE(e.x_max, TOL_POSITION);
+  EXPECT_EQ(e.a_max, 0.0);
+  EXPECT_EQ(e.f_l2, 0.0);
+  // A shifted node, another A in one element and 2 % more force are seen as such.
+  app::CarrierRun moved = coarse;
+  for (double& z : moved.z) z += 0.5;
+  for (std::size_t el = 0; el < moved.n_elements; ++el)
+    if (moved.lft[el]) {
+      moved.A[el][0] -= 0.2;
+      moved.A[el][1] += 0.2;
+      break;
+    }
+  for (double& f : moved.force) f *= 1.02;
+  const app::CarrierErrors m = app::compare_carrier_runs(fine, moved);
+  EXPECT_NEAR(m.x_max, 0.5, TOL_POSITION);
+  EXPECT_NEAR(m.x_rms, 0.5, TOL_POSITION);
+  EXPECT_NEAR(m.a_max, 0.2 * std::sqrt(2.0), 1e-12);
+  EXPECT_NEAR(m.f_max, 0.02, 1e-12);
+  EXPECT_NEAR(m.f_l2, 0.02, 1e-12);
+}
+
+TEST(BenchCarrier, QuickOptionSetPrintsTheTable) {
+  // About 15 s: a 105-element reference and one variant per control.
+  const Cmd c = run_cli("bench carrier --quick --threads 1 --scene " + scene());
+  ASSERT_EQ(c.rc, 0) << c.out;
+  std::istringstream in(c.out);
+  std::string line;
+  std::vector<std::string> rows;
+  while (std::getline(in, line))
+    if (line.rfind("| ", 0) == 0 && line.rfind("| control", 0) != 0) rows.push_back(line);
+  ASSERT_EQ(rows.size(), 5u) << c.out;
+  EXPECT_NE(rows[0].find("| reference |"), std::string::npos);
+  EXPECT_NE(rows[0].find("| 0 | 0 | 0 | 0 | 0 | 0 | 0 |"), std::string::npos);
+  for (const char* g : {"time.target_dt", "in-plane mesh", "time.orientation_interval", "closure (model)"}) {
+    bool found = false;
+    for (const auto& r : rows) found |= r.find(std::string("| ") + g + " |") != std::string::npos;
+    EXPECT_TRUE(found) << g;
+  }
+  EXPECT_EQ(c.out.find("nan"), std::string::npos) << c.out;
+  // The orientation interval k = 10 at dt = 2e-4 s: h = 2e-3 s at strain rates up to
+  // v / h = 20 / 4 = 5/s, so the first-order bound of the verification test
+  // (test_orientation_interval.cpp, C_EULER = 0.5 per unit strain rate) gives
+  // 0.5 x 2e-3 x 5 = 5e-3 per element; 2e-2 leaves 4x for the flow's response to A (measured:
+  // RMS 2.4e-3, max 7.3e-3).
+  for (const auto& r : rows) {
+    if (r.find("| time.orientation_interval |") == std::string::npos) continue;
+    std::vector<std::string> cells;
+    std::stringstream ss(r);
+    std::string cell;
+    while (std::getline(ss, cell, '|')) cells.push_back(cell);
+    ASSERT_GE(cells.size(), 14u) << r;
+    const double a_rms = std::stod(cells[10]), a_max = std::stod(cells[11]);
+    EXPECT_GT(a_rms, 0.0) << r;
+    EXPECT_LE(a_max, 2e-2) << r;
+  }
+}
+
+}  // namespace
+}  // namespace lamiflow::test
