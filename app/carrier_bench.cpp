@@ -207,6 +207,7 @@ CarrierRun run_carrier(const std::string& scene, const CarrierControls& c, const
     r.wall = s.wall_seconds;
     r.added_mass = s.added_mass_ratio;
     r.energy_error = s.energy_balance_error;
+    r.ke_w_late = s.ke_w_max_late;
     r.x.assign(sim.x().begin(), sim.x().end());
     r.y.assign(sim.y().begin(), sim.y().end());
     r.z.assign(sim.z().begin(), sim.z().end());
@@ -347,32 +348,32 @@ int bench_carrier(const CarrierBenchOptions& opt) {
         return 1;
       }
       ref = std::move(r);
-      fmt::print("Reference: {} elements, {} steps, {:.1f} s, added mass {:.3g}, energy balance {:.1e}; max press force "
-                 "{:.4g} N, final {:.4g} N at gap {:.4g} mm\n\n",
-                 ref->n_elements, ref->steps, ref->wall, ref->added_mass, ref->energy_error,
+      fmt::print("Reference: {} elements, {} steps, {:.1f} s, added mass {:.3g}, KE/W (second half) {:.2g}, energy "
+                 "balance {:.1e}; max press force {:.4g} N, final {:.4g} N at gap {:.4g} mm\n\n",
+                 ref->n_elements, ref->steps, ref->wall, ref->added_mass, ref->ke_w_late, ref->energy_error,
                  *std::max_element(ref->force.begin(), ref->force.end()), ref->force.back(), ref->gap.back());
       continue;
     }
     if (!header) {
-      fmt::print("| control | value | elements | steps | added mass | wall (s) | max force error | final force error | "
+      fmt::print("| control | value | elements | steps | added mass | KE/W | wall (s) | max force error | final force error | "
                  "force L2 over gap | A RMS | A max | shape RMS (mm) | shape max (mm) |\n"
-                 "|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
-      fmt::print("| reference | {} | {} | {} | {:.3g} | {:.2f} | 0 | 0 | 0 | 0 | 0 | 0 | 0 |\n",
-                 fmt_controls(ref->controls), ref->n_elements, ref->steps, ref->added_mass, ref->wall);
+                 "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
+      fmt::print("| reference | {} | {} | {} | {:.3g} | {:.2g} | {:.2f} | 0 | 0 | 0 | 0 | 0 | 0 | 0 |\n",
+                 fmt_controls(ref->controls), ref->n_elements, ref->steps, ref->added_mass, ref->ke_w_late, ref->wall);
       header = true;
     }
     if (!r.ok) {
       std::string m = r.message;
       std::replace(m.begin(), m.end(), '|', '/');
       std::replace(m.begin(), m.end(), '\n', ' ');
-      fmt::print("| {} | {} | - | - | - | - | failed: {} | | | | | | |\n", group, pc.first, m);
+      fmt::print("| {} | {} | - | - | - | - | - | failed: {} | | | | | | |\n", group, pc.first, m);
       std::fflush(stdout);
       continue;
     }
     const CarrierErrors e = compare_carrier_runs(*ref, r);
-    fmt::print("| {} | {} | {} | {} | {:.3g} | {:.2f} | {:.2e} | {:.2e} | {:.2e} | {:.2e} | {:.2e} | {:.2e} | {:.2e} |\n",
-               group, pc.first, r.n_elements, r.steps, r.added_mass, r.wall, e.f_max, e.f_end, e.f_l2, e.a_rms, e.a_max,
-               e.x_rms, e.x_max);
+    fmt::print("| {} | {} | {} | {} | {:.3g} | {:.2g} | {:.2f} | {:.2e} | {:.2e} | {:.2e} | {:.2e} | {:.2e} | {:.2e} | {:.2e} |\n",
+               group, pc.first, r.n_elements, r.steps, r.added_mass, r.ke_w_late, r.wall, e.f_max, e.f_end, e.f_l2, e.a_rms,
+               e.a_max, e.x_rms, e.x_max);
     std::fflush(stdout);
   }
   return rc;

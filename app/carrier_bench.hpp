@@ -3,7 +3,8 @@
 /// `lamiflow bench carrier` (issue 8, README "Run time against error"): work against precision
 /// on a reduced battery carrier (a small quarter tray from templates/scenes/battery_carrier.toml
 /// with --set overrides). A reference run, fine in every control, is compared with runs that
-/// coarsen one control at a time: the mass-scaling target (time.target_dt), the charge's
+/// coarsen one control at a time (and, to estimate the reference's own error, runs finer in
+/// one control): the mass-scaling target (time.target_dt), the charge's
 /// in-plane mesh size, the elements through each layer, the orientation update interval
 /// (time.orientation_interval) and the closure (a model change, not a numerical error).
 ///
@@ -40,9 +41,10 @@ struct CarrierControls {
 struct CarrierBenchOptions {
   std::string scene = "templates/scenes/battery_carrier.toml";
   CarrierControls reference;          ///< the finest run, compared against
-  std::vector<double> target_dt{5e-5, 1e-4, 2e-4};
-  std::vector<double> mesh_size{15.0, 20.0, 30.0};
-  std::vector<long> layer_divisions{1};
+  /// Values finer than the reference's estimate the reference's own error in that control.
+  std::vector<double> target_dt{1.25e-5, 5e-5, 1e-4, 2e-4};
+  std::vector<double> mesh_size{7.5, 15.0, 20.0, 30.0};
+  std::vector<long> layer_divisions{1, 3};
   std::vector<long> orientation_interval{10, 100, 1000};
   std::vector<std::string> closure{"linear", "hybrid", "ibof", "orf"};
   /// Also a row with every control at its coarsest value (the small-tray test's charge).
@@ -61,6 +63,7 @@ struct CarrierRun {
   long steps = 0;
   double wall = 0.0;                     ///< solver wall time (s), model building excluded
   double added_mass = 0.0, energy_error = 0.0;
+  double ke_w_late = 0.0;                ///< max KE / W_ext over the second half (quasi-static check)
   std::size_t n_elements = 0;
   Mesh mesh;                             ///< initial configuration
   std::vector<double> x, y, z;           ///< final node positions (mm)

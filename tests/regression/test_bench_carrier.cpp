@@ -91,7 +91,7 @@ TEST(BenchCarrier, QuickOptionSetPrintsTheTable) {
     if (line.rfind("| ", 0) == 0 && line.rfind("| control", 0) != 0) rows.push_back(line);
   ASSERT_EQ(rows.size(), 5u) << c.out;
   EXPECT_NE(rows[0].find("| reference |"), std::string::npos);
-  EXPECT_NE(rows[0].find("| 0 | 0 | 0 | 0 | 0 | 0 | 0 |"), std::string::npos);
+  EXPECT_NE(rows[0].find("| 0 | 0 | 0 | 0 | 0 | 0 | 0 |"), std::string::npos) << rows[0];
   for (const char* g : {"time.target_dt", "in-plane mesh", "time.orientation_interval", "closure (model)"}) {
     bool found = false;
     for (const auto& r : rows) found |= r.find(std::string("| ") + g + " |") != std::string::npos;
@@ -109,8 +109,8 @@ TEST(BenchCarrier, QuickOptionSetPrintsTheTable) {
     std::stringstream ss(r);
     std::string cell;
     while (std::getline(ss, cell, '|')) cells.push_back(cell);
-    ASSERT_GE(cells.size(), 14u) << r;
-    const double a_rms = std::stod(cells[10]), a_max = std::stod(cells[11]);
+    ASSERT_GE(cells.size(), 15u) << r;
+    const double a_rms = std::stod(cells[11]), a_max = std::stod(cells[12]);
     EXPECT_GT(a_rms, 0.0) << r;
     EXPECT_LE(a_max, 2e-2) << r;
   }
