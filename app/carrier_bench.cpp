@@ -2,7 +2,6 @@
 
 #include <algorithm>
 #include <array>
-#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <limits>
@@ -336,7 +335,6 @@ int bench_carrier(const CarrierBenchOptions& opt) {
   fmt::print("Reduced carrier ({}): reference {}{}\n\n", o.scene, fmt_controls(o.reference),
              extra.empty() ? "" : "; overrides in every run: " + extra);
   std::optional<CarrierRun> ref;
-  int rc = 0;
   bool header = false;
   for (std::size_t i = 0; i < plan.size(); ++i) {
     const auto& [group, pc] = plan[i];
@@ -376,7 +374,7 @@ int bench_carrier(const CarrierBenchOptions& opt) {
                e.a_max, e.x_rms, e.x_max);
     std::fflush(stdout);
   }
-  return rc;
+  return 0;
 }
 
 }  // namespace lamiflow::app
