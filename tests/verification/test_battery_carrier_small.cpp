@@ -35,7 +35,9 @@ TEST(BatteryCarrierSmall, FormsIntoTheTrayWithoutInvertedElements) {
   // (J down to about 0.4), the WFT hardly (J > 0.9).
   EXPECT_GT(*std::min_element(last.jac.begin(), last.jac.end()), 0.25);
   for (std::size_t e = 0; e < s.n_elements(); ++e)
-    if (s.mesh().layer[e] == 1) EXPECT_GT(last.jac[e], 0.9) << e;
+    if (s.mesh().layer[e] == 1) {
+      EXPECT_GT(last.jac[e], 0.9) << e;
+    }
   // The charge's bottom lies on the lower mold where it has been pressed down: the nodes of
   // the bottom surface on the flat pocket bottom (|x| < 120, |y| < 80: 40 mm clear of the
   // bottom fillets and of the plan corners, where the charge wrinkles and lifts off at this
