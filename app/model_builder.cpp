@@ -95,6 +95,7 @@ ModelSpec make_model(const Case& in) {
       g.width = cs.width;
       g.center = {cs.center[0], cs.center[1]};
       g.rotation = cs.rotation;
+      g.corner_chamfer = cs.corner_chamfer;
       g.mesh_size = cs.mesh_size;
       for (std::size_t k = 0; k < cs.points.size(); ++k) {
         if (cs.points[k].size() != 2) throw std::invalid_argument(fmt::format("charges[{}].points[{}] must be [x, y]", i, k));

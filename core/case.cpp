@@ -76,6 +76,7 @@ void ChargeSection::visit(Visitor& v) {
   v.value({"width", "mm", "Rectangle width (y before rotation).", 0.0, INF, true}, width);
   v.value({"center", "mm", "Rectangle centre [x, y].", -INF, INF, false, false, {}, 2, 2}, center);
   v.value({"rotation", "deg", "Rectangle rotation about z.", -360.0, 360.0}, rotation);
+  v.value({"corner_chamfer", "mm", "Rectangle: each corner cut off by this length along both edges (0: square corners); a chamfered charge is meshed with unstructured quadrilaterals. Keeps the corners of a charge that overlaps the flange from folding over the pocket's plan corner (README \"Full-scale battery carrier\").", 0.0, INF}, corner_chamfer);
   v.value({"points", "mm", "Polygon corners [[x, y], ...], counter-clockwise.", -INF, INF, false, false, {}, 0, 100000}, points);
   v.value({"mesh_size", "mm", "In-plane element size (seed: 5 mm).", 0.0, INF, true}, mesh_size);
 }

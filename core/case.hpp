@@ -106,6 +106,7 @@ struct ChargeSection {
   double length = 1400.0, width = 900.0;
   std::vector<double> center{0.0, 0.0};
   double rotation = 0.0;
+  double corner_chamfer = 0.0;
   std::vector<std::vector<double>> points;
   double mesh_size = 5.0;
   void visit(Visitor& v);

@@ -28,6 +28,7 @@ double TimeFunction::operator()(double time) const {
 namespace {
 constexpr std::size_t CHUNK = 512;   ///< elements per scheduling chunk
 constexpr std::size_t PARALLEL_MIN_ELEMENTS = 4096;
+constexpr std::size_t LOCALITY_MIN_ELEMENTS = 20000;  ///< Morton order of the elements from this size on
 constexpr std::size_t MAX_TOOLS = 16;  ///< rigid tools per model (contact scratch lives on the stack)
 using namespace kernel;
 }  // namespace
@@ -96,10 +97,40 @@ Simulation::Simulation(ModelSpec spec) : m_spec(std::move(spec)) {
     std::visit([&](const auto& p) { validate(p, fmt::format("materials.{}", m.name)); }, m.law);
   // Elements sorted by material: each material runs its own tight kernel over a contiguous
   // range, so a scene without an elastic layer pays nothing for it.
+  // Within a material, a large mesh is put in Morton (Z-curve) order of the element centroids:
+  // the chunks of consecutive elements are then compact in space, so they share nodes with few
+  // other chunks (few colours, little synchronisation) and their node gathers stay in cache.
+  // An unstructured (polygon) charge mesh comes from gmsh in an order without that locality
+  // (measured on the quarter carrier: 2.5 M element-cycles/s against 7 M structured). Small
+  // meshes keep their order (they fit in cache).
   std::vector<std::size_t> order(ne);
   std::iota(order.begin(), order.end(), 0);
+  std::vector<std::uint64_t> zkey(ne, 0);
+  if (ne >= LOCALITY_MIN_ELEMENTS) {
+    double lo[3] = {1e300, 1e300, 1e300}, hi[3] = {-1e300, -1e300, -1e300};
+    const double* X[3] = {mesh.x.data(), mesh.y.data(), mesh.z.data()};
+    for (std::size_t i = 0; i < mesh.n_nodes(); ++i)
+      for (int k = 0; k < 3; ++k) {
+        lo[k] = std::min(lo[k], X[k][i]);
+        hi[k] = std::max(hi[k], X[k][i]);
+      }
+    for (std::size_t e = 0; e < ne; ++e) {
+      std::uint64_t key = 0;
+      std::uint32_t q[3];
+      for (int k = 0; k < 3; ++k) {
+        double c = 0.0;
+        for (int a = 0; a < 8; ++a) c += 0.125 * X[k][mesh.hex[8 * e + a]];
+        const double t = hi[k] > lo[k] ? (c - lo[k]) / (hi[k] - lo[k]) : 0.0;
+        q[k] = static_cast<std::uint32_t>(std::min(2097151.0, std::max(0.0, t * 2097151.0)));
+      }
+      for (int bit = 20; bit >= 0; --bit)
+        for (int k = 0; k < 3; ++k) key = (key << 1) | ((q[k] >> bit) & 1u);
+      zkey[e] = key;
+    }
+  }
   std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) {
-    return m_spec.element_material[a] < m_spec.element_material[b];
+    const int ma = m_spec.element_material[a], mb = m_spec.element_material[b];
+    return ma != mb ? ma < mb : zkey[a] < zkey[b];
   });
   {
     std::vector<std::int32_t> hex(8 * ne), layer(ne), mat(ne);
@@ -111,6 +142,29 @@ Simulation::Simulation(ModelSpec spec) : m_spec(std::move(spec)) {
     mesh.hex = std::move(hex);
     mesh.layer = std::move(layer);
     m_spec.element_material = std::move(mat);
+  }
+  if (ne >= LOCALITY_MIN_ELEMENTS) {
+    // Nodes numbered in the order the (Morton-ordered) elements first use them, so that a
+    // chunk's node gathers and force scatters touch neighbouring memory. The node sets follow;
+    // results refer to this numbering (the mesh the simulation reports).
+    const std::size_t nn0 = mesh.n_nodes();
+    std::vector<std::int32_t> new_id(nn0, -1);
+    std::int32_t next = 0;
+    for (std::int32_t& n : mesh.hex) {
+      if (new_id[n] < 0) new_id[n] = next++;
+      n = new_id[n];
+    }
+    for (std::size_t i = 0; i < nn0; ++i)
+      if (new_id[i] < 0) new_id[i] = next++;  // a node of no element (an error later: zero mass)
+    for (std::vector<double>* c : {&mesh.x, &mesh.y, &mesh.z}) {
+      std::vector<double> p(nn0);
+      for (std::size_t i = 0; i < nn0; ++i) p[new_id[i]] = (*c)[i];
+      *c = std::move(p);
+    }
+    for (auto& [name, ids] : mesh.node_sets) {
+      for (std::int32_t& n : ids) n = new_id[n];
+      std::sort(ids.begin(), ids.end());
+    }
   }
   m_conn = mesh.hex;
   m_x = mesh.x;
@@ -1340,6 +1394,7 @@ RunSummary Simulation::run(OutputSink* sink) {
   RunSummary sum;
   const long cycles0 = m_element_cycles;
   double dt_free = m_dt;  // the last step the stability estimate allowed (before any landing)
+  double ke_ie_last = 0.0;
   try {
     bool done = false;
     while (!done) {
@@ -1402,6 +1457,11 @@ RunSummary Simulation::run(OutputSink* sink) {
       // Outputs describe the state at m_time (positions x^n; velocities of the half step).
       const auto to0 = clock::now();
       if (hist_due) {
+        // KE/IE: kinetic over internal energy (stored + dissipated), the quasi-static check;
+        // the stored energies are summed on history steps only, so the progress line shows
+        // the last history sample's value.
+        const double ie = s.e_stored + m_e_visc + m_e_hg + s.e_hg_stored;
+        ke_ie_last = ie > 0 ? s.ke / ie : 0.0;
         record_history(s);
         check_energy(s);
         if (sink) sink->on_history(*this);
@@ -1426,10 +1486,8 @@ RunSummary Simulation::run(OutputSink* sink) {
                                   (m_spec.bcs[b].value >= 0 ? 1.0 : -1.0) * m_bc_reaction[b]);
               break;
             }
-          // KE/IE: kinetic over internal energy (stored + dissipated), the quasi-static check.
-          const double ie = s.e_stored + m_e_visc + m_e_hg + s.e_hg_stored;
           fmt::print(stderr, "step {:>9}  t {:.5g} s ({:5.1f} %)  dt {:.3g} s{}  KE/IE {:.2e}  ETA {:.0f} s\n",
-                     m_step, m_time, 100.0 * frac, m_dt, press, ie > 0 ? s.ke / ie : 0.0, eta_s);
+                     m_step, m_time, 100.0 * frac, m_dt, press, ke_ie_last, eta_s);
         }
       }
       sum.output_seconds += std::chrono::duration<double>(clock::now() - to0).count();

@@ -265,7 +265,21 @@ Mesh make_charge_mesh(const std::vector<ChargeSpec>& charges, const std::vector<
   std::vector<int> surfaces;
   double hmin = 1e300;
   for (std::size_t i = 0; i < charges.size(); ++i) {
-    const ChargeSpec& c = charges[i];
+    ChargeSpec c = charges[i];
+    if (c.shape == "rectangle" && c.corner_chamfer > 0.0) {
+      // A chamfered rectangle is the octagon of its corners cut by corner_chamfer along both
+      // edges, centred and rotated like the rectangle, meshed as a polygon.
+      const double a = 0.5 * c.length, b = 0.5 * c.width, k = c.corner_chamfer;
+      if (!(k < std::min(a, b)))
+        throw std::invalid_argument(fmt::format("charges[{}].corner_chamfer = {} mm: admissible range [0, {}) (half the shorter side)",
+                                                i, k, std::min(a, b)));
+      const double r = c.rotation * DEG, cr = std::cos(r), sr = std::sin(r);
+      const double loc[8][2] = {{a, -b + k}, {a, b - k}, {a - k, b}, {-a + k, b}, {-a, b - k}, {-a, -b + k}, {-a + k, -b}, {a - k, -b}};
+      c.points.clear();
+      for (const auto& p : loc)
+        c.points.push_back({c.center[0] + cr * p[0] - sr * p[1], c.center[1] + sr * p[0] + cr * p[1]});
+      c.shape = "polygon";
+    }
     if (!(c.mesh_size > 0)) throw std::invalid_argument(fmt::format("charges[{}].mesh_size = {} must be > 0", i, c.mesh_size));
     hmin = std::min(hmin, c.mesh_size);
     if (c.shape == "rectangle") {

@@ -47,6 +47,7 @@ struct ChargeSpec {
   double length = 1400.0, width = 900.0;          ///< rectangle size (mm)
   std::array<double, 2> center{0.0, 0.0};         ///< rectangle centre (mm)
   double rotation = 0.0;                          ///< rectangle rotation about z (deg)
+  double corner_chamfer = 0.0;                    ///< rectangle corners cut by this length along each edge (mm)
   std::vector<std::array<double, 2>> points;      ///< polygon, counter-clockwise (mm)
   double mesh_size = 5.0;                         ///< in-plane element size (mm)
 };

@@ -158,6 +158,19 @@ TEST(Charge, DefaultMeshReproducesTheSeedElementCountAndSymmetryQuarters) {
   EXPECT_EQ(2 * wft, static_cast<int>(q.n_elements()));  // 2 of the 4 element rows are WFT
 }
 
+TEST(Charge, SceneChargeWithChamferedCornersReproducesTheSeedElementCount) {
+  // The battery-carrier scene's charge: 1400 x 900 mm, corners cut by 100 mm, unstructured
+  // quadrilaterals at 5.4 mm (mean area 25 mm^2): within 5 % of the seed's 196,752 hexahedra
+  // (measured 198,560), and the quarter model a quarter of it within 2 % (unstructured).
+  ChargeSpec c;
+  c.corner_chamfer = 100.0;
+  c.mesh_size = 5.4;
+  const std::vector<LayerSpec> stack{{1.0, 1}, {2.0, 2}, {1.0, 1}};
+  const Mesh q = make_charge_mesh({c}, stack, 70.0, Symmetry::quarter);
+  EXPECT_NEAR(4.0 * static_cast<double>(q.n_elements()) / 196752.0, 1.0, 0.05);
+  EXPECT_EQ(q.hex.size(), 8 * q.n_elements());
+}
+
 TEST(Charge, PolygonChargeIsAllHexahedra) {
   ChargeSpec c;
   c.shape = "polygon";
@@ -189,6 +202,22 @@ TEST(Charge, SymmetricPolygonIsClippedToTheQuarter) {
   EXPECT_FALSE(q.node_sets.at("y0").empty());
   for (double x : q.x) EXPECT_GE(x, -1e-9);
   for (double y : q.y) EXPECT_GE(y, -1e-9);
+  // The same octagon as a rectangle with corner_chamfer = 100 mm, full model.
+  ChargeSpec r;
+  r.length = 1400.0;
+  r.width = 900.0;
+  r.corner_chamfer = 100.0;
+  r.mesh_size = 25.0;
+  const Mesh f = make_charge_mesh({r}, {{2.0, 1}}, 0.0, Symmetry::none);
+  double area_f = 0.0;
+  for (std::size_t e = 0; e < f.n_elements(); ++e) {
+    const std::int32_t* h = &f.hex[8 * e];
+    const double ax = f.x[h[2]] - f.x[h[0]], ay = f.y[h[2]] - f.y[h[0]], bx = f.x[h[3]] - f.x[h[1]], by = f.y[h[3]] - f.y[h[1]];
+    area_f += 0.5 * std::abs(ax * by - ay * bx);
+  }
+  EXPECT_NEAR(area_f / octagon, 1.0, 1e-9);
+  r.corner_chamfer = 450.0;  // half the shorter side: nothing left of the edge
+  EXPECT_THROW(make_charge_mesh({r}, {{2.0, 1}}, 0.0, Symmetry::none), std::invalid_argument);
   // A polygon that is not symmetric about x = 0 cannot be a quarter model.
   c.points[0][0] = 720.0;
   EXPECT_THROW(make_charge_mesh({c}, {{2.0, 1}}, 0.0, Symmetry::quarter), std::invalid_argument);
