@@ -128,10 +128,38 @@ Simulation::Simulation(ModelSpec spec) : m_spec(std::move(spec)) {
       zkey[e] = key;
     }
   }
-  std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) {
-    const int ma = m_spec.element_material[a], mb = m_spec.element_material[b];
-    return ma != mb ? ma < mb : zkey[a] < zkey[b];
+  // Cost of an element order: the number of distinct 64-node blocks each chunk of CHUNK
+  // consecutive elements touches, summed (the cache lines its gathers and scatters load). The
+  // Morton order is kept only where it is cheaper than the mesh's own order by that measure (a
+  // structured block's lexicographic order already streams through its nodes).
+  const auto gather_cost = [&](const std::vector<std::size_t>& ord) {
+    std::vector<std::int64_t> stamp(mesh.n_nodes() / 64 + 1, -1);
+    std::int64_t cost = 0;
+    for (std::size_t i = 0; i < ord.size(); ++i) {
+      const auto chunk = static_cast<std::int64_t>(i / CHUNK);
+      for (int a = 0; a < 8; ++a) {
+        std::int64_t& st = stamp[static_cast<std::size_t>(mesh.hex[8 * ord[i] + a]) / 64];
+        if (st != chunk) {
+          st = chunk;
+          ++cost;
+        }
+      }
+    }
+    return cost;
+  };
+  std::vector<std::size_t> by_material = order;
+  std::stable_sort(by_material.begin(), by_material.end(), [&](std::size_t a, std::size_t b) {
+    return m_spec.element_material[a] < m_spec.element_material[b];
   });
+  bool morton = false;
+  if (ne >= LOCALITY_MIN_ELEMENTS) {
+    std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) {
+      const int ma = m_spec.element_material[a], mb = m_spec.element_material[b];
+      return ma != mb ? ma < mb : zkey[a] < zkey[b];
+    });
+    morton = gather_cost(order) < gather_cost(by_material);
+  }
+  if (!morton) order = std::move(by_material);
   {
     std::vector<std::int32_t> hex(8 * ne), layer(ne), mat(ne);
     for (std::size_t i = 0; i < ne; ++i) {
@@ -143,7 +171,7 @@ Simulation::Simulation(ModelSpec spec) : m_spec(std::move(spec)) {
     mesh.layer = std::move(layer);
     m_spec.element_material = std::move(mat);
   }
-  if (ne >= LOCALITY_MIN_ELEMENTS) {
+  if (morton) {
     // Nodes numbered in the order the (Morton-ordered) elements first use them, so that a
     // chunk's node gathers and force scatters touch neighbouring memory. The node sets follow;
     // results refer to this numbering (the mesh the simulation reports).
