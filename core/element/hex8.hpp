@@ -153,19 +153,7 @@ template <class T>
 
 /// Squared largest face area of the hexahedron (for the characteristic length V / A_max).
 template <class T>
-[[gnu::always_inline]] inline T max_face_area_sq(const T (&x)[8], const T (&y)[8], const T (&z)[8]) {
-  T best = T(0);
-#pragma GCC unroll 8
-  for (int f = 0; f < 6; ++f) {
-    const int p0 = FACES[f][0], p1 = FACES[f][1], p2 = FACES[f][2], p3 = FACES[f][3];
-    const T d1x = x[p2] - x[p0], d1y = y[p2] - y[p0], d1z = z[p2] - z[p0];
-    const T d2x = x[p3] - x[p1], d2y = y[p3] - y[p1], d2z = z[p3] - z[p1];
-    const T cx = d1y * d2z - d1z * d2y, cy = d1z * d2x - d1x * d2z, cz = d1x * d2y - d1y * d2x;
-    const T a2 = T(0.25) * (cx * cx + cy * cy + cz * cz);
-    best = kernel::larger(a2, best);
-  }
-  return best;
-}
+[[gnu::always_inline]] inline T max_face_area_sq(const T (&x)[8], const T (&y)[8], const T (&z)[8]);
 
 /// Squared largest face area of the hexahedron, and in `side` the squared largest area of the
 /// four faces that contain the zeta edges (0-4, 1-5, 2-6, 3-7): V / sqrt(side) is the in-plane
@@ -186,6 +174,12 @@ template <class T>
     if (f >= 2) side = kernel::larger(a2, side);
   }
   return best;
+}
+
+template <class T>
+[[gnu::always_inline]] inline T max_face_area_sq(const T (&x)[8], const T (&y)[8], const T (&z)[8]) {
+  T side;  // unused: inlined, its maxima are dropped
+  return max_face_area_sq(x, y, z, side);
 }
 
 // The eight nodal sign patterns 1, xi, eta, zeta, xi eta, eta zeta, zeta xi, xi eta zeta are

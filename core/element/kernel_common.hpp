@@ -202,6 +202,10 @@ struct StepIn {
   double dt_orient = -1.0;
 };
 
+/// Stable step of the damped central-difference scheme, omega^2 dt^2 + 2 lambda dt <= 4
+/// (README "Time step"): 4 / (lambda + sqrt(lambda^2 + 4 omega^2)).
+inline Pack damped_stable_dt(Pack w2, Pack lam) { return 4.0 / (lam + sqrt(lam * lam + 4.0 * w2)); }
+
 /// Nodal positions and velocities of the pack of elements e .. e+n (n <= W), [node][lane]:
 /// the connectivity is transposed, and lanes past n repeat element e + n - 1 so that they
 /// compute finite values (their results are not stored).

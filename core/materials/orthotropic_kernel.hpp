@@ -153,7 +153,7 @@ inline void orthotropic_pack(const StepIn& in, const std::array<double, 36>& C, 
   const P lc2 = lc * lc;
   const P w2 = 4.0 * mwave / (rho * lc2);
   const P lam = 4.0 * evm / (rho * lc2);
-  P dte = 4.0 / (lam + sqrt(lam * lam + 4.0 * w2));
+  P dte = damped_stable_dt(w2, lam);
   if (in.rho_in) {
     // Selective mass scaling: the in-plane modes with the translational density (see the
     // suspension kernel); the physical hourglass stiffness of those modes is within 4M/(rho L^2).
@@ -162,7 +162,7 @@ inline void orthotropic_pack(const StepIn& in, const std::array<double, 36>& C, 
     const P li2 = lin * lin;
     const P w2i = 4.0 * mwave / (rin * li2);
     const P lami = 4.0 * evm / (rin * li2);
-    dte = smaller(dte, 4.0 / (lami + sqrt(lami * lami + 4.0 * w2i)));
+    dte = smaller(dte, damped_stable_dt(w2i, lami));
   }
   store(d.dte + e, dte, n);
   const Mask ok = (dete > 0.0) & isfinite(pw);

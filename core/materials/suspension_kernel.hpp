@@ -190,7 +190,7 @@ inline void suspension_pack(const StepIn& in, const SuspensionParams& mp, const 
   const P lc2 = lc * lc;
   const P w2 = 4.0 * kap / (rho * lc2);
   const P lam = 4.0 * ev / (rho * lc2);
-  P dte = 4.0 / (lam + sqrt(lam * lam + 4.0 * w2));
+  P dte = damped_stable_dt(w2, lam);
   if (in.rho_in) {
     // Selective mass scaling (README "Mass scaling"): the modes in which each zeta edge moves
     // rigidly carry only the translational density rho_in, over the in-plane length
@@ -200,7 +200,7 @@ inline void suspension_pack(const StepIn& in, const SuspensionParams& mp, const 
     const P li2 = lin * lin;
     const P w2i = 4.0 * kap / (rin * li2);
     const P lami = 4.0 * ev / (rin * li2) + nu / (rin * vol);
-    dte = smaller(dte, 4.0 / (lami + sqrt(lami * lami + 4.0 * w2i)));
+    dte = smaller(dte, damped_stable_dt(w2i, lami));
   }
   store(d.dte + e, dte, n);
   // Admissibility of A: symmetric by storage, unit trace above; PSD via principal minors.
