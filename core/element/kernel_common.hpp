@@ -206,6 +206,25 @@ struct StepIn {
 /// (README "Time step"): 4 / (lambda + sqrt(lambda^2 + 4 omega^2)).
 inline Pack damped_stable_dt(Pack w2, Pack lam) { return 4.0 / (lam + sqrt(lam * lam + 4.0 * w2)); }
 
+/// Stable step of the pack's elements: P-wave modulus M and viscous modulus ev at density rho
+/// over the length lc = V / A_max; with selective mass scaling (StepIn::rho_in) also the modes
+/// in which each zeta edge moves rigidly, at the translational density over the in-plane length
+/// V / sqrt(aside) (aside: squared largest side face), lambda raised by hg_v / rho_in (the
+/// viscous hourglass, nu / V; 0 for the elastic layer, whose physical hourglass stiffness is
+/// within 4 M / (rho L^2)). README "Time step" and "Selective mass scaling".
+inline Pack pack_stable_dt(const StepIn& in, std::size_t e, int n, Pack M, Pack ev, Pack rho, Pack lc, Pack vol,
+                           Pack aside, Pack hg_v) {
+  const Pack lc2 = lc * lc;
+  Pack dte = damped_stable_dt(4.0 * M / (rho * lc2), 4.0 * ev / (rho * lc2));
+  if (in.rho_in) {
+    const Pack rin = load(in.rho_in + e, n);
+    const Pack lin = vol / sqrt(aside);
+    const Pack li2 = lin * lin;
+    dte = smaller(dte, damped_stable_dt(4.0 * M / (rin * li2), 4.0 * ev / (rin * li2) + hg_v / rin));
+  }
+  return dte;
+}
+
 /// Nodal positions and velocities of the pack of elements e .. e+n (n <= W), [node][lane]:
 /// the connectivity is transposed, and lanes past n repeat element e + n - 1 so that they
 /// compute finite values (their results are not stored).

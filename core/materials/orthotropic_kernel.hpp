@@ -150,21 +150,7 @@ inline void orthotropic_pack(const StepIn& in, const std::array<double, 36>& C, 
   store(s.p_int + l, pw, W);
   store(s.p_visc + l, -q * trd * vol, W);
   const P evm = select(trd < 0.0, rho * lc * (in.q1 * cw - 2.0 * in.q2 * lc * trd), 0.0);
-  const P lc2 = lc * lc;
-  const P w2 = 4.0 * mwave / (rho * lc2);
-  const P lam = 4.0 * evm / (rho * lc2);
-  P dte = damped_stable_dt(w2, lam);
-  if (in.rho_in) {
-    // Selective mass scaling: the in-plane modes with the translational density (see the
-    // suspension kernel); the physical hourglass stiffness of those modes is within 4M/(rho L^2).
-    const P rin = load(in.rho_in + e, n);
-    const P lin = vol / sqrt(aside);
-    const P li2 = lin * lin;
-    const P w2i = 4.0 * mwave / (rin * li2);
-    const P lami = 4.0 * evm / (rin * li2);
-    dte = smaller(dte, damped_stable_dt(w2i, lami));
-  }
-  store(d.dte + e, dte, n);
+  store(d.dte + e, pack_stable_dt(in, e, n, P(mwave), evm, rho, lc, vol, aside, P(0.0)), n);
   const Mask ok = (dete > 0.0) & isfinite(pw);
   store(b.bad + l, select(ok, 0.0, 1.0), W);
   store(s.vol_err + l, abs(jac - 1.0), W);

@@ -187,22 +187,7 @@ inline void suspension_pack(const StepIn& in, const SuspensionParams& mp, const 
   // The viscous modulus of the orientation this element carries into the next step.
   const P vmod = k.quadratic ? smaller(viscous_modulus_quadratic(mp, an), P(k.vmod)) : P(k.vmod);
   const P ev = vmod + select(trd < 0.0, rho * lc * (in.q1 * cw - 2.0 * in.q2 * lc * trd), 0.0);
-  const P lc2 = lc * lc;
-  const P w2 = 4.0 * kap / (rho * lc2);
-  const P lam = 4.0 * ev / (rho * lc2);
-  P dte = damped_stable_dt(w2, lam);
-  if (in.rho_in) {
-    // Selective mass scaling (README "Mass scaling"): the modes in which each zeta edge moves
-    // rigidly carry only the translational density rho_in, over the in-plane length
-    // L_in = V / (largest side face); the viscous hourglass adds nu / (rho_in V) to lambda.
-    const P rin = load(in.rho_in + e, n);
-    const P lin = vol / sqrt(aside);
-    const P li2 = lin * lin;
-    const P w2i = 4.0 * kap / (rin * li2);
-    const P lami = 4.0 * ev / (rin * li2) + nu / (rin * vol);
-    dte = smaller(dte, damped_stable_dt(w2i, lami));
-  }
-  store(d.dte + e, dte, n);
+  store(d.dte + e, pack_stable_dt(in, e, n, kap, ev, rho, lc, vol, aside, nu / vol), n);
   // Admissibility of A: symmetric by storage, unit trace above; PSD via principal minors.
   const P m2 = min3(an.xx * an.yy - an.xy * an.xy, an.xx * an.zz - an.xz * an.xz, an.yy * an.zz - an.yz * an.yz);
   const P m1 = min3(an.xx, an.yy, an.zz);
