@@ -17,6 +17,7 @@
 #include "app/stability.hpp"
 #include "core/case.hpp"
 #include "core/benchmark_block.hpp"
+#include "core/element/chunk_kernels.hpp"
 #include "core/simulation.hpp"
 #include "core/element/hex8.hpp"
 #include "core/time/accuracy.hpp"
@@ -167,9 +168,9 @@ void print_model(const Simulation& sim, const std::string& case_file) {
   fmt::print(stderr,
              "{}: {} elements, {} nodes, {} materials\n"
              "  stable step (physical density): wave {:.3e} s, viscous {:.3e} s, combined {:.3e} s "
-             "(element {})\n  step used: {:.3e} s\n",
+             "(element {})\n  step used: {:.3e} s\n  element kernels: {} ({} elements per pack)\n",
              case_file, sim.n_elements(), sim.n_nodes(), sim.spec().materials.size(), r.wave, r.viscous,
-             r.combined, r.limiting_element, r.used);
+             r.combined, r.limiting_element, r.used, kernel::chunk_kernels().isa, kernel::chunk_kernels().width);
 }
 
 }  // namespace
@@ -224,11 +225,11 @@ int run_case(const RunOptions& o) {
                        "\"energy_balance_error\": {:.6g}, \"max_volume_error\": {:.6g}, \"element_cycles_per_s\": {:.6g}, "
                        "\"contact_seconds\": {:.6g}, \"element_seconds\": {:.6g}, \"node_seconds\": {:.6g}, "
                        "\"output_seconds\": {:.6g}, \"kinetic_ratio\": {:.6g}, \"ke_ie_final\": {}, \"ke_ie_max_late\": {}, "
-                       "\"quasi_static_gap\": {}, \"selective_mass_ratio\": {:.6g}}}\n",
+                       "\"quasi_static_gap\": {}, \"selective_mass_ratio\": {:.6g}, \"kernel_isa\": \"{}\"}}\n",
                        s.steps, s.time, s.wall_seconds, s.added_mass_ratio, s.energy_balance_error,
                        s.max_volume_error, s.element_cycles_per_second, s.contact_seconds, s.element_seconds,
                        s.node_seconds, s.output_seconds, ke_ratio, num(s.ke_ie_final), num(s.ke_ie_max_late),
-                       num(s.quasi_static_gap), s.selective_mass_ratio);
+                       num(s.quasi_static_gap), s.selective_mass_ratio, kernel::chunk_kernels().isa);
     if (!o.quiet) {
       const double w = std::max(s.wall_seconds, 1e-12);
       fmt::print(stderr,
@@ -452,44 +453,70 @@ int bench_kernel(const BenchOptions& o) {
     fmt::print(stderr, "error: --material {} is not admissible: suspension or orthotropic\n", o.material);
     return 2;
   }
+  // --isa a,b,...: the sets take turns step by step on one block, so that a slow phase of a
+  // shared machine falls on all of them alike and their ratio is steady.
+  std::vector<std::string> isas;
+  for (std::size_t a = 0, b; a <= o.isa.size(); a = b + 1) {
+    b = std::min(o.isa.find(',', a), o.isa.size());
+    if (b > a) isas.push_back(o.isa.substr(a, b - a));
+  }
+  if (isas.empty()) isas.push_back("auto");
+  std::vector<const kernel::ChunkKernels*> sets;
+  try {
+    for (const std::string& isa : isas) {
+      kernel::select_kernel_isa(isa);
+      sets.push_back(&kernel::chunk_kernels());
+    }
+  } catch (const std::invalid_argument& e) {
+    fmt::print(stderr, "error: --isa: {}\n", e.what());
+    return 2;
+  }
   const std::unique_ptr<Simulation> sim_ptr = make_benchmark_block(o.elements, m);
   Simulation& sim = *sim_ptr;
-  sim.advance_steps(2);  // warm-up
+  for (const std::string& isa : isas) {  // warm-up
+    kernel::select_kernel_isa(isa);
+    sim.advance_steps(1);
+  }
   // Each step timed on its own as well: on a shared machine the median step is a steadier
   // figure than the total (which is the official one).
-  std::vector<double> step_seconds(static_cast<std::size_t>(std::max(o.steps, 0L)));
+  const std::size_t k = isas.size();
+  std::vector<std::vector<double>> step_seconds(k);
+  std::vector<double> wall(k, 0.0), cpu(k, 0.0);
   const auto cpu_now = [] {
     timespec ts{};
     clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
     return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
   };
-  const double cpu0 = cpu_now();
-  const auto t0 = std::chrono::steady_clock::now();
-  auto t_prev = t0;
-  for (double& ts : step_seconds) {
+  for (long st = 0; st < o.steps * static_cast<long>(k); ++st) {
+    const std::size_t s = static_cast<std::size_t>(st) % k;
+    kernel::select_kernel_isa(isas[s]);
+    const double c0 = cpu_now();
+    const auto t0 = std::chrono::steady_clock::now();
     sim.advance_steps(1);
-    const auto t = std::chrono::steady_clock::now();
-    ts = std::chrono::duration<double>(t - t_prev).count();
-    t_prev = t;
+    const double ts = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    cpu[s] += cpu_now() - c0;
+    wall[s] += ts;
+    step_seconds[s].push_back(ts);
   }
-  const double wall = std::chrono::duration<double>(t_prev - t0).count();
-  const double cpu = cpu_now() - cpu0;
-  std::sort(step_seconds.begin(), step_seconds.end());
-  const double median = step_seconds.empty() ? 0.0 : step_seconds[step_seconds.size() / 2];
+  kernel::select_kernel_isa("auto");
   const double ne = static_cast<double>(sim.n_elements());
   const double cycles = ne * static_cast<double>(o.steps);
-  const double per_s = cycles / wall;
-  const double ns = 1e9 * wall * threads / cycles;
-  fmt::print(stderr, "{} elements x {} steps on {} threads: {:.3f} s (median step {:.3f} ms)\n", sim.n_elements(),
-             o.steps, threads, wall, 1e3 * median);
-  fmt::print("{{\"element_cycles_per_s\": {:.6g}, \"ns_per_element_cycle_per_core\": {:.4g}, "
-             "\"ns_per_element_cycle_per_core_median_step\": {:.4g}, \"cpu_ns_per_element_cycle\": {:.4g}, "
-             "\"threads\": {}, \"elements\": {}, \"nodes\": {}, \"steps\": {}, \"material\": \"{}\", "
-             "\"viscosity\": \"{}\", \"closure\": \"{}\", \"wall_seconds\": {:.4g}, \"cpu_seconds\": {:.4g}, "
-             "\"bytes_per_element\": {:.0f}}}\n",
-             per_s, ns, 1e9 * median * threads / ne, 1e9 * cpu / cycles, threads, sim.n_elements(), sim.n_nodes(),
-             o.steps, o.material, o.viscosity, o.closure, wall, cpu,
-             static_cast<double>(sim.memory_bytes()) / ne);
+  for (std::size_t s = 0; s < k; ++s) {
+    std::sort(step_seconds[s].begin(), step_seconds[s].end());
+    const double median = step_seconds[s].empty() ? 0.0 : step_seconds[s][step_seconds[s].size() / 2];
+    const double per_s = cycles / wall[s];
+    const double ns = 1e9 * wall[s] * threads / cycles;
+    fmt::print(stderr, "{} elements x {} steps on {} threads, {} kernels: {:.3f} s (median step {:.3f} ms)\n",
+               sim.n_elements(), o.steps, threads, sets[s]->isa, wall[s], 1e3 * median);
+    fmt::print("{{\"element_cycles_per_s\": {:.6g}, \"ns_per_element_cycle_per_core\": {:.4g}, "
+               "\"ns_per_element_cycle_per_core_median_step\": {:.4g}, \"cpu_ns_per_element_cycle\": {:.4g}, "
+               "\"threads\": {}, \"elements\": {}, \"nodes\": {}, \"steps\": {}, \"material\": \"{}\", "
+               "\"viscosity\": \"{}\", \"closure\": \"{}\", \"wall_seconds\": {:.4g}, \"cpu_seconds\": {:.4g}, "
+               "\"bytes_per_element\": {:.0f}, \"isa\": \"{}\", \"pack_width\": {}}}\n",
+               per_s, ns, 1e9 * median * threads / ne, 1e9 * cpu[s] / cycles, threads, sim.n_elements(),
+               sim.n_nodes(), o.steps, o.material, o.viscosity, o.closure, wall[s], cpu[s],
+               static_cast<double>(sim.memory_bytes()) / ne, sets[s]->isa, sets[s]->width);
+  }
   return 0;
 }
 

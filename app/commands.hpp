@@ -28,6 +28,7 @@ struct BenchOptions {
   int threads = 0;                     ///< 0: OpenMP default
   std::string material = "suspension"; ///< suspension | orthotropic
   std::string viscosity = "iiso";      ///< iiso | tensor
+  std::string isa = "auto";            ///< element kernels: auto | avx512 | avx2 (chunk_kernels.hpp)
   std::string closure = "quadratic";
 };
 /// `lamiflow bench kernel`: prints progress and, as its last line, one JSON object.

@@ -9,6 +9,7 @@
 #include <fmt/format.h>
 #include <omp.h>
 
+#include "core/element/chunk_kernels.hpp"
 #include "core/element/hex8.hpp"
 #include "core/materials/orthotropic_kernel.hpp"
 #include "core/materials/suspension_kernel.hpp"
@@ -634,6 +635,7 @@ Simulation::StepSums Simulation::element_pass(bool store, bool energy) {
   od.eta = m_eta.data();
 
   StepSums total;
+  const kernel::ChunkKernels& kern = kernel::chunk_kernels();
   double* fx = m_fx.data();
   double* fy = m_fy.data();
   double* fz = m_fz.data();
@@ -653,28 +655,14 @@ Simulation::StepSums Simulation::element_pass(bool store, bool energy) {
           const bool tensor = s->viscosity == ViscosityModel::tensor;
           const bool adaptive = s->kappa_mode == KappaMode::adaptive;
           // One dispatch per chunk, outside the element loop (STYLE.md 3).
-#define LAMIFLOW_SUSP(T, A, F)                                                                  \
-  suspension_chunk<T, A, F>(in, *s, sd, ch.begin, ch.end, fx, fy, fz, loc.p_int, loc.p_visc, \
-                            loc.p_hg, loc.e_stored, loc.max_vol_err, bad)
-          if (fast) {
-            if (tensor) {
-              if (adaptive) LAMIFLOW_SUSP(true, true, true); else LAMIFLOW_SUSP(true, false, true);
-            } else {
-              if (adaptive) LAMIFLOW_SUSP(false, true, true); else LAMIFLOW_SUSP(false, false, true);
-            }
-          } else {
-            if (tensor) {
-              if (adaptive) LAMIFLOW_SUSP(true, true, false); else LAMIFLOW_SUSP(true, false, false);
-            } else {
-              if (adaptive) LAMIFLOW_SUSP(false, true, false); else LAMIFLOW_SUSP(false, false, false);
-            }
-          }
-#undef LAMIFLOW_SUSP
+          kern.suspension[kernel::suspension_index(tensor, adaptive, fast)](
+              in, *s, sd, ch.begin, ch.end, fx, fy, fz, loc.p_int, loc.p_visc, loc.p_hg, loc.e_stored,
+              loc.max_vol_err, bad);
         } else {
           const auto& C = m_stiffness[ch.material];
           const double mwave = m_wave_modulus[ch.material];
-          orthotropic_chunk(in, C, mwave, od, ch.begin, ch.end, fx, fy, fz, loc.p_int, loc.p_visc,
-                            loc.e_hg_stored, loc.e_stored, loc.max_vol_err, bad);
+          kern.orthotropic(in, C, mwave, od, ch.begin, ch.end, fx, fy, fz, loc.p_int, loc.p_visc,
+                           loc.e_hg_stored, loc.e_stored, loc.max_vol_err, bad);
         }
         for (std::size_t e = ch.begin; e < ch.end; ++e)
           if (m_dte[e] < loc.dt_min) {

@@ -15,6 +15,10 @@ foreach(kind unit verification regression)
     gtest_discover_tests(lamiflow_${kind}_tests PROPERTIES LABELS ${kind} DISCOVERY_TIMEOUT 60)
   endif()
 endforeach()
+# The AVX-512 kernel object, whose symbols test_kernel_isa.cpp checks.
+if(TARGET lamiflow_kernels_avx512)
+  target_compile_definitions(lamiflow_unit_tests PRIVATE LAMIFLOW_AVX512_OBJECT="$<TARGET_OBJECTS:lamiflow_kernels_avx512>")
+endif()
 # The CAD-mold tests write their STEP/IGES input with gmsh itself.
 target_link_libraries(lamiflow_unit_tests PRIVATE lamiflow_gmsh)
 

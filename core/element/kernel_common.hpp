@@ -16,8 +16,43 @@ namespace lamiflow::kernel {
 
 constexpr int NB = 16;  ///< elements per batch (force buffer and scatter-add)
 
+/// Inputs common to all kernels of one step.
+struct StepIn {
+  const double *x, *y, *z, *vx, *vy, *vz;
+  const std::int32_t* conn;
+  double dt;
+  double q1, q2;
+  bool store, energy;
+  /// Translational density per element under selective mass scaling (nullptr: lumped mass
+  /// only); the stable step then also covers the in-plane modes at this density.
+  const double* rho_in = nullptr;
+  /// Time over which this step advances the fibre orientation, Eq. (9) (s): the accumulated
+  /// time of the last time.orientation_interval steps on an update step, 0 on the steps
+  /// between (A kept); < 0: dt (every step).
+  double dt_orient = -1.0;
+};
+
+}  // namespace lamiflow::kernel
+
+/// Instruction set of this translation unit. Everything whose code depends on it (the pack
+/// width W, the packs, the kernels) lives in an inline namespace of that name, so that the
+/// element kernels can be compiled twice into one program, for the build's ISA and for
+/// AVX-512 (core/element/chunk_kernels.hpp), without two definitions of one symbol. The plain
+/// data handed between the two (StepIn, SuspensionData, OrthotropicData) stays outside.
+#if defined(__AVX512F__)
+#define LAMIFLOW_ISA avx512
+#elif defined(__AVX__)
+#define LAMIFLOW_ISA avx2
+#else
+#define LAMIFLOW_ISA baseline
+#endif
+
+namespace lamiflow::kernel {
+inline namespace LAMIFLOW_ISA {
+
 /// Elements per SIMD pack: one vector register of doubles. The project builds for x86-64-v3
-/// (AVX2: 4 doubles); the other widths keep the code correct, and ABI-clean, elsewhere.
+/// (AVX2: 4 doubles) and adds AVX-512 kernels (8 doubles) where the compiler can make them;
+/// the other widths keep the code correct, and ABI-clean, elsewhere.
 #if defined(__AVX512F__)
 constexpr int W = 8;
 #elif defined(__AVX__)
@@ -186,22 +221,6 @@ struct BatchSums {
   }
 };
 
-/// Inputs common to all kernels of one step.
-struct StepIn {
-  const double *x, *y, *z, *vx, *vy, *vz;
-  const std::int32_t* conn;
-  double dt;
-  double q1, q2;
-  bool store, energy;
-  /// Translational density per element under selective mass scaling (nullptr: lumped mass
-  /// only); the stable step then also covers the in-plane modes at this density.
-  const double* rho_in = nullptr;
-  /// Time over which this step advances the fibre orientation, Eq. (9) (s): the accumulated
-  /// time of the last time.orientation_interval steps on an update step, 0 on the steps
-  /// between (A kept); < 0: dt (every step).
-  double dt_orient = -1.0;
-};
-
 /// Stable step of the damped central-difference scheme, omega^2 dt^2 + 2 lambda dt <= 4
 /// (README "Time step"): 4 / (lambda + sqrt(lambda^2 + 4 omega^2)).
 inline Pack damped_stable_dt(Pack w2, Pack lam) { return 4.0 / (lam + sqrt(lam * lam + 4.0 * w2)); }
@@ -261,4 +280,5 @@ inline void scatter(const std::int32_t* conn, std::size_t e0, int nb, const Batc
   }
 }
 
+}  // namespace LAMIFLOW_ISA
 }  // namespace lamiflow::kernel

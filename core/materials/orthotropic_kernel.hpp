@@ -24,6 +24,8 @@ struct OrthotropicData {
   double* eta;
 };
 
+inline namespace LAMIFLOW_ISA {
+
 /// Columns of m orthonormalised (Gram-Schmidt): the element's current parametric frame.
 /// T = double or Pack (lane by lane).
 template <class T>
@@ -173,7 +175,7 @@ inline void orthotropic_pack(const StepIn& in, const std::array<double, 36>& C, 
   }
 }
 
-void orthotropic_chunk(const StepIn& in, const std::array<double, 36>& C, double mwave,
+inline void orthotropic_chunk(const StepIn& in, const std::array<double, 36>& C, double mwave,
                        const OrthotropicData& d, std::size_t e_begin, std::size_t e_end, double* fx,
                        double* fy, double* fz, double& p_int, double& p_visc, double& e_hg_stored,
                        double& e_stored, double& max_vol_err, long& bad_elem) {
@@ -190,4 +192,5 @@ void orthotropic_chunk(const StepIn& in, const std::array<double, 36>& C, double
   }
 }
 
+}  // namespace LAMIFLOW_ISA
 }  // namespace lamiflow::kernel

@@ -23,6 +23,8 @@ struct SuspensionData {
   double* eta;
 };
 
+inline namespace LAMIFLOW_ISA {
+
 /// Loop-invariant coefficients of one suspension chunk.
 struct SuspensionCoeffs {
   double eta_E, eta_S, xi;  ///< Eqs. (11)-(14) and (9)
@@ -248,4 +250,5 @@ void suspension_chunk(const StepIn& in, const SuspensionParams& mp, const Suspen
   }
 }
 
+}  // namespace LAMIFLOW_ISA
 }  // namespace lamiflow::kernel

@@ -1,0 +1,136 @@
+// The element kernels compiled for AVX-512 next to the build's ISA (core/element/chunk_kernels.hpp):
+// the two sets give the same run to round-off, the selection refuses what the CPU or build
+// lacks, and the AVX-512 object defines no symbol that the rest of the program could pick up.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cctype>
+#include <cmath>
+#include <cstdio>
+#include <string>
+
+#include "core/element/chunk_kernels.hpp"
+#include "tests/support/run_case.hpp"
+
+using namespace lamiflow;
+
+namespace {
+
+bool has(const std::vector<std::string>& v, const std::string& s) { return std::find(v.begin(), v.end(), s) != v.end(); }
+
+/// Restores the automatic choice after a test.
+struct IsaGuard {
+  ~IsaGuard() { kernel::select_kernel_isa("auto"); }
+};
+
+// The small tray of test_battery_carrier_small.cpp (suspension and woven layers, contact),
+// pressed for 1 s of its 2.2 s stroke.
+const std::vector<std::string> SMALL_TRAY = {
+    "mesh.charge.symmetry=\"quarter\"", "tray.length=500", "tray.width=400", "tray.depth=40", "tray.flange_width=80",
+    "tray.corner_radius=30", "tray.bottom_fillet=10", "tray.flange_fillet=6", "tray.mesh_size=15",
+    "charges[0].length=420", "charges[0].width=320", "charges[0].mesh_size=20", "layers[1].divisions=1",
+    "charges[0].corner_chamfer=0", "press.schedule=[[41.0, 20.0], [7.0, 20.0], [5.0, 2.0], [3.0, 2.0]]",
+    "time.end_time=1.0", "output.frames=2"};
+
+double max_abs_diff(const std::vector<double>& a, const std::vector<double>& b) {
+  double m = 0.0;
+  for (std::size_t i = 0; i < a.size(); ++i) m = std::max(m, std::abs(a[i] - b[i]));
+  return m;
+}
+double max_abs(const std::vector<double>& a) {
+  double m = 0.0;
+  for (double v : a) m = std::max(m, std::abs(v));
+  return m;
+}
+
+}  // namespace
+
+TEST(KernelIsa, SelectionNamesWhatIsAvailableAndRefusesTheRest) {
+  IsaGuard guard;
+  const auto avail = kernel::available_kernel_isas();
+  ASSERT_FALSE(avail.empty());
+  // The build's own set is always there, last; "auto" picks the first (widest).
+  kernel::select_kernel_isa("auto");
+  EXPECT_EQ(std::string(kernel::chunk_kernels().isa), avail.front());
+  kernel::select_kernel_isa(avail.back());
+  EXPECT_EQ(std::string(kernel::chunk_kernels().isa), avail.back());
+  EXPECT_EQ(kernel::chunk_kernels().width, kernel::W);  // this file is compiled for the build's ISA
+  try {
+    kernel::select_kernel_isa("sse9");
+    FAIL() << "an unknown ISA was accepted";
+  } catch (const std::invalid_argument& e) {
+    const std::string m = e.what();
+    EXPECT_NE(m.find("\"sse9\""), std::string::npos) << m;
+    EXPECT_NE(m.find(avail.back()), std::string::npos) << m;
+  }
+  EXPECT_EQ(std::string(kernel::chunk_kernels().isa), avail.back()) << "a refused name changed the selection";
+}
+
+TEST(KernelIsa, Avx512AndBuildKernelsGiveTheSameFormingToRoundOff) {
+  const auto avail = kernel::available_kernel_isas();
+  if (!has(avail, "avx512")) GTEST_SKIP() << "no AVX-512 kernels in this build or on this CPU";
+  IsaGuard guard;
+  kernel::select_kernel_isa("avx512");
+  auto a = test::run_scene("battery_carrier.toml", SMALL_TRAY);
+  kernel::select_kernel_isa(avail.back());
+  auto b = test::run_scene("battery_carrier.toml", SMALL_TRAY);
+  ASSERT_EQ(a->rec.frames.size(), b->rec.frames.size());
+  ASSERT_EQ(a->summary.steps, b->summary.steps);
+  const auto& fa = a->rec.frames.back();
+  const auto& fb = b->rec.frames.back();
+  // Both sets run the same IEEE operations lane by lane; they differ only where the compiler
+  // fuses a multiply-add differently (one rounding, ~1e-16 relative). Over 10,000 steps with
+  // contact this grows (measured: positions 2.4e-10 mm, stress 1.2e-11 of its largest value,
+  // A 4.7e-12, press force 7.2e-8 of its largest value, the contact force being the most
+  // sensitive); 1e-6 relative leaves room for that and still fails for a wrong lane, whose
+  // error is O(1).
+  const double span = 500.0;  // tray length (mm)
+  EXPECT_LT(max_abs_diff(fa.x, fb.x), 1e-6 * span);
+  EXPECT_LT(max_abs_diff(fa.y, fb.y), 1e-6 * span);
+  EXPECT_LT(max_abs_diff(fa.z, fb.z), 1e-6 * span);
+  for (int k = 0; k < 6; ++k) {
+    EXPECT_LT(max_abs_diff(fa.sig[k], fb.sig[k]), 1e-6 * max_abs(fa.sig[k]) + 1e-12) << "stress " << k;
+    EXPECT_LT(max_abs_diff(fa.A[k], fb.A[k]), 1e-6) << "orientation " << k;
+  }
+  EXPECT_LT(max_abs_diff(fa.p, fb.p), 1e-6 * max_abs(fa.p) + 1e-12);
+  const auto& ha = a->sim->history();
+  const auto& hb = b->sim->history();
+  const double fmax = max_abs(ha.at("press_force"));
+  ASSERT_GT(fmax, 0.0);
+  EXPECT_LT(max_abs_diff(ha.at("press_force"), hb.at("press_force")), 1e-6 * fmax);
+  std::printf("positions %.3g mm, stress xx %.3g of max, A11 %.3g, force %.3g of max\n",
+              std::max({max_abs_diff(fa.x, fb.x), max_abs_diff(fa.y, fb.y), max_abs_diff(fa.z, fb.z)}),
+              max_abs_diff(fa.sig[0], fb.sig[0]) / max_abs(fa.sig[0]), max_abs_diff(fa.A[0], fb.A[0]),
+              max_abs_diff(ha.at("press_force"), hb.at("press_force")) / fmax);
+}
+
+TEST(KernelIsa, Avx512ObjectDefinesOnlyItsOwnSymbols) {
+#if !defined(LAMIFLOW_AVX512_OBJECT)
+  GTEST_SKIP() << "this build has no AVX-512 kernel object";
+#else
+  // Every symbol the object exports must lie in lamiflow::kernel::avx512 (or be a template
+  // instantiated with its types): an inline function or template compiled for AVX-512 under a
+  // shared name could be the copy the linker keeps for the whole program, which would then
+  // need AVX-512 and be exposed to g++ 12.2's AVX-512 constant bug (README "Known limitations").
+  const std::string cmd = std::string("nm -C --defined-only '") + LAMIFLOW_AVX512_OBJECT + "'";
+  FILE* p = popen(cmd.c_str(), "r");
+  ASSERT_NE(p, nullptr) << cmd;
+  char line[8192];
+  int exported = 0;
+  std::string foreign;
+  while (std::fgets(line, sizeof line, p)) {
+    std::string s(line);
+    // "<address> <type> <name>": upper-case types and u are global.
+    const auto sp = s.find(' ');
+    if (sp == std::string::npos || sp + 2 >= s.size()) continue;
+    const char type = s[sp + 1];
+    if (!(std::isupper(static_cast<unsigned char>(type)) || type == 'u')) continue;
+    ++exported;
+    if (s.find("avx512") == std::string::npos) foreign += s;
+  }
+  const int rc = pclose(p);
+  ASSERT_EQ(rc, 0) << cmd;
+  EXPECT_GE(exported, 9) << "expected the 8 suspension variants and the woven kernel";
+  EXPECT_TRUE(foreign.empty()) << "symbols outside lamiflow::kernel::avx512:\n" << foreign;
+#endif
+}
