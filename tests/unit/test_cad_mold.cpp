@@ -1,9 +1,10 @@
 /// Molds from a user's CAD: STEP surfaces triangulated with gmsh, sewn, oriented towards the
-/// charge, used as rigid mesh tools (geometry issue: "STEP or IGES surfaces"). IGES goes
-/// through the same OpenCASCADE import, but Debian's gmsh 4.8 cannot write IGES, so no IGES
-/// input is made here (README "Known limitations").
+/// charge, used as rigid mesh tools (geometry issue: "STEP or IGES surfaces"). Debian's gmsh
+/// 4.8 cannot write IGES, so the IGES test reads a file written out below by hand (IGES 5.3,
+/// one rational B-spline surface, entity 128).
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -138,6 +139,111 @@ write_frames = false
   }
   EXPECT_NE(what.find("tools[0] ('bottom').file"), std::string::npos) << what;
   EXPECT_NE(what.find("bad.step"), std::string::npos) << what;
+  fs::remove_all(dir);
+  fs::remove(file);
+}
+
+/// A flat square z = 0, |x|, |y| <= 100 mm, as IGES 5.3: one bilinear B-spline surface
+/// (entity 128, degree 1 x 1, knots 0 0 1 1, unit weights), fixed 80-column records.
+fs::path write_flat_iges(const std::string& name) {
+  const fs::path p = fs::temp_directory_path() / name;
+  std::ofstream(p) << R"(lamiflow IGES test: one flat B-spline surface                           S      1
+1H,,1H;,4HTEST,8Hflat.igs,8Hlamiflow,3H0.1,32,38,6,308,15,4HTEST,1.0,2,2G      1
+HMM,1,1.0,15H20261214.120000,1.0E-6,200.0,4Hnone,4Hnone,11,0,15H20261214G      2
+.120000;                                                                G      3
+     128       1       0       0       0       0       0       000000000D      1
+     128       0       0       2       0                               0D      2
+128,1,1,1,1,0,0,1,0,0,0.,0.,1.,1.,0.,0.,1.,1.,1.,1.,1.,1.,-100.,       1P      1
+-100.,0.,100.,-100.,0.,-100.,100.,0.,100.,100.,0.,0.,1.,0.,1.;         1P      2
+S      1G      3D      2P      2                                        T      1
+)";
+  return p;
+}
+
+TEST(CadMold, CaseToolFromIgesPressesTheBlockLikeAPlane) {
+  // The STEP case above with an IGES lower tool: the same OpenCASCADE path (IGESControl) reads
+  // it, and the block is pressed onto it with the reaction balancing the press.
+  const fs::path file = write_flat_iges("lamiflow_flat.igs");
+  {
+    // The surface as written: the square |x|, |y| <= 100 at z = 0, triangulated at 25 mm
+    // (area 4e4 mm^2 to round-off), every normal up as asked.
+    const TriangleSurface s = geometry::read_cad_surface(file.string(), 25.0, {0.0, 0.0, 1.0});
+    ASSERT_GE(s.triangles.size(), 32u);
+    EXPECT_NO_THROW(validate_surface("flat.igs", s));
+    double lo = 0.0, hi = 0.0, zmax = 0.0, area = 0.0, nz_min = 1.0;
+    for (const auto& v : s.vertices) {
+      lo = std::min({lo, v[0], v[1]});
+      hi = std::max({hi, v[0], v[1]});
+      zmax = std::max(zmax, std::abs(v[2]));
+    }
+    for (const auto& t : s.triangles) {
+      const auto &a = s.vertices[t[0]], &b = s.vertices[t[1]], &c = s.vertices[t[2]];
+      const double nz = (b[0] - a[0]) * (c[1] - a[1]) - (b[1] - a[1]) * (c[0] - a[0]);
+      area += 0.5 * std::abs(nz);
+      nz_min = std::min(nz_min, nz > 0.0 ? 1.0 : -1.0);
+    }
+    EXPECT_NEAR(lo, -100.0, 1e-6);
+    EXPECT_NEAR(hi, 100.0, 1e-6);
+    EXPECT_LT(zmax, 1e-9);
+    EXPECT_NEAR(area, 4e4, 1e-6);
+    EXPECT_EQ(nz_min, 1.0) << "a triangle faces down";
+  }
+  const fs::path dir = fs::temp_directory_path() / "lamiflow_cad_case_iges";
+  fs::create_directories(dir);
+  fs::copy_file(file, dir / "flat.igs", fs::copy_options::overwrite_existing);
+  std::ofstream(dir / "case.toml") << R"(
+[mesh]
+type = "block"
+[mesh.block]
+origin = [-10.0, -10.0, 0.0]
+size = [20.0, 20.0, 2.0]
+divisions = [2, 2, 1]
+[materials.m]
+type = "suspension"
+[[tools]]
+name = "bottom"
+shape = "mesh"
+file = "flat.igs"
+normal = [0.0, 0.0, 1.0]
+mesh_size = 25.0
+[[tools]]
+name = "top"
+shape = "plane"
+point = [0.0, 0.0, 2.0]
+normal = [0.0, 0.0, -1.0]
+motion = "press"
+[press]
+initial_gap = 2.0
+final_gap = 1.9
+speed = 1.0
+[time]
+mass_scaling = "fixed"
+target_dt = 1e-4
+[output]
+progress_seconds = 0
+write_frames = false
+)";
+  const ModelSpec m = app::make_model(app::read_case((dir / "case.toml").string(), {}));
+  ASSERT_EQ(m.tools.size(), 2u);
+  EXPECT_EQ(m.tools[0].name, "bottom");
+  Simulation sim(m);
+  sim.run(nullptr);
+  const auto& h = sim.history();
+  EXPECT_NEAR(h.at("gap").back(), 1.9, 1e-9);
+  // The press force is carried by the IGES mold: its reaction balances the press.
+  EXPECT_GT(h.at("tool_force_bottom").back(), 0.0);
+  EXPECT_NEAR(h.at("tool_force_bottom").back() / h.at("tool_force_top").back(), 1.0, 0.05);
+  for (std::size_t i = 0; i < sim.n_nodes(); ++i) EXPECT_GT(sim.z()[i], -1e-9);
+  // Unreadable CAD: the error names the tool, the key and the file.
+  std::ofstream(dir / "bad.igs") << "not an IGES file\n";
+  std::string what;
+  try {
+    app::make_model(app::read_case((dir / "case.toml").string(), {"tools[0].file=\"bad.igs\""}));
+  } catch (const std::invalid_argument& e) {
+    what = e.what();
+  }
+  EXPECT_NE(what.find("tools[0] ('bottom').file"), std::string::npos) << what;
+  EXPECT_NE(what.find("bad.igs"), std::string::npos) << what;
   fs::remove_all(dir);
   fs::remove(file);
 }
