@@ -438,8 +438,9 @@ int history_csv(const std::string& run, const std::vector<std::string>& columns,
 }
 
 int bench_kernel(const BenchOptions& o) {
-  if (o.threads > 0) omp_set_num_threads(o.threads);
-  const int threads = o.threads > 0 ? o.threads : omp_get_max_threads();
+  std::vector<int> thread_list;
+  for (const int t : o.threads) thread_list.push_back(t > 0 ? t : omp_get_max_threads());
+  if (thread_list.empty()) thread_list.push_back(omp_get_max_threads());
   MaterialSpec m;
   m.name = o.material;
   if (o.material == "orthotropic") {
@@ -473,23 +474,36 @@ int bench_kernel(const BenchOptions& o) {
   }
   const std::unique_ptr<Simulation> sim_ptr = make_benchmark_block(o.elements, m);
   Simulation& sim = *sim_ptr;
-  for (const std::string& isa : isas) {  // warm-up
-    kernel::select_kernel_isa(isa);
+  // The variants (thread count x kernel set) take turns step by step on one block, so that a
+  // slow phase of a shared machine falls on all of them alike and their ratios are steady.
+  struct Variant {
+    int threads;
+    std::size_t set;
+  };
+  std::vector<Variant> variants;
+  for (const int t : thread_list)
+    for (std::size_t k = 0; k < isas.size(); ++k) variants.push_back({t, k});
+  const auto use = [&](const Variant& v) {
+    omp_set_num_threads(v.threads);
+    kernel::select_kernel_isa(isas[v.set]);
+  };
+  for (const Variant& v : variants) {  // warm-up
+    use(v);
     sim.advance_steps(1);
   }
   // Each step timed on its own as well: on a shared machine the median step is a steadier
   // figure than the total (which is the official one).
-  const std::size_t k = isas.size();
-  std::vector<std::vector<double>> step_seconds(k);
-  std::vector<double> wall(k, 0.0), cpu(k, 0.0);
+  const std::size_t nv = variants.size();
+  std::vector<std::vector<double>> step_seconds(nv);
+  std::vector<double> wall(nv, 0.0), cpu(nv, 0.0);
   const auto cpu_now = [] {
     timespec ts{};
     clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
     return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
   };
-  for (long st = 0; st < o.steps * static_cast<long>(k); ++st) {
-    const std::size_t s = static_cast<std::size_t>(st) % k;
-    kernel::select_kernel_isa(isas[s]);
+  for (long st = 0; st < o.steps * static_cast<long>(nv); ++st) {
+    const std::size_t s = static_cast<std::size_t>(st) % nv;
+    use(variants[s]);
     const double c0 = cpu_now();
     const auto t0 = std::chrono::steady_clock::now();
     sim.advance_steps(1);
@@ -501,13 +515,15 @@ int bench_kernel(const BenchOptions& o) {
   kernel::select_kernel_isa("auto");
   const double ne = static_cast<double>(sim.n_elements());
   const double cycles = ne * static_cast<double>(o.steps);
-  for (std::size_t s = 0; s < k; ++s) {
+  for (std::size_t s = 0; s < nv; ++s) {
+    const int threads = variants[s].threads;
+    const kernel::ChunkKernels& ks = *sets[variants[s].set];
     std::sort(step_seconds[s].begin(), step_seconds[s].end());
     const double median = step_seconds[s].empty() ? 0.0 : step_seconds[s][step_seconds[s].size() / 2];
     const double per_s = cycles / wall[s];
     const double ns = 1e9 * wall[s] * threads / cycles;
     fmt::print(stderr, "{} elements x {} steps on {} threads, {} kernels: {:.3f} s (median step {:.3f} ms)\n",
-               sim.n_elements(), o.steps, threads, sets[s]->isa, wall[s], 1e3 * median);
+               sim.n_elements(), o.steps, threads, ks.isa, wall[s], 1e3 * median);
     fmt::print("{{\"element_cycles_per_s\": {:.6g}, \"ns_per_element_cycle_per_core\": {:.4g}, "
                "\"ns_per_element_cycle_per_core_median_step\": {:.4g}, \"cpu_ns_per_element_cycle\": {:.4g}, "
                "\"threads\": {}, \"elements\": {}, \"nodes\": {}, \"steps\": {}, \"material\": \"{}\", "
@@ -515,7 +531,7 @@ int bench_kernel(const BenchOptions& o) {
                "\"bytes_per_element\": {:.0f}, \"isa\": \"{}\", \"pack_width\": {}}}\n",
                per_s, ns, 1e9 * median * threads / ne, 1e9 * cpu[s] / cycles, threads, sim.n_elements(),
                sim.n_nodes(), o.steps, o.material, o.viscosity, o.closure, wall[s], cpu[s],
-               static_cast<double>(sim.memory_bytes()) / ne, sets[s]->isa, sets[s]->width);
+               static_cast<double>(sim.memory_bytes()) / ne, ks.isa, ks.width);
   }
   return 0;
 }

@@ -25,7 +25,7 @@ int check_case(const std::string& case_file, const std::vector<std::string>& set
 struct BenchOptions {
   long elements = 500'000;
   long steps = 20;
-  int threads = 0;                     ///< 0: OpenMP default
+  std::vector<int> threads{0};         ///< 0: OpenMP default; several: they take turns step by step
   std::string material = "suspension"; ///< suspension | orthotropic
   std::string viscosity = "iiso";      ///< iiso | tensor
   std::string isa = "auto";            ///< element kernels: auto | avx512 | avx2 (chunk_kernels.hpp)

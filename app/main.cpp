@@ -168,7 +168,8 @@ int main(int argc, char** argv) {
   auto* c_kernel = c_bench->add_subcommand("kernel", "Time the element + material + hourglass + nodal update on a block");
   c_kernel->add_option("--elements", bo.elements, "Elements (approximately)")->capture_default_str();
   c_kernel->add_option("--steps", bo.steps, "Timed steps")->capture_default_str();
-  c_kernel->add_option("--threads", bo.threads, "OpenMP threads (0: default)")->capture_default_str();
+  c_kernel->add_option("--threads", bo.threads, "OpenMP threads (0: default); a comma list (1,2) takes turns step by step and prints a JSON line for each, for the thread scaling")
+      ->delimiter(',')->capture_default_str();
   c_kernel->add_option("--material", bo.material, "suspension | orthotropic")->capture_default_str()->check(CLI::IsMember({"suspension", "orthotropic"}));
   c_kernel->add_option("--viscosity", bo.viscosity, "iiso | tensor")->capture_default_str()->check(CLI::IsMember({"iiso", "tensor"}));
   c_kernel->add_option("--closure", bo.closure, "Closure of the suspension")->capture_default_str();
