@@ -453,12 +453,49 @@ Sym3<double> project_admissible_fast(const Sym3<double>& A) {
   const double p2 = (A.xx - q) * (A.xx - q) + (A.yy - q) * (A.yy - q) + (A.zz - q) * (A.zz - q) + 2.0 * p1;
   const double p = std::sqrt(p2 / 6.0);
   if (!(p > 1e-8)) return project_admissible(A);
-  const S B = {(A.xx - q) / p, (A.yy - q) / p, (A.zz - q) / p, A.xy / p, A.xz / p, A.yz / p};
-  const double r = std::clamp(0.5 * det(B), -1.0, 1.0);
-  const double phi = std::acos(r) / 3.0;
-  const double l1 = q + 2.0 * p * std::cos(phi);
-  const double l3 = q + 2.0 * p * std::cos(phi + 2.0 * M_PI / 3.0);
-  const double l2 = 3.0 * q - l1 - l3;
+  // The smallest eigenvalue l3 (and l2, for the separation test). First by Newton's method on
+  // the characteristic polynomial det(l I - A) = l^3 - I1 l^2 + I2 l - I3 from l = 0: in the
+  // common case (l3 slightly below 0, l2 well above) it converges quadratically, the error
+  // shrinking by about |l3| / l2 per step, with no transcendental function (the trigonometric
+  // solution below costs one acos and two cos, and was 15 % of a battery-carrier step).
+  // Accepted when it has converged to a negative root below both roots of the deflated
+  // quadratic; otherwise the trigonometric solution.
+  double l2 = 0.0, l3 = 0.0;
+  bool found = false;
+  {
+    const double i1 = 3.0 * q;
+    const double i2 = A.xx * A.yy + A.xx * A.zz + A.yy * A.zz - p1;
+    const double i3 = det(A);
+    double l = 0.0;
+    for (int it = 0, close = 0; it < 16 && close < 2; ++it) {
+      const double f = ((l - i1) * l + i2) * l - i3;
+      const double fp = (3.0 * l - 2.0 * i1) * l + i2;
+      if (!(std::abs(fp) > 1e-300)) break;
+      const double dl = f / fp;
+      l -= dl;
+      if (std::abs(dl) < 1e-9) ++close;  // then one more step: error ~ (1e-9)^2 * |f''/f'|
+    }
+    const double s2 = i1 - l;          // l1 + l2
+    const double pr = i2 - l * s2;     // l1 l2
+    const double disc = s2 * s2 - 4.0 * pr;
+    if (std::isfinite(l) && l < 0.0 && disc >= 0.0 && s2 > 0.0) {
+      const double lo = 2.0 * pr / (s2 + std::sqrt(disc));  // the smaller root, without cancellation
+      const double resid = ((l - i1) * l + i2) * l - i3;
+      if (lo > l && std::abs(resid) <= 1e-14) {
+        l3 = l;
+        l2 = lo;
+        found = true;
+      }
+    }
+  }
+  if (!found) {
+    const S B = {(A.xx - q) / p, (A.yy - q) / p, (A.zz - q) / p, A.xy / p, A.xz / p, A.yz / p};
+    const double r = std::clamp(0.5 * det(B), -1.0, 1.0);
+    const double phi = std::acos(r) / 3.0;
+    const double l1 = q + 2.0 * p * std::cos(phi);
+    l3 = q + 2.0 * p * std::cos(phi + 2.0 * M_PI / 3.0);
+    l2 = 3.0 * q - l1 - l3;
+  }
   if (!(l3 < 0.0)) {  // admissible up to the round-off of the minors test: rescale only
     const double tr = trace(A);
     return tr > 0.0 ? (1.0 / tr) * A : project_admissible(A);

@@ -88,9 +88,11 @@ Sym3<double> project_admissible(const Sym3<double>& A);
 /// The same projection for the common case of the explicit update (seed A2.1) near the edge of
 /// the admissible set: a planar A (one eigenvalue 0) in a rotating flow leaves the set by
 /// O((|L| dt)^2) every step, its smallest eigenvalue turning slightly negative. When exactly
-/// that eigenvalue is negative and well separated, it is found in closed form (Smith's
-/// trigonometric solution, eigenvector from a cross product) and removed, A - l3 e3 e3^T
-/// rescaled to unit trace; otherwise project_admissible (Jacobi). No allocation, no iteration.
+/// that eigenvalue is negative and well separated, it is found by Newton's method on the
+/// characteristic polynomial from 0 (a few steps, no transcendental function; Smith's
+/// trigonometric solution where Newton does not settle), its eigenvector from a cross product,
+/// and removed: A - l3 e3 e3^T rescaled to unit trace; otherwise project_admissible (Jacobi).
+/// No allocation.
 Sym3<double> project_admissible_fast(const Sym3<double>& A);
 
 /// True when A is symmetric PSD with |tr A - 1| <= tol and min eigenvalue >= -tol.
