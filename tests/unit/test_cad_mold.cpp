@@ -79,14 +79,15 @@ TEST(CadMold, StepGrooveIsSewnOrientedAndGivesExactDistances) {
   }
 }
 
-TEST(CadMold, CaseToolFromStepPressesTheBlockLikeAPlane) {
-  // A case whose lower tool is a STEP groove with slope 0 (a flat face at z = 0) gives the same
-  // model as the analytic plane: the node on it is in contact, one above it is not.
-  const fs::path file = write_groove("lamiflow_flat.step", 0.0);
-  const fs::path dir = fs::temp_directory_path() / "lamiflow_cad_case";
+/// A 20 x 20 x 2 mm block pressed 0.1 mm onto the flat CAD mold `file` (a face at z = 0): the
+/// same model as the analytic plane (the mold's reaction balances the press, no node below
+/// it), and an unreadable file of the same type is refused naming the tool, key and file.
+void expect_flat_cad_tool_presses_like_a_plane(const fs::path& file) {
+  const std::string ext = file.extension().string();
+  const fs::path dir = fs::temp_directory_path() / ("lamiflow_cad_case" + ext);
   fs::create_directories(dir);
-  fs::copy_file(file, dir / "flat.step", fs::copy_options::overwrite_existing);
-  std::ofstream(dir / "case.toml") << R"(
+  fs::copy_file(file, dir / ("flat" + ext), fs::copy_options::overwrite_existing);
+  std::ofstream(dir / "case.toml") << std::string(R"(
 [mesh]
 type = "block"
 [mesh.block]
@@ -98,7 +99,7 @@ type = "suspension"
 [[tools]]
 name = "bottom"
 shape = "mesh"
-file = "flat.step"
+file = "flat)") + ext + R"("
 normal = [0.0, 0.0, 1.0]
 mesh_size = 25.0
 [[tools]]
@@ -125,22 +126,28 @@ write_frames = false
   sim.run(nullptr);
   const auto& h = sim.history();
   EXPECT_NEAR(h.at("gap").back(), 1.9, 1e-9);
-  // The press force is carried by the STEP mold: its reaction balances the press.
+  // The press force is carried by the CAD mold: its reaction balances the press.
   EXPECT_GT(h.at("tool_force_bottom").back(), 0.0);
   EXPECT_NEAR(h.at("tool_force_bottom").back() / h.at("tool_force_top").back(), 1.0, 0.05);
   for (std::size_t i = 0; i < sim.n_nodes(); ++i) EXPECT_GT(sim.z()[i], -1e-9);
   // Unreadable CAD: the error names the tool, the key and the file.
-  std::ofstream(dir / "bad.step") << "not a STEP file\n";
+  std::ofstream(dir / ("bad" + ext)) << "not a CAD file\n";
   std::string what;
   try {
-    app::make_model(app::read_case((dir / "case.toml").string(), {"tools[0].file=\"bad.step\""}));
+    app::make_model(app::read_case((dir / "case.toml").string(), {"tools[0].file=\"bad" + ext + "\""}));
   } catch (const std::invalid_argument& e) {
     what = e.what();
   }
   EXPECT_NE(what.find("tools[0] ('bottom').file"), std::string::npos) << what;
-  EXPECT_NE(what.find("bad.step"), std::string::npos) << what;
+  EXPECT_NE(what.find("bad" + ext), std::string::npos) << what;
   fs::remove_all(dir);
   fs::remove(file);
+}
+
+TEST(CadMold, CaseToolFromStepPressesTheBlockLikeAPlane) {
+  // A case whose lower tool is a STEP groove with slope 0 (a flat face at z = 0) gives the same
+  // model as the analytic plane: the node on it is in contact, one above it is not.
+  expect_flat_cad_tool_presses_like_a_plane(write_groove("lamiflow_flat.step", 0.0));
 }
 
 /// A flat square z = 0, |x|, |y| <= 100 mm, as IGES 5.3: one bilinear B-spline surface
@@ -188,64 +195,7 @@ TEST(CadMold, CaseToolFromIgesPressesTheBlockLikeAPlane) {
     EXPECT_NEAR(area, 4e4, 1e-6);
     EXPECT_EQ(nz_min, 1.0) << "a triangle faces down";
   }
-  const fs::path dir = fs::temp_directory_path() / "lamiflow_cad_case_iges";
-  fs::create_directories(dir);
-  fs::copy_file(file, dir / "flat.igs", fs::copy_options::overwrite_existing);
-  std::ofstream(dir / "case.toml") << R"(
-[mesh]
-type = "block"
-[mesh.block]
-origin = [-10.0, -10.0, 0.0]
-size = [20.0, 20.0, 2.0]
-divisions = [2, 2, 1]
-[materials.m]
-type = "suspension"
-[[tools]]
-name = "bottom"
-shape = "mesh"
-file = "flat.igs"
-normal = [0.0, 0.0, 1.0]
-mesh_size = 25.0
-[[tools]]
-name = "top"
-shape = "plane"
-point = [0.0, 0.0, 2.0]
-normal = [0.0, 0.0, -1.0]
-motion = "press"
-[press]
-initial_gap = 2.0
-final_gap = 1.9
-speed = 1.0
-[time]
-mass_scaling = "fixed"
-target_dt = 1e-4
-[output]
-progress_seconds = 0
-write_frames = false
-)";
-  const ModelSpec m = app::make_model(app::read_case((dir / "case.toml").string(), {}));
-  ASSERT_EQ(m.tools.size(), 2u);
-  EXPECT_EQ(m.tools[0].name, "bottom");
-  Simulation sim(m);
-  sim.run(nullptr);
-  const auto& h = sim.history();
-  EXPECT_NEAR(h.at("gap").back(), 1.9, 1e-9);
-  // The press force is carried by the IGES mold: its reaction balances the press.
-  EXPECT_GT(h.at("tool_force_bottom").back(), 0.0);
-  EXPECT_NEAR(h.at("tool_force_bottom").back() / h.at("tool_force_top").back(), 1.0, 0.05);
-  for (std::size_t i = 0; i < sim.n_nodes(); ++i) EXPECT_GT(sim.z()[i], -1e-9);
-  // Unreadable CAD: the error names the tool, the key and the file.
-  std::ofstream(dir / "bad.igs") << "not an IGES file\n";
-  std::string what;
-  try {
-    app::make_model(app::read_case((dir / "case.toml").string(), {"tools[0].file=\"bad.igs\""}));
-  } catch (const std::invalid_argument& e) {
-    what = e.what();
-  }
-  EXPECT_NE(what.find("tools[0] ('bottom').file"), std::string::npos) << what;
-  EXPECT_NE(what.find("bad.igs"), std::string::npos) << what;
-  fs::remove_all(dir);
-  fs::remove(file);
+  expect_flat_cad_tool_presses_like_a_plane(file);
 }
 
 }  // namespace
