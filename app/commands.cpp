@@ -454,13 +454,7 @@ int bench_kernel(const BenchOptions& o) {
     fmt::print(stderr, "error: --material {} is not admissible: suspension or orthotropic\n", o.material);
     return 2;
   }
-  // --isa a,b,...: the sets take turns step by step on one block, so that a slow phase of a
-  // shared machine falls on all of them alike and their ratio is steady.
-  std::vector<std::string> isas;
-  for (std::size_t a = 0, b; a <= o.isa.size(); a = b + 1) {
-    b = std::min(o.isa.find(',', a), o.isa.size());
-    if (b > a) isas.push_back(o.isa.substr(a, b - a));
-  }
+  std::vector<std::string> isas = o.isa;
   if (isas.empty()) isas.push_back("auto");
   std::vector<const kernel::ChunkKernels*> sets;
   try {

@@ -173,7 +173,8 @@ int main(int argc, char** argv) {
   c_kernel->add_option("--material", bo.material, "suspension | orthotropic")->capture_default_str()->check(CLI::IsMember({"suspension", "orthotropic"}));
   c_kernel->add_option("--viscosity", bo.viscosity, "iiso | tensor")->capture_default_str()->check(CLI::IsMember({"iiso", "tensor"}));
   c_kernel->add_option("--closure", bo.closure, "Closure of the suspension")->capture_default_str();
-  c_kernel->add_option("--isa", bo.isa, "Element kernels: auto (the widest this CPU runs), avx512 or avx2; a comma list (avx2,avx512) takes turns step by step and prints a JSON line for each")->capture_default_str();
+  c_kernel->add_option("--isa", bo.isa, "Element kernels: auto (the widest this CPU runs), avx512 or avx2; a comma list (avx2,avx512) takes turns step by step and prints a JSON line for each")
+      ->delimiter(',')->capture_default_str();
 
   SqueezeBenchOptions sq;
   std::string sq_scene = "templates/scenes/squeeze_disk.toml";

@@ -70,20 +70,30 @@ TEST(KernelIsa, Avx512AndBuildKernelsGiveTheSameFormingToRoundOff) {
   const auto avail = kernel::available_kernel_isas();
   if (!has(avail, "avx512")) GTEST_SKIP() << "no AVX-512 kernels in this build or on this CPU";
   IsaGuard guard;
-  kernel::select_kernel_isa("avx512");
-  auto a = test::run_scene("battery_carrier.toml", SMALL_TRAY);
-  kernel::select_kernel_isa(avail.back());
-  auto b = test::run_scene("battery_carrier.toml", SMALL_TRAY);
+  // One model for both runs: gmsh 4.8 does not triangulate the molds identically every time
+  // (README "Known limitations"), which alone moves the result by more than round-off.
+  auto sets = SMALL_TRAY;
+  sets.push_back("output.progress_seconds=0");
+  const ModelSpec model = app::make_model(app::read_case(test::scene("battery_carrier.toml"), sets));
+  const auto run = [&](const std::string& isa) {
+    kernel::select_kernel_isa(isa);
+    auto r = std::make_unique<test::CaseRun>();
+    r->sim = std::make_unique<Simulation>(model);
+    r->summary = r->sim->run(&r->rec);
+    return r;
+  };
+  const auto a = run("avx512");
+  const auto b = run(avail.back());
   ASSERT_EQ(a->rec.frames.size(), b->rec.frames.size());
   ASSERT_EQ(a->summary.steps, b->summary.steps);
   const auto& fa = a->rec.frames.back();
   const auto& fb = b->rec.frames.back();
   // Both sets run the same IEEE operations lane by lane; they differ only where the compiler
   // fuses a multiply-add differently (one rounding, ~1e-16 relative). Over 10,000 steps with
-  // contact this grows (measured: positions 2.4e-10 mm, stress 1.2e-11 of its largest value,
-  // A 4.7e-12, press force 7.2e-8 of its largest value, the contact force being the most
-  // sensitive); 1e-6 relative leaves room for that and still fails for a wrong lane, whose
-  // error is O(1).
+  // contact this grows (measured over 10 processes, whose molds differ slightly: positions
+  // 1.7-3.4e-10 mm, stress 2-5e-11 of its largest value, A 2.5-3.3e-12, press force 3-6e-8 of
+  // its largest value, the contact force being the most sensitive); 1e-6 relative leaves room
+  // for that and still fails for a wrong lane, whose error is O(1).
   const double span = 500.0;  // tray length (mm)
   EXPECT_LT(max_abs_diff(fa.x, fb.x), 1e-6 * span);
   EXPECT_LT(max_abs_diff(fa.y, fb.y), 1e-6 * span);
