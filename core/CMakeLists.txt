@@ -24,6 +24,5 @@ if(LAMIFLOW_AVX512_KERNELS AND LAMIFLOW_CAN_AVX512 AND NOT LAMIFLOW_BUILD_ISA_IS
   target_compile_options(lamiflow_kernels_avx512 PRIVATE -march=x86-64-v4)
   target_sources(lamiflow_core PRIVATE $<TARGET_OBJECTS:lamiflow_kernels_avx512>)
   target_compile_definitions(lamiflow_core PRIVATE LAMIFLOW_AVX512_KERNELS=1)
-  set(LAMIFLOW_HAVE_AVX512_KERNELS ON PARENT_SCOPE)
   message(STATUS "lamiflow: AVX-512 element kernels added (chosen at run time)")
 endif()

@@ -50,14 +50,35 @@ struct CaseRun {
   RunSummary summary;
 };
 
-/// Reads templates/scenes/<name> with the overrides (progress output off) and runs it.
-inline std::unique_ptr<CaseRun> run_scene(const std::string& name, std::vector<std::string> sets) {
+/// The model of templates/scenes/<name> with the overrides (progress output off).
+inline ModelSpec scene_model(const std::string& name, std::vector<std::string> sets) {
   sets.push_back("output.progress_seconds=0");
+  return app::make_model(app::read_case(scene(name), sets));
+}
+
+/// Runs a built model, keeping every frame in memory.
+inline std::unique_ptr<CaseRun> run_model(const ModelSpec& model) {
   auto r = std::make_unique<CaseRun>();
-  r->sim = std::make_unique<Simulation>(app::make_model(app::read_case(scene(name), sets)));
+  r->sim = std::make_unique<Simulation>(model);
   r->summary = r->sim->run(&r->rec);
   return r;
 }
+
+/// Reads templates/scenes/<name> with the overrides (progress output off) and runs it.
+inline std::unique_ptr<CaseRun> run_scene(const std::string& name, std::vector<std::string> sets) {
+  return run_model(scene_model(name, std::move(sets)));
+}
+
+/// Overrides of battery_carrier.toml for the small tray of the tests (500 x 400 x 40 mm,
+/// quarter model, coarse meshes, square charge corners, lumped mass scaling): suspension and
+/// woven layers formed with contact in a few seconds.
+inline const std::vector<std::string> SMALL_TRAY = {
+    "mesh.charge.symmetry=\"quarter\"", "tray.length=500", "tray.width=400", "tray.depth=40", "tray.flange_width=80",
+    "tray.corner_radius=30", "tray.bottom_fillet=10", "tray.flange_fillet=6", "tray.mesh_size=15",
+    "charges[0].length=420", "charges[0].width=320", "charges[0].mesh_size=20", "layers[1].divisions=1",
+    "charges[0].corner_chamfer=0",  // square corners (structured mesh): they form on this tray
+    "press.schedule=[[41.0, 20.0], [7.0, 20.0], [5.0, 2.0], [3.0, 2.0]]", "output.frames=4",
+    "time.selective_mass=\"off\""};
 
 /// Last value of a history series.
 inline double last_value(const Simulation& s, const std::string& key) { return s.history().at(key).back(); }

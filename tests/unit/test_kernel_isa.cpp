@@ -23,14 +23,13 @@ struct IsaGuard {
   ~IsaGuard() { kernel::select_kernel_isa("auto"); }
 };
 
-// The small tray of test_battery_carrier_small.cpp (suspension and woven layers, contact),
-// pressed for 1 s of its 2.2 s stroke.
-const std::vector<std::string> SMALL_TRAY = {
-    "mesh.charge.symmetry=\"quarter\"", "tray.length=500", "tray.width=400", "tray.depth=40", "tray.flange_width=80",
-    "tray.corner_radius=30", "tray.bottom_fillet=10", "tray.flange_fillet=6", "tray.mesh_size=15",
-    "charges[0].length=420", "charges[0].width=320", "charges[0].mesh_size=20", "layers[1].divisions=1",
-    "charges[0].corner_chamfer=0", "press.schedule=[[41.0, 20.0], [7.0, 20.0], [5.0, 2.0], [3.0, 2.0]]",
-    "time.end_time=1.0", "output.frames=2", "time.selective_mass=\"off\""};
+// The small tray of the tests (test::SMALL_TRAY: suspension and woven layers, contact), pressed
+// for 1 s of its 2.2 s stroke.
+std::vector<std::string> small_tray_first_second() {
+  auto sets = test::SMALL_TRAY;
+  sets.insert(sets.end(), {"time.end_time=1.0", "output.frames=2"});
+  return sets;
+}
 
 double max_abs_diff(const std::vector<double>& a, const std::vector<double>& b) {
   double m = 0.0;
@@ -72,18 +71,11 @@ TEST(KernelIsa, Avx512AndBuildKernelsGiveTheSameFormingToRoundOff) {
   IsaGuard guard;
   // One model for both runs: gmsh 4.8 does not triangulate the molds identically every time
   // (README "Known limitations"), which alone moves the result by more than round-off.
-  auto sets = SMALL_TRAY;
-  sets.push_back("output.progress_seconds=0");
-  const ModelSpec model = app::make_model(app::read_case(test::scene("battery_carrier.toml"), sets));
-  const auto run = [&](const std::string& isa) {
-    kernel::select_kernel_isa(isa);
-    auto r = std::make_unique<test::CaseRun>();
-    r->sim = std::make_unique<Simulation>(model);
-    r->summary = r->sim->run(&r->rec);
-    return r;
-  };
-  const auto a = run("avx512");
-  const auto b = run(avail.back());
+  const ModelSpec model = test::scene_model("battery_carrier.toml", small_tray_first_second());
+  kernel::select_kernel_isa("avx512");
+  const auto a = test::run_model(model);
+  kernel::select_kernel_isa(avail.back());
+  const auto b = test::run_model(model);
   ASSERT_EQ(a->rec.frames.size(), b->rec.frames.size());
   ASSERT_EQ(a->summary.steps, b->summary.steps);
   const auto& fa = a->rec.frames.back();

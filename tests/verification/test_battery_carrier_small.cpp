@@ -14,13 +14,7 @@
 namespace lamiflow::test {
 namespace {
 
-const std::vector<std::string> SMALL_TRAY = {
-    "mesh.charge.symmetry=\"quarter\"", "tray.length=500", "tray.width=400", "tray.depth=40", "tray.flange_width=80",
-    "tray.corner_radius=30", "tray.bottom_fillet=10", "tray.flange_fillet=6", "tray.mesh_size=15",
-    "charges[0].length=420", "charges[0].width=320", "charges[0].mesh_size=20", "layers[1].divisions=1",
-    "charges[0].corner_chamfer=0",  // square corners (structured mesh): they form on this tray
-    "press.schedule=[[41.0, 20.0], [7.0, 20.0], [5.0, 2.0], [3.0, 2.0]]", "output.frames=4",
-    "time.selective_mass=\"off\""};  // lumped; the selective test below sets "columns"
+// SMALL_TRAY (tests/support/run_case.hpp): lumped scaling; the selective test below sets "columns".
 
 TEST(BatteryCarrierSmall, FormsIntoTheTrayWithoutInvertedElements) {
   auto r = run_scene("battery_carrier.toml", SMALL_TRAY);
