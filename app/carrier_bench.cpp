@@ -183,6 +183,7 @@ std::vector<std::string> reduced_carrier_sets(const CarrierControls& c) {
           "tray.mesh_size=15", "charges[0].length=420", "charges[0].width=320",
           "charges[0].corner_chamfer=0",  // square corners, as the small-tray test
           "time.selective_mass=\"off\"",  // lumped scaling, as the table in the README was measured
+          "tray.curvature_segments=12",    // the fillet triangulation it was measured with
           fmt::format("charges[0].mesh_size={:g}", c.mesh_size), fmt::format("layers[0].divisions={}", d),
           fmt::format("layers[1].divisions={}", d), fmt::format("layers[2].divisions={}", d),
           "press.schedule=[[41.0, 20.0], [7.0, 20.0], [5.0, 2.0], [3.0, 2.0]]",

@@ -25,6 +25,7 @@ geometry::TraySpec tray_spec(const TraySection& t) {
   s.flange_fillet = t.flange_fillet;
   s.thickness = t.thickness;
   s.mesh_size = t.mesh_size;
+  s.curvature_segments = static_cast<int>(t.curvature_segments);
   return s;
 }
 
@@ -59,7 +60,12 @@ ModelSpec make_model(const Case& in) {
   }
   const bool tray = c.tray.mold == "tray";
   if (tray) {
-    const geometry::TrayMolds molds = geometry::make_tray_molds(tray_spec(c.tray));
+    geometry::TraySpec ts = tray_spec(c.tray);
+    if (c.mesh.type == "charge") {  // a symmetric charge model needs its side of the molds only
+      ts.clip_y = c.mesh.charge.symmetry != "none";
+      ts.clip_x = c.mesh.charge.symmetry == "quarter";
+    }
+    const geometry::TrayMolds molds = geometry::make_tray_molds(ts);
     ToolSpec lower;
     lower.name = "lower_mold";
     lower.shape = ToolShape::mesh;

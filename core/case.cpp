@@ -67,6 +67,7 @@ void TraySection::visit(Visitor& v) {
   v.value({"flange_fillet", "mm", "Fillet between wall and flange (outer surface; inner = plus thickness).", 0.0, INF}, flange_fillet);
   v.value({"thickness", "mm", "Part thickness: the final mold gap.", 0.0, INF, true}, thickness);
   v.value({"mesh_size", "mm", "Mold triangle size (refined on the fillets).", 0.0, INF, true}, mesh_size);
+  v.value({"curvature_segments", "-", "Mold triangles per full circle on curved faces (fillets, plan corners): 24 keeps the chordal deviation of the 10 mm flange fillet at 0.09 mm, a tenth of a 1 mm layer (README \"Tray geometry and charges\").", 6, 120}, curvature_segments);
   v.end_section();
 }
 

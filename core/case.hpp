@@ -98,6 +98,7 @@ struct TraySection {
   std::string mold = "none";
   double length = 1736.0, width = 1240.0, depth = 73.0, draft_angle = 3.0, corner_radius = 60.0;
   double bottom_fillet = 15.0, flange_width = 200.0, flange_fillet = 10.0, thickness = 3.0, mesh_size = 20.0;
+  long curvature_segments = 24;
   void visit(Visitor& v);
 };
 

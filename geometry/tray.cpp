@@ -74,13 +74,41 @@ int fillet_rim(int vol, double z_edge, double xin, double yin, double radius) {
   throw std::runtime_error("gmsh: the flange fillet failed");
 }
 
+/// Cuts a mold solid to the side of the symmetry planes that a symmetric model keeps (see
+/// TraySpec::clip_x); x_cut and y_cut receive the cut planes (or a value outside the tray).
+int clip_to_symmetry(int vol, const TraySpec& t, double& x_cut, double& y_cut) {
+  const double m = 2.0 * t.mesh_size;
+  x_cut = t.clip_x ? -m : -t.length;
+  y_cut = t.clip_y ? -m : -t.width;
+  if (!t.clip_x && !t.clip_y) return vol;
+  const double z0 = -100.0, z1 = t.depth + 100.0;
+  const int box = gmsh::model::occ::addBox(x_cut, y_cut, z0, t.length / 2 + 1.0 - x_cut, t.width / 2 + 1.0 - y_cut, z1 - z0);
+  gmsh::vectorpair res;
+  std::vector<gmsh::vectorpair> map;
+  gmsh::model::occ::intersect({{3, vol}}, {{3, box}}, res, map);
+  for (const auto& [d, tag] : res)
+    if (d == 3) return tag;
+  throw std::runtime_error("gmsh: cutting the mold to the symmetric model failed");
+}
+
+/// The smallest positive radius of a mold's curved faces (plan corner and fillets).
+double smallest_radius(std::initializer_list<double> radii) {
+  double r = 1e300;
+  for (const double x : radii)
+    if (x > 0.0) r = std::min(r, x);
+  return r;
+}
+
 /// Meshes the current model's surfaces that are not on the outer box and returns them as one
-/// surface oriented so that the normals have a z component of sign `up` (+1 or -1).
-TriangleSurface working_surface(double L, double W, double z_outer, double h, double up) {
+/// surface oriented so that the normals have a z component of sign `up` (+1 or -1). Curved
+/// faces get `segments` triangles per full circle: the size 2 pi r / segments of the smallest
+/// radius r_min is not clipped by the minimum size.
+TriangleSurface working_surface(double L, double W, double z_outer, double h, double up, int segments, double r_min,
+                                double x_cut, double y_cut) {
   gmsh::model::occ::synchronize();
   gmsh::option::setNumber("Mesh.MeshSizeMax", h);
-  gmsh::option::setNumber("Mesh.MeshSizeMin", 0.2 * h);
-  gmsh::option::setNumber("Mesh.MeshSizeFromCurvature", 12);  // resolve the fillets
+  gmsh::option::setNumber("Mesh.MeshSizeMin", std::min(0.2 * h, 0.9 * 2.0 * M_PI * r_min / segments));
+  gmsh::option::setNumber("Mesh.MeshSizeFromCurvature", segments);  // resolve the fillets
   gmsh::vectorpair faces;
   gmsh::model::getEntities(faces, 2);
   std::vector<int> keep;
@@ -88,8 +116,8 @@ TriangleSurface working_surface(double L, double W, double z_outer, double h, do
     double x0, y0, z0, x1, y1, z1;
     gmsh::model::getBoundingBox(2, t, x0, y0, z0, x1, y1, z1);
     const double tol = 1e-6 * std::max(L, W);
-    const bool outer = (std::abs(x0 - x1) < tol && std::abs(std::abs(x0) - L / 2) < tol) ||
-                       (std::abs(y0 - y1) < tol && std::abs(std::abs(y0) - W / 2) < tol) ||
+    const bool outer = (std::abs(x0 - x1) < tol && (std::abs(std::abs(x0) - L / 2) < tol || std::abs(x0 - x_cut) < tol)) ||
+                       (std::abs(y0 - y1) < tol && (std::abs(std::abs(y0) - W / 2) < tol || std::abs(y0 - y_cut) < tol)) ||
                        (std::abs(z0 - z1) < tol && std::abs(z0 - z_outer) < tol);
     if (!outer) keep.push_back(t);
   }
@@ -160,6 +188,8 @@ void validate(const TraySpec& t) {
     fail("bottom_fillet", t.bottom_fillet, fmt::format("plus flange_fillet + thickness must be below the wall height {} mm (a fillet larger than the wall)", hf));
   if (!(t.flange_fillet >= 0)) fail("flange_fillet", t.flange_fillet, "must be >= 0");
   if (!(t.mesh_size > 0 && t.mesh_size < 0.5 * std::min(t.length, t.width))) fail("mesh_size", t.mesh_size, "range (0, half the tray width)");
+  if (!(t.curvature_segments >= 6 && t.curvature_segments <= 120))
+    fail("curvature_segments", t.curvature_segments, "range [6, 120] triangles per full circle");
 }
 
 TrayMolds make_tray_molds(const TraySpec& t) {
@@ -181,7 +211,10 @@ TrayMolds make_tray_molds(const TraySpec& t) {
     gmsh::model::occ::cut({{3, block}}, {{3, pocket}}, res, map);
     int vol = res.at(0).second;
     vol = fillet_rim(vol, hf, t.length / 2 - 1e-3, t.width / 2 - 1e-3, t.flange_fillet);
-    out.lower = working_surface(t.length, t.width, -base, t.mesh_size, +1.0);
+    double xc, yc;
+    clip_to_symmetry(vol, t, xc, yc);
+    out.lower = working_surface(t.length, t.width, -base, t.mesh_size, +1.0, t.curvature_segments,
+                                smallest_radius({t.corner_radius, t.bottom_fillet, t.flange_fillet}), xc, yc);
     gmsh::model::remove();
   }
   {
@@ -199,7 +232,10 @@ TrayMolds make_tray_molds(const TraySpec& t) {
     gmsh::model::occ::fuse({{3, plate}}, {{3, punch}}, res, map);
     int vol = res.at(0).second;
     vol = fillet_rim(vol, t.depth, t.length / 2 - 1e-3, t.width / 2 - 1e-3, t.flange_fillet + t.thickness);
-    out.upper = working_surface(t.length, t.width, t.depth + base, t.mesh_size, -1.0);
+    double xc, yc;
+    clip_to_symmetry(vol, t, xc, yc);
+    out.upper = working_surface(t.length, t.width, t.depth + base, t.mesh_size, -1.0, t.curvature_segments,
+                                smallest_radius({r0, t.bottom_fillet - t.thickness, t.flange_fillet + t.thickness}), xc, yc);
     gmsh::model::remove();
   }
   out.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();

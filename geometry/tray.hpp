@@ -27,6 +27,13 @@ struct TraySpec {
   double flange_fillet = 10.0;   ///< wall-to-flange fillet, outer surface (mm)
   double thickness = 3.0;        ///< part thickness = final mold gap (mm)
   double mesh_size = 20.0;       ///< mold triangle size (mm)
+  /// Triangles per full circle on the curved faces (fillets, plan corners): 24 keeps the
+  /// chordal deviation of a 10 mm fillet at 0.09 mm, a tenth of a 1 mm layer.
+  int curvature_segments = 24;
+  /// Symmetric models (half: y >= 0; quarter: also x >= 0) need the molds on their side of the
+  /// symmetry planes only: they are cut at y = -2 mesh_size (and x = -2 mesh_size), so that the
+  /// contact search near a plane still finds the surface just beyond it.
+  bool clip_x = false, clip_y = false;
 };
 
 /// Checks the parameters for a constructible tray; throws std::invalid_argument naming the

@@ -70,7 +70,8 @@ inline std::unique_ptr<CaseRun> run_scene(const std::string& name, std::vector<s
 }
 
 /// Overrides of battery_carrier.toml for the small tray of the tests (500 x 400 x 40 mm,
-/// quarter model, coarse meshes, square charge corners, lumped mass scaling): suspension and
+/// quarter model, coarse meshes, square charge corners, lumped mass scaling, fillets in 12
+/// facets per circle): suspension and
 /// woven layers formed with contact in a few seconds.
 inline const std::vector<std::string> SMALL_TRAY = {
     "mesh.charge.symmetry=\"quarter\"", "tray.length=500", "tray.width=400", "tray.depth=40", "tray.flange_width=80",
@@ -78,7 +79,7 @@ inline const std::vector<std::string> SMALL_TRAY = {
     "charges[0].length=420", "charges[0].width=320", "charges[0].mesh_size=20", "layers[1].divisions=1",
     "charges[0].corner_chamfer=0",  // square corners (structured mesh): they form on this tray
     "press.schedule=[[41.0, 20.0], [7.0, 20.0], [5.0, 2.0], [3.0, 2.0]]", "output.frames=4",
-    "time.selective_mass=\"off\""};
+    "time.selective_mass=\"off\"", "tray.curvature_segments=12"};  // as its README figures were measured
 
 /// Last value of a history series.
 inline double last_value(const Simulation& s, const std::string& key) { return s.history().at(key).back(); }

@@ -2,7 +2,9 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
+#include <map>
 
 #include "app/case_file.hpp"
 #include "app/model_builder.hpp"
@@ -23,6 +25,7 @@ std::string error_of(const TraySpec& t) {
 TEST(Tray, MoldsAreOrientedWatertightHeightFieldsThicknessApart) {
   TraySpec t;
   t.mesh_size = 80.0;  // coarse: the fillets are still refined by curvature
+  t.curvature_segments = 12;  // (the default 24 takes 5 times as long to mesh)
   const TrayMolds m = make_tray_molds(t);
   ASSERT_GT(m.lower.triangles.size(), 1000u);
   ASSERT_GT(m.upper.triangles.size(), 1000u);
@@ -58,6 +61,7 @@ TEST(Tray, HintedSearchGivesTheSameDistanceAsTheFullSearch) {
   // bounding-sphere culling that it enables must not change any distance or normal.
   TraySpec t;
   t.mesh_size = 60.0;
+  t.curvature_segments = 12;
   const TrayMolds m = make_tray_molds(t);
   ToolSpec a;
   a.name = "lower";
@@ -123,6 +127,104 @@ TEST(Tray, HintedSearchGivesTheSameDistanceAsTheFullSearch) {
     settled += h == static_cast<std::int32_t>(k);
   }
   EXPECT_GT(settled, 10000);
+}
+
+/// Largest angle (deg) between the normals of two triangles sharing an edge: on a smooth
+/// (tangent-continuous) mold, the facet kink of the triangulation.
+double largest_kink_deg(const TriangleSurface& s) {
+  std::map<std::pair<std::int32_t, std::int32_t>, std::size_t> first;
+  double worst = 0.0;
+  const auto normal = [&](std::size_t t) {
+    const auto& v = s.vertices;
+    const auto& q = s.triangles[t];
+    double a[3], b[3];
+    for (int d = 0; d < 3; ++d) a[d] = v[q[1]][d] - v[q[0]][d], b[d] = v[q[2]][d] - v[q[0]][d];
+    std::array<double, 3> n{a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]};
+    const double l = std::hypot(n[0], n[1], n[2]);
+    for (double& c : n) c /= l;
+    return n;
+  };
+  for (std::size_t t = 0; t < s.triangles.size(); ++t)
+    for (int e = 0; e < 3; ++e) {
+      const std::int32_t i = s.triangles[t][e], j = s.triangles[t][(e + 1) % 3];
+      const auto key = std::minmax(i, j);
+      const auto [it, fresh] = first.emplace(key, t);
+      if (fresh) continue;
+      const auto n0 = normal(it->second), n1 = normal(t);
+      const double c = std::clamp(n0[0] * n1[0] + n0[1] * n1[1] + n0[2] * n1[2], -1.0, 1.0);
+      worst = std::max(worst, std::acos(c) * 180.0 / M_PI);
+    }
+  return worst;
+}
+
+TEST(Tray, CurvedFacesAreTriangulatedToTheirSegmentCount) {
+  // The molds are tangent-continuous (every edge is filleted), so the only kinks are those of
+  // the triangulation. On a fillet of radius r cut into N facets per full circle, adjacent
+  // facets meet at 360/N deg and the chordal deviation is r (1 - cos(pi/N)): 24 gives 15 deg
+  // and 0.086 mm on the 10 mm flange fillet (12: 30 deg, 0.34 mm). gmsh sizes by curvature
+  // only approximately (isotropic triangles across the fillet's strip): 1.6 x 360/N is allowed.
+  TraySpec t;
+  t.length = 500.0, t.width = 400.0, t.depth = 40.0, t.flange_width = 80.0, t.corner_radius = 30.0;
+  t.bottom_fillet = 10.0, t.flange_fillet = 6.0, t.mesh_size = 15.0;
+  for (const int n : {12, 24}) {
+    t.curvature_segments = n;
+    const TrayMolds m = make_tray_molds(t);
+    const double kl = largest_kink_deg(m.lower), ku = largest_kink_deg(m.upper);
+    EXPECT_LT(kl, 1.6 * 360.0 / n) << n;
+    EXPECT_LT(ku, 1.6 * 360.0 / n) << n;
+    if (n == 24) {
+      // and finer than the 12-segment triangulation could be: its facets meet at >= 30 deg
+      EXPECT_LT(std::max(kl, ku), 30.0);
+    } else {
+      EXPECT_GT(std::max(kl, ku), 24.0);
+    }
+  }
+  t.curvature_segments = 4;
+  EXPECT_NE(error_of(t).find("tray.curvature_segments = 4"), std::string::npos) << error_of(t);
+}
+
+TEST(Tray, QuarterModelMoldsAreCutBeyondTheSymmetryPlanesAndAgreeWithTheFullOnes) {
+  // A quarter model keeps x >= -2 h, y >= -2 h of the molds (h = tray.mesh_size): about a
+  // quarter of the triangles, one rim (no holes), and the same surface where the charge is.
+  TraySpec t;
+  t.length = 500.0, t.width = 400.0, t.depth = 40.0, t.flange_width = 80.0, t.corner_radius = 30.0;
+  t.bottom_fillet = 10.0, t.flange_fillet = 6.0, t.mesh_size = 15.0;
+  const TrayMolds full = make_tray_molds(t);
+  t.clip_x = t.clip_y = true;
+  const TrayMolds quarter = make_tray_molds(t);
+  for (const auto* pair : {&quarter.lower, &quarter.upper}) {
+    EXPECT_NO_THROW(validate_surface("quarter", *pair));
+    for (const auto& v : pair->vertices) {
+      ASSERT_GE(v[0], -2.0 * t.mesh_size - 1e-6);
+      ASSERT_GE(v[1], -2.0 * t.mesh_size - 1e-6);
+    }
+  }
+  EXPECT_LT(quarter.lower.triangles.size(), 0.4 * full.lower.triangles.size());
+  EXPECT_GT(quarter.lower.triangles.size(), 0.2 * full.lower.triangles.size());
+  ToolSpec a, b;
+  a.name = "full";
+  a.shape = b.shape = ToolShape::mesh;
+  a.surface = full.lower;
+  b.name = "quarter";
+  b.surface = quarter.lower;
+  const ToolGeometry gf(a, 10.0), gq(b, 10.0);
+  // Points above the quarter's lower mold, on the symmetry planes too: the distances agree to
+  // the chordal deviation of the two triangulations (curvature_segments = 24: 0.05 mm on the
+  // 6 mm flange fillet; 0.1 allowed).
+  int checked = 0;
+  for (double x = 0.0; x <= 240.0; x += 12.5)
+    for (double y = 0.0; y <= 190.0; y += 12.5) {
+      for (const double z : {2.0, 20.0, 38.0}) {
+        const double p[3] = {x, y, z};
+        double n0[3], n1[3];
+        const double d0 = gf.signed_distance(p, n0), d1 = gq.signed_distance(p, n1);
+        if (!std::isfinite(d0) || std::abs(d0) > 8.0) continue;
+        ASSERT_TRUE(std::isfinite(d1)) << x << " " << y << " " << z;
+        EXPECT_NEAR(d1, d0, 0.1) << x << " " << y << " " << z;
+        ++checked;
+      }
+    }
+  EXPECT_GT(checked, 50);
 }
 
 TEST(Tray, ImpossibleParametersNameTheKey) {
@@ -230,6 +332,7 @@ type = "charge"
 [tray]
 mold = "tray"
 mesh_size = 80.0
+curvature_segments = 12
 [[charges]]
 length = 1400.0
 width = 900.0
