@@ -129,6 +129,14 @@ TEST(Tray, HintedSearchGivesTheSameDistanceAsTheFullSearch) {
   EXPECT_GT(settled, 10000);
 }
 
+/// The tray of the small-tray test (tests/support/run_case.hpp SMALL_TRAY): quick to mesh.
+TraySpec small_tray() {
+  TraySpec t;
+  t.length = 500.0, t.width = 400.0, t.depth = 40.0, t.flange_width = 80.0, t.corner_radius = 30.0;
+  t.bottom_fillet = 10.0, t.flange_fillet = 6.0, t.mesh_size = 15.0;
+  return t;
+}
+
 /// Largest angle (deg) between the normals of two triangles sharing an edge: on a smooth
 /// (tangent-continuous) mold, the facet kink of the triangulation.
 double largest_kink_deg(const TriangleSurface& s) {
@@ -163,9 +171,7 @@ TEST(Tray, CurvedFacesAreTriangulatedToTheirSegmentCount) {
   // facets meet at 360/N deg and the chordal deviation is r (1 - cos(pi/N)): 24 gives 15 deg
   // and 0.086 mm on the 10 mm flange fillet (12: 30 deg, 0.34 mm). gmsh sizes by curvature
   // only approximately (isotropic triangles across the fillet's strip): 1.6 x 360/N is allowed.
-  TraySpec t;
-  t.length = 500.0, t.width = 400.0, t.depth = 40.0, t.flange_width = 80.0, t.corner_radius = 30.0;
-  t.bottom_fillet = 10.0, t.flange_fillet = 6.0, t.mesh_size = 15.0;
+  TraySpec t = small_tray();
   for (const int n : {12, 24}) {
     t.curvature_segments = n;
     const TrayMolds m = make_tray_molds(t);
@@ -186,9 +192,7 @@ TEST(Tray, CurvedFacesAreTriangulatedToTheirSegmentCount) {
 TEST(Tray, QuarterModelMoldsAreCutBeyondTheSymmetryPlanesAndAgreeWithTheFullOnes) {
   // A quarter model keeps x >= -2 h, y >= -2 h of the molds (h = tray.mesh_size): about a
   // quarter of the triangles, one rim (no holes), and the same surface where the charge is.
-  TraySpec t;
-  t.length = 500.0, t.width = 400.0, t.depth = 40.0, t.flange_width = 80.0, t.corner_radius = 30.0;
-  t.bottom_fillet = 10.0, t.flange_fillet = 6.0, t.mesh_size = 15.0;
+  TraySpec t = small_tray();
   const TrayMolds full = make_tray_molds(t);
   t.clip_x = t.clip_y = true;
   const TrayMolds quarter = make_tray_molds(t);
