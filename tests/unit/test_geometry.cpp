@@ -22,6 +22,15 @@ std::string error_of(const TraySpec& t) {
   return "";
 }
 
+/// A meshed tool of one mold surface, for its signed distance.
+ToolSpec mesh_tool(const std::string& name, const TriangleSurface& surface) {
+  ToolSpec t;
+  t.name = name;
+  t.shape = ToolShape::mesh;
+  t.surface = surface;
+  return t;
+}
+
 TEST(Tray, MoldsAreOrientedWatertightHeightFieldsThicknessApart) {
   TraySpec t;
   t.mesh_size = 80.0;  // coarse: the fillets are still refined by curvature
@@ -39,13 +48,7 @@ TEST(Tray, MoldsAreOrientedWatertightHeightFieldsThicknessApart) {
   EXPECT_NEAR(zu0, t.thickness, 1e-9);
   EXPECT_NEAR(zu1, t.depth, 1e-9);
   // Normal distance between the molds on the bottom, on a wall and on the flange: the thickness.
-  ToolSpec a, b;
-  a.name = "lower";
-  a.shape = b.shape = ToolShape::mesh;
-  a.surface = m.lower;
-  b.name = "upper";
-  b.surface = m.upper;
-  const ToolGeometry gl(a, 30.0), gu(b, 30.0);
+  const ToolGeometry gl(mesh_tool("lower", m.lower), 30.0), gu(mesh_tool("upper", m.upper), 30.0);
   const double tn = std::tan(t.draft_angle * M_PI / 180.0);
   const double x_wall = t.length / 2 - t.flange_width - (t.depth - t.thickness - 35.0) * tn;  // outer wall at z = 35
   const double probes[3][3] = {{100.0, 50.0, 1.5}, {x_wall - 1.5, 0.0, 35.0}, {t.length / 2 - 40.0, 0.0, t.depth - 1.5}};
@@ -63,11 +66,7 @@ TEST(Tray, HintedSearchGivesTheSameDistanceAsTheFullSearch) {
   t.mesh_size = 60.0;
   t.curvature_segments = 12;
   const TrayMolds m = make_tray_molds(t);
-  ToolSpec a;
-  a.name = "lower";
-  a.shape = ToolShape::mesh;
-  a.surface = m.lower;
-  const ToolGeometry g(a, 6.0);
+  const ToolGeometry g(mesh_tool("lower", m.lower), 6.0);
   std::uint64_t state = 12345;
   const auto uniform = [&](double lo, double hi) {
     state = state * 6364136223846793005ULL + 1442695040888963407ULL;
@@ -205,13 +204,7 @@ TEST(Tray, QuarterModelMoldsAreCutBeyondTheSymmetryPlanesAndAgreeWithTheFullOnes
   }
   EXPECT_LT(quarter.lower.triangles.size(), 0.4 * full.lower.triangles.size());
   EXPECT_GT(quarter.lower.triangles.size(), 0.2 * full.lower.triangles.size());
-  ToolSpec a, b;
-  a.name = "full";
-  a.shape = b.shape = ToolShape::mesh;
-  a.surface = full.lower;
-  b.name = "quarter";
-  b.surface = quarter.lower;
-  const ToolGeometry gf(a, 10.0), gq(b, 10.0);
+  const ToolGeometry gf(mesh_tool("full", full.lower), 10.0), gq(mesh_tool("quarter", quarter.lower), 10.0);
   // Points above the quarter's lower mold, on the symmetry planes too: the distances agree to
   // the chordal deviation of the two triangulations (curvature_segments = 24: 0.05 mm on the
   // 6 mm flange fillet; 0.1 allowed).
