@@ -1,6 +1,7 @@
 #include "geometry/tray.hpp"
 
 #include <algorithm>
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <map>
@@ -74,21 +75,21 @@ int fillet_rim(int vol, double z_edge, double xin, double yin, double radius) {
   throw std::runtime_error("gmsh: the flange fillet failed");
 }
 
-/// Cuts a mold solid to the side of the symmetry planes that a symmetric model keeps (see
-/// TraySpec::clip_x); x_cut and y_cut receive the cut planes (or a value outside the tray).
-int clip_to_symmetry(int vol, const TraySpec& t, double& x_cut, double& y_cut) {
+/// Cuts the mold solid `vol` to the side of the symmetry planes that a symmetric model keeps
+/// (see TraySpec::clip_x) and returns the cut planes {x, y} (a value outside the tray where
+/// there is no cut), whose faces are not working faces.
+std::array<double, 2> clip_to_symmetry(int vol, const TraySpec& t) {
   const double m = 2.0 * t.mesh_size;
-  x_cut = t.clip_x ? -m : -t.length;
-  y_cut = t.clip_y ? -m : -t.width;
-  if (!t.clip_x && !t.clip_y) return vol;
+  const std::array<double, 2> cut{t.clip_x ? -m : -t.length, t.clip_y ? -m : -t.width};
+  if (!t.clip_x && !t.clip_y) return cut;
   const double z0 = -100.0, z1 = t.depth + 100.0;
-  const int box = gmsh::model::occ::addBox(x_cut, y_cut, z0, t.length / 2 + 1.0 - x_cut, t.width / 2 + 1.0 - y_cut, z1 - z0);
+  const int box = gmsh::model::occ::addBox(cut[0], cut[1], z0, t.length / 2 + 1.0 - cut[0], t.width / 2 + 1.0 - cut[1], z1 - z0);
   gmsh::vectorpair res;
   std::vector<gmsh::vectorpair> map;
   gmsh::model::occ::intersect({{3, vol}}, {{3, box}}, res, map);
-  for (const auto& [d, tag] : res)
-    if (d == 3) return tag;
-  throw std::runtime_error("gmsh: cutting the mold to the symmetric model failed");
+  if (std::none_of(res.begin(), res.end(), [](const auto& e) { return e.first == 3; }))
+    throw std::runtime_error("gmsh: cutting the mold to the symmetric model failed");
+  return cut;
 }
 
 /// The smallest positive radius of a mold's curved faces (plan corner and fillets).
@@ -104,7 +105,7 @@ double smallest_radius(std::initializer_list<double> radii) {
 /// faces get `segments` triangles per full circle: the size 2 pi r / segments of the smallest
 /// radius r_min is not clipped by the minimum size.
 TriangleSurface working_surface(double L, double W, double z_outer, double h, double up, int segments, double r_min,
-                                double x_cut, double y_cut) {
+                                const std::array<double, 2>& cut) {
   gmsh::model::occ::synchronize();
   gmsh::option::setNumber("Mesh.MeshSizeMax", h);
   gmsh::option::setNumber("Mesh.MeshSizeMin", std::min(0.2 * h, 0.9 * 2.0 * M_PI * r_min / segments));
@@ -116,8 +117,8 @@ TriangleSurface working_surface(double L, double W, double z_outer, double h, do
     double x0, y0, z0, x1, y1, z1;
     gmsh::model::getBoundingBox(2, t, x0, y0, z0, x1, y1, z1);
     const double tol = 1e-6 * std::max(L, W);
-    const bool outer = (std::abs(x0 - x1) < tol && (std::abs(std::abs(x0) - L / 2) < tol || std::abs(x0 - x_cut) < tol)) ||
-                       (std::abs(y0 - y1) < tol && (std::abs(std::abs(y0) - W / 2) < tol || std::abs(y0 - y_cut) < tol)) ||
+    const bool outer = (std::abs(x0 - x1) < tol && (std::abs(std::abs(x0) - L / 2) < tol || std::abs(x0 - cut[0]) < tol)) ||
+                       (std::abs(y0 - y1) < tol && (std::abs(std::abs(y0) - W / 2) < tol || std::abs(y0 - cut[1]) < tol)) ||
                        (std::abs(z0 - z1) < tol && std::abs(z0 - z_outer) < tol);
     if (!outer) keep.push_back(t);
   }
@@ -211,10 +212,9 @@ TrayMolds make_tray_molds(const TraySpec& t) {
     gmsh::model::occ::cut({{3, block}}, {{3, pocket}}, res, map);
     int vol = res.at(0).second;
     vol = fillet_rim(vol, hf, t.length / 2 - 1e-3, t.width / 2 - 1e-3, t.flange_fillet);
-    double xc, yc;
-    clip_to_symmetry(vol, t, xc, yc);
+    const auto cut = clip_to_symmetry(vol, t);
     out.lower = working_surface(t.length, t.width, -base, t.mesh_size, +1.0, t.curvature_segments,
-                                smallest_radius({t.corner_radius, t.bottom_fillet, t.flange_fillet}), xc, yc);
+                                smallest_radius({t.corner_radius, t.bottom_fillet, t.flange_fillet}), cut);
     gmsh::model::remove();
   }
   {
@@ -232,10 +232,9 @@ TrayMolds make_tray_molds(const TraySpec& t) {
     gmsh::model::occ::fuse({{3, plate}}, {{3, punch}}, res, map);
     int vol = res.at(0).second;
     vol = fillet_rim(vol, t.depth, t.length / 2 - 1e-3, t.width / 2 - 1e-3, t.flange_fillet + t.thickness);
-    double xc, yc;
-    clip_to_symmetry(vol, t, xc, yc);
+    const auto cut = clip_to_symmetry(vol, t);
     out.upper = working_surface(t.length, t.width, t.depth + base, t.mesh_size, -1.0, t.curvature_segments,
-                                smallest_radius({r0, t.bottom_fillet - t.thickness, t.flange_fillet + t.thickness}), xc, yc);
+                                smallest_radius({r0, t.bottom_fillet - t.thickness, t.flange_fillet + t.thickness}), cut);
     gmsh::model::remove();
   }
   out.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();

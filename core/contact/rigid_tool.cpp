@@ -118,8 +118,10 @@ ToolGeometry::ToolGeometry(const ToolSpec& spec, double band) : m_spec(spec), m_
   // CSR lists in two passes over the triangles (count, then fill): no (cell, triangle) pair
   // list to sort, whose size (tens of millions with finely resolved fillets) dominated the
   // set-up time and memory. Each cell lists its triangles in increasing order, as a sort would.
-  const auto cells_of = [&](std::size_t ti, int (&c0)[3], int (&c1)[3]) {
+  // Calls f(cell) for every cell within `band` of triangle ti's bounding box.
+  const auto for_cells_of = [&](std::size_t ti, auto&& f) {
     const auto& t = s.triangles[ti];
+    int c0[3], c1[3];
     for (int d = 0; d < 3; ++d) {
       double a = 1e300, b = -1e300;
       for (int k = 0; k < 3; ++k) {
@@ -129,29 +131,24 @@ ToolGeometry::ToolGeometry(const ToolSpec& spec, double band) : m_spec(spec), m_
       c0[d] = std::clamp(static_cast<int>(std::floor((a - band - g->lo[d]) / g->h)), 0, g->n[d] - 1);
       c1[d] = std::clamp(static_cast<int>(std::floor((b + band - g->lo[d]) / g->h)), 0, g->n[d] - 1);
     }
+    for (int k = c0[2]; k <= c1[2]; ++k)
+      for (int j = c0[1]; j <= c1[1]; ++j)
+        for (int i = c0[0]; i <= c1[0]; ++i) f(g->cell(i, j, k));
   };
   g->start.assign(ncell + 1, 0);
   std::int64_t total = 0;
-  for (std::size_t ti = 0; ti < s.triangles.size(); ++ti) {
-    int c0[3], c1[3];
-    cells_of(ti, c0, c1);
-    for (int k = c0[2]; k <= c1[2]; ++k)
-      for (int j = c0[1]; j <= c1[1]; ++j)
-        for (int i = c0[0]; i <= c1[0]; ++i) ++g->start[g->cell(i, j, k) + 1];
-    total += static_cast<std::int64_t>(c1[0] - c0[0] + 1) * (c1[1] - c0[1] + 1) * (c1[2] - c0[2] + 1);
-  }
+  for (std::size_t ti = 0; ti < s.triangles.size(); ++ti)
+    for_cells_of(ti, [&](long c) {
+      ++g->start[c + 1];
+      ++total;
+    });
   if (total > std::numeric_limits<std::int32_t>::max())
     throw std::invalid_argument(fmt::format("tool '{}': search grid lists {} triangle entries, too many (triangles too small for the tool size)", spec.name, total));
   for (long c = 0; c < ncell; ++c) g->start[c + 1] += g->start[c];
   g->tri.resize(static_cast<std::size_t>(total));
   // Fill with start[c] as the cursor of cell c, then shift the offsets back by one cell.
-  for (std::size_t ti = 0; ti < s.triangles.size(); ++ti) {
-    int c0[3], c1[3];
-    cells_of(ti, c0, c1);
-    for (int k = c0[2]; k <= c1[2]; ++k)
-      for (int j = c0[1]; j <= c1[1]; ++j)
-        for (int i = c0[0]; i <= c1[0]; ++i) g->tri[static_cast<std::size_t>(g->start[g->cell(i, j, k)]++)] = static_cast<std::int32_t>(ti);
-  }
+  for (std::size_t ti = 0; ti < s.triangles.size(); ++ti)
+    for_cells_of(ti, [&](long c) { g->tri[static_cast<std::size_t>(g->start[c]++)] = static_cast<std::int32_t>(ti); });
   for (long c = ncell; c > 0; --c) g->start[c] = g->start[c - 1];
   g->start[0] = 0;
   m_grid = std::move(g);
