@@ -200,6 +200,11 @@ int run_case(const RunOptions& o) {
     return 2;
   }
   if (!o.quiet) print_model(*sim, o.case_file);
+  sim->set_progress([](const Progress& p) {
+    const std::string press = p.has_press ? fmt::format("  gap {:.4g} mm  force {:.4g} N", p.gap, p.force) : "";
+    fmt::print(stderr, "step {:>9}  t {:.5g} s ({:5.1f} %)  dt {:.3g} s{}  KE/IE {:.2e}  ETA {:.0f} s\n", p.step, p.time,
+               100.0 * p.fraction, p.dt, press, p.ke_ie, p.eta_seconds);
+  });
   H5Sink sink((fs::path(dir) / "results.h5").string(), resolved);
   int rc = 0;
   RunSummary s;
@@ -225,11 +230,22 @@ int run_case(const RunOptions& o) {
                        "\"energy_balance_error\": {:.6g}, \"max_volume_error\": {:.6g}, \"element_cycles_per_s\": {:.6g}, "
                        "\"contact_seconds\": {:.6g}, \"element_seconds\": {:.6g}, \"node_seconds\": {:.6g}, "
                        "\"output_seconds\": {:.6g}, \"kinetic_ratio\": {:.6g}, \"ke_ie_final\": {}, \"ke_ie_max_late\": {}, "
-                       "\"quasi_static_gap\": {}, \"selective_mass_ratio\": {:.6g}, \"kernel_isa\": \"{}\"}}\n",
+                       "\"quasi_static_gap\": {}, \"selective_mass_ratio\": {:.6g}, \"kernel_isa\": \"{}\", "
+                       "\"min_corner_jacobian\": {:.6g}, \"min_corner_jacobian_element\": {}, \"min_corner_jacobian_time\": {:.6g}, "
+                       "\"poor_elements_max\": {}, \"inverted_elements_max\": {}, \"min_corner_jacobian_limit\": {:.6g}, "
+                       "\"hourglass_ratio_final\": {:.6g}, \"hourglass_ratio_max\": {:.6g}}}\n",
                        s.steps, s.time, s.wall_seconds, s.added_mass_ratio, s.energy_balance_error,
                        s.max_volume_error, s.element_cycles_per_second, s.contact_seconds, s.element_seconds,
                        s.node_seconds, s.output_seconds, ke_ratio, num(s.ke_ie_final), num(s.ke_ie_max_late),
-                       num(s.quasi_static_gap), s.selective_mass_ratio, kernel::chunk_kernels().isa);
+                       num(s.quasi_static_gap), s.selective_mass_ratio, kernel::chunk_kernels().isa,
+                       s.min_corner_jacobian, s.min_corner_jacobian_element, s.min_corner_jacobian_time, s.poor_elements_max,
+                       s.inverted_elements_max, sim->spec().time.min_corner_jacobian, s.hg_ie_final, s.hg_ie_max);
+    if (s.poor_elements_max > 0)
+      fmt::print(stderr,
+                 "warning: element quality: up to {} elements had a corner scaled Jacobian below time.min_corner_jacobian = {:g} "
+                 "({} with an inverted corner); the worst, {:.3g}, element {} at t = {:.4g} s: the formed part is not sound\n",
+                 s.poor_elements_max, sim->spec().time.min_corner_jacobian, s.inverted_elements_max, s.min_corner_jacobian,
+                 s.min_corner_jacobian_element, s.min_corner_jacobian_time);
     if (!o.quiet) {
       const double w = std::max(s.wall_seconds, 1e-12);
       fmt::print(stderr,

@@ -97,7 +97,9 @@ void MaterialSection::visit(Visitor& v) {
     v.value({"eta_E", "MPa*s", "[suspension] Extensional viscosity along the fibres, Eq. (11) (Table 2: 4.7).", 0.0, INF, true}, eta_E);
     v.value({"eta_S", "MPa*s", "[suspension] Shear viscosity, Eq. (11) (Table 2: 0.094 = eta_E/50).", 0.0, INF, true}, eta_S);
     v.value({"kappa", "MPa", "[suspension] Penalty bulk modulus, Eq. (17) (Table 2: 88.7); initial value when adaptive.", 0.0, INF, true}, kappa);
-    v.value({"kappa_mode", "-", "[suspension] fixed kappa, or adaptive kappa from Eq. (19) (lagged one increment).", -INF, INF, false, false, {"fixed", "adaptive"}}, kappa_mode);
+    v.value({"kappa_mode", "-", "[suspension] fixed kappa; adaptive kappa from Eq. (19) (lagged one increment); limit: kappa raised per element where |J - 1| exceeds half of volume_tolerance (near-incompressibility held).", -INF, INF, false, false, {"fixed", "adaptive", "limit"}}, kappa_mode);
+    v.value({"volume_tolerance", "-", "[suspension] kappa_mode = \"limit\": the largest |J - 1| the penalty is raised to prevent.", 0.0, 0.5, true}, volume_tolerance);
+    v.value({"hourglass_model", "-", "[suspension] physical: co-rotated hourglass viscosity of a fully integrated element without parasitic shear (resists the thin layer's through-thickness modes); viscous: Flanagan-Belytschko eta sqrt(A_max).", -INF, INF, false, false, {"physical", "viscous"}}, hourglass_model);
     v.value({"viscosity", "-", "[suspension] iiso: informed isotropic viscosity, Eqs. (12)-(14); tensor: full anisotropic viscosity, Eq. (11).", -INF, INF, false, false, {"iiso", "tensor"}}, viscosity);
     v.value({"model", "-", "[suspension] Orientation evolution: Jeffery (Eq. 9), Folgar-Tucker (+ C_I) or RSC.", -INF, INF, false, false, {"jeffery", "folgar-tucker", "rsc"}}, model);
     v.value({"closure", "-", "[suspension] Fourth-order closure A4(A).", -INF, INF, false, false, {"quadratic", "linear", "hybrid", "ibof", "orf"}}, closure);
@@ -121,7 +123,7 @@ void MaterialSection::visit(Visitor& v) {
     v.value({"angle", "deg", "[orthotropic] In-plane angle of axis 1 (warp) from x.", -360.0, 360.0}, ortho.angle_deg);
   }
   v.value({"density", "tonne/mm^3", "Density; default 1.455e-9 (suspension) or 1.73e-9 (orthotropic), Table 2. -1 selects the default.", -1.0, INF}, density);
-  v.value({"hourglass", "-", "Hourglass coefficient; -1 selects the default: 0.1 (suspension, viscous) or 1.0 (orthotropic, physical stiffness).", -1.0, 10.0}, hourglass);
+  v.value({"hourglass", "-", "Hourglass coefficient; -1 selects the default: 1.0 (suspension physical, orthotropic), 0.1 (suspension viscous).", -1.0, 10.0}, hourglass);
 }
 
 void BcSection::visit(Visitor& v) {
@@ -175,6 +177,7 @@ void TimeSection::visit(Visitor& v) {
   v.value({"dt_floor", "-", "Stop with an error when the stable step falls below this fraction of the initial step.", 0.0, 1.0}, dt_floor);
   v.value({"energy_tolerance", "-", "Stop with an error when |energy balance error| exceeds this fraction of the work (instability).", 0.0, INF, true}, energy_tolerance);
   v.value({"max_volume_change", "-", "Stop with an error when an element's |J - 1| exceeds this.", 0.0, INF, true}, max_volume_change);
+  v.value({"min_corner_jacobian", "-", "Element quality limit: elements whose corner scaled Jacobian falls below it are counted in the summary and the run ends with a warning.", -1.0, 1.0}, min_corner_jacobian);
   v.end_section();
 }
 
@@ -318,7 +321,10 @@ ModelSpec build_model(const Case& c, Mesh external_mesh, std::vector<ToolSpec> e
       p.kappa = m.kappa;
       p.density = m.density > 0 ? m.density : 1.455e-9;
       p.viscosity = m.viscosity == "tensor" ? ViscosityModel::tensor : ViscosityModel::iiso;
-      p.kappa_mode = m.kappa_mode == "adaptive" ? KappaMode::adaptive : KappaMode::fixed;
+      p.kappa_mode = m.kappa_mode == "adaptive" ? KappaMode::adaptive
+                     : m.kappa_mode == "limit"  ? KappaMode::limit
+                                                : KappaMode::fixed;
+      p.volume_tolerance = m.volume_tolerance;
       p.orientation.model = orientation::parse_model(m.model);
       p.orientation.closure = orientation::parse_closure(m.closure);
       p.scheme = orientation::parse_scheme(m.scheme);
@@ -329,7 +335,8 @@ ModelSpec build_model(const Case& c, Mesh external_mesh, std::vector<ToolSpec> e
       if (a.size() != 6)
         throw std::invalid_argument(fmt::format("layers[{}].A0 must have 6 components [A11, A22, A33, A12, A13, A23]", i));
       p.A0 = {a[0], a[1], a[2], a[3], a[4], a[5]};
-      p.hourglass = m.hourglass >= 0 ? m.hourglass : 0.1;
+      p.hourglass_model = m.hourglass_model == "physical" ? HourglassModel::physical : HourglassModel::viscous;
+      p.hourglass = m.hourglass >= 0 ? m.hourglass : (p.hourglass_model == HourglassModel::physical ? 1.0 : 0.1);
       validate(p, l.A0.empty() ? where : fmt::format("layers[{}]", i));
       spec.law = p;
     } else {
@@ -439,6 +446,7 @@ ModelSpec build_model(const Case& c, Mesh external_mesh, std::vector<ToolSpec> e
   s.time.dt_floor = c.time.dt_floor;
   s.time.energy_tolerance = c.time.energy_tolerance;
   s.time.max_volume_change = c.time.max_volume_change;
+  s.time.min_corner_jacobian = c.time.min_corner_jacobian;
   s.time.orientation_interval = c.time.orientation_interval;
   if (s.time.mass_scaling != MassScaling::off && !(s.time.target_dt > 0.0))
     s.time.target_dt = inertia_target_dt(s, accuracy_inertia_budget(c.time.accuracy)).target_dt;

@@ -126,11 +126,12 @@ struct MaterialSection {
   std::string type = "suspension";
   // suspension
   double eta_E = 4.7, eta_S = 0.094, kappa = 88.7, density = -1.0;
-  std::string viscosity = "iiso", kappa_mode = "fixed";
+  std::string viscosity = "iiso", kappa_mode = "fixed", hourglass_model = "viscous";
   std::string model = "jeffery", closure = "quadratic", scheme = "euler";
   double xi = 1.0, aspect_ratio = 0.0, C_I = 0.0, rsc_kappa = 1.0;
   std::vector<double> A0{0.5, 0.5, 0.0, 0.0, 0.0, 0.0};
   double hourglass = -1.0;
+  double volume_tolerance = 0.03;
   // orthotropic
   OrthotropicParams ortho;
   void visit(Visitor& v);
@@ -177,7 +178,7 @@ struct TimeSection {
   double target_dt = 0.0;
   double bulk_q1 = 0.06, bulk_q2 = 1.5;
   long max_steps = 50'000'000;
-  double dt_floor = 1e-3, energy_tolerance = 0.2, max_volume_change = 0.5;
+  double dt_floor = 1e-3, energy_tolerance = 0.2, max_volume_change = 0.5, min_corner_jacobian = 0.2;
   std::string accuracy = "standard";  ///< draft | standard | fine (core/time/accuracy.hpp)
   long orientation_interval = 1;      ///< steps between updates of A (Eq. 9)
   void visit(Visitor& v);

@@ -58,6 +58,7 @@ struct TimeControl {
   double dt_floor = 1e-3;            ///< stop when the step falls below this fraction of the initial step
   double energy_tolerance = 0.2;     ///< stop when |energy balance error| exceeds this fraction of the work
   double max_volume_change = 0.5;    ///< stop when |J - 1| of a suspension element exceeds this
+  double min_corner_jacobian = 0.2;  ///< element quality limit (corner scaled Jacobian): counted, warned
   /// Steps between updates of the fibre orientation (Eq. 9): A advances over the time
   /// accumulated since its last update, with the velocity gradient of the update step; the
   /// viscosity uses the latest A in between. Frame steps also update A. >= 1.

@@ -1,21 +1,30 @@
 #pragma once
 /// \file simulation.hpp
-/// The explicit Lagrangian solver: one orchestrating loop over free-function kernels.
+/// The explicit Lagrangian solver: one step primitive built from phase-named free-function
+/// kernels. Its implementation is split by phase (see core/README.md, "Source by phase"):
+/// setup.cpp (element order, chunks, colours, boundary conditions), mass.cpp (lumped,
+/// selective and dynamic mass scaling), element_pass.cpp, contact_pass.cpp, node_pass.cpp,
+/// history.cpp (history samples and checks) and run.cpp (the step and the run loop).
 ///
 /// Time integration is central difference with lumped masses (velocities at half steps).
-/// One step of Simulation::run(), in this order:
-///  1. element pass (per colour of element chunks, OpenMP over chunks): kinematics at the
+/// Simulation::step(), the only way the state advances (run(), advance_steps(), the
+/// benchmarks and every test go through it), calls in this order:
+///  1. element_pass (per colour of element chunks, OpenMP over chunks): kinematics at the
 ///     mid-step configuration (L, D, W, seed A2.1), material update (stress, orientation),
 ///     hourglass forces, nodal forces gathered into the node arrays, stable step per element;
-///  2. failure checks (inverted element, non-finite values): stop with a SimulationError
-///     naming step, element and position;
-///  3. node pass: accelerations, boundary conditions (prescribed velocities, reactions),
-///     velocity and position update, work increments with the mid-step velocity;
-///  4. next time step (from the element pass), dynamic mass scaling if enabled;
-///  5. outputs: history samples, frames and progress lines only at their intervals.
+///  2. check_elements: inverted element, non-finite values: a SimulationError naming step,
+///     element and position;
+///  3. next_step_size: the stable step with its growth cap and floor check, landing on the
+///     end time or the press's final gap;
+///  4. contact_pass (after the selective-mass force conversion), node_pass (accelerations,
+///     boundary conditions, velocity and position update, work increments), advance_tools;
+///  5. outputs: history sample with the energy and volume checks, frames (OutputSink), at
+///     their intervals; the progress report goes to the callback set by the app;
+///  6. advance_clock: time and step count, dynamic mass scaling if enabled.
 #include <chrono>
 #include <cmath>
 #include <cstdint>
+#include <functional>
 #include <map>
 #include <span>
 #include <stdexcept>
@@ -47,6 +56,14 @@ struct RunSummary {
   double selective_mass_ratio = 0.0; ///< selective mass scaling: (mass of the relative modes - physical) / physical (0: off)
   double energy_balance_error = 0.0; ///< |W_ext - (KE + IE + D_visc + E_hg)| / max(|W_ext|, tiny)
   double max_volume_error = 0.0;     ///< max over elements and history samples of |J - 1|
+  /// Element quality over the history samples: the corner scaled Jacobian (1 for a cube, <= 0
+  /// where a corner is inverted) and how many elements fell below time.min_corner_jacobian.
+  double min_corner_jacobian = 1.0;
+  long min_corner_jacobian_element = -1;
+  double min_corner_jacobian_time = 0.0;
+  long poor_elements_max = 0;        ///< most elements below the limit in one sample
+  long inverted_elements_max = 0;    ///< most elements with an inverted corner in one sample
+  double first_poor_time = -1.0;     ///< first sample with an element below the limit (-1: none)
   double element_cycles_per_second = 0.0;
   double contact_seconds = 0.0;      ///< wall time in the contact passes
   double element_seconds = 0.0;      ///< wall time in the element passes (materials, forces, checks)
@@ -59,12 +76,17 @@ struct RunSummary {
   /// With a press: the largest gap from which KE/IE stays below 5 % to the end (mm; NaN: never).
   double quasi_static_gap = 0.0;
   double ke_w_max_late = 0.0;        ///< max kinetic energy / external work over the second half
+  /// Hourglass share: hourglass energy / internal energy (IE as for KE/IE), at the end and the
+  /// largest over the samples whose IE is at least 1 % of the final IE (before that both are
+  /// round-off sized); the common explicit-code guideline is below 0.1.
+  double hg_ie_final = 0.0, hg_ie_max = 0.0;
 };
 
 /// The quasi-static figures of RunSummary (ke_ie_final, ke_ie_max_late, quasi_static_gap,
 /// ke_w_max_late) from a run's history samples; "second half" is by time.
 struct QuasiStatic {
   double ke_ie_final = 0.0, ke_ie_max_late = 0.0, gap = 0.0, ke_w_max_late = 0.0;
+  double hg_ie_final = 0.0, hg_ie_max = 0.0;
 };
 QuasiStatic quasi_static(const std::map<std::string, std::vector<double>>& history);
 
@@ -78,6 +100,26 @@ struct StableStepReport {
 };
 
 class Simulation;
+
+/// One progress report of a run: core measures, the app prints (set_progress).
+struct Progress {
+  long step = 0;
+  double time = 0.0;         ///< s
+  double fraction = 0.0;     ///< of the (estimated) end time
+  double dt = 0.0;           ///< s
+  double ke_ie = 0.0;        ///< kinetic over internal energy at the last history sample
+  double eta_seconds = 0.0;  ///< wall-time estimate to the end
+  bool has_press = false;    ///< gap and force are set
+  double gap = 0.0;          ///< mm
+  double force = 0.0;        ///< N
+};
+
+/// What one step does besides advancing the state (Simulation::step).
+struct StepPlan {
+  bool store = false;    ///< element fields stored for a frame; the sink's on_frame is called
+  bool history = false;  ///< energies summed, a history sample recorded, energy and volume checked
+  bool last = false;     ///< the final pass: evaluates the state at the end time, does not advance
+};
 
 /// Receives results at their intervals; the app writes them to results.h5.
 class OutputSink {
@@ -104,8 +146,16 @@ class Simulation {
     m_vz[i] = vz;
   }
 
-  /// Advance a given number of steps (used by the kernel benchmark); no outputs.
+  /// One explicit step (the phases listed at the top of this file). Every path that advances
+  /// the state calls it, so no production check is skipped by a test or benchmark.
+  void step(const StepPlan& plan, OutputSink* sink = nullptr);
+
+  /// Advance n steps with the production step (history samples and checks at the run's
+  /// history interval, no frames; used by the kernel benchmark and tests).
   void advance_steps(long n);
+
+  /// Progress reports at output.progress_seconds intervals go to fn (the app prints them).
+  void set_progress(std::function<void(const Progress&)> fn) { m_progress = std::move(fn); }
 
   const ModelSpec& spec() const { return m_spec; }
   const Mesh& mesh() const { return m_spec.mesh; }
@@ -176,6 +226,16 @@ class Simulation {
     int material;
   };
   struct StepSums;
+  struct ElementQuality {
+    double min_sj = 2.0;
+    long element = -1;
+    long n_poor = 0, n_inverted = 0;
+  };
+  struct QualityRecord {
+    double min_sj = 2.0, time = 0.0, first_poor_time = -1.0;
+    long element = -1, first_poor_element = -1, n_poor_max = 0, n_inverted_max = 0;
+  };
+  ElementQuality element_quality() const;
 
   void setup_elements();
   void setup_chunks();
@@ -190,9 +250,14 @@ class Simulation {
   StepSums element_pass(bool store, bool energy);
   void node_pass(double dt_old, double dt_new, StepSums& sums);
   void record_history(const StepSums& sums);
-  void check_failure(const StepSums& sums) const;
+  void check_elements(const StepSums& sums) const;
+  double next_step_size(const StepSums& sums, bool last);
+  void write_outputs(const StepPlan& plan, StepSums& sums, OutputSink* sink);
+  void advance_clock(double dt_new);
+  void prepare_run();
   void check_energy(const StepSums& sums) const;
   void apply_dynamic_mass_scaling();
+  void adapt_penalty();
   double gap_of(std::size_t bc) const;
 
   ModelSpec m_spec;
@@ -229,8 +294,10 @@ class Simulation {
   double m_orient_elapsed = 0.0;  ///< s since the last update of A (time.orientation_interval)
   double m_w_ext = 0.0, m_e_visc = 0.0, m_e_hg = 0.0, m_w_int = 0.0;
   double m_mass_phys = 0.0;
+  double m_e_kappa = 0.0;   ///< stored energy given by raising kappa (kappa_mode limit), mJ
   double m_e_mass = 0.0;    ///< kinetic energy of the mass added by dynamic mass scaling, mJ
   double m_max_volume_error = 0.0;
+  QualityRecord m_quality;
   std::vector<double> m_bc_reaction;                ///< summed reaction per bc (last step), N
   // Contact with rigid tools (core/contact): only boundary nodes are ever searched.
   std::vector<ToolGeometry> m_tools;
@@ -254,7 +321,17 @@ class Simulation {
   StableStepReport m_dt_report;
   std::map<std::string, std::vector<double>> m_history;
   long m_element_cycles = 0;
+  bool m_limit_penalty = false;  ///< a material with kappa_mode limit (adapt_penalty every 100 steps)
   bool m_parallel = true;  ///< OpenMP only when the mesh is large enough to pay for the fork/join
+  // Run control (prepare_run): the end of the run and the history interval.
+  bool m_prepared = false;
+  double m_t_end = 0.0;        ///< estimated_end_time()
+  bool m_press_ends = false;   ///< the press's schedule ends the run (end_time = 0)
+  long m_hist_every = 1;       ///< steps between history samples
+  double m_dt_free = 0.0;      ///< the last step the stability estimate allowed (before any landing)
+  double m_ke_ie_last = 0.0;   ///< KE/IE at the last history sample
+  double m_element_seconds = 0.0, m_node_seconds = 0.0, m_output_seconds = 0.0;
+  std::function<void(const Progress&)> m_progress;
 };
 
 /// The stable step of one element for the damped central-difference scheme:

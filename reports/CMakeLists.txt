@@ -17,7 +17,7 @@ target_link_libraries(lamiflow_reports PUBLIC lamiflow_core
           VTK::RenderingOpenGL2 VTK::RenderingAnnotation VTK::RenderingFreeType VTK::InteractionStyle)
 target_include_directories(lamiflow_reports PRIVATE ${LAMIFLOW_OSMESA_INCLUDE_DIR})
 # VTK's object factories (OpenGL2 mappers, FreeType text) register through autoinit; without
-# it rendering crashes (../shared/DEPENDENCIES.md).
+# it rendering crashes (the Debian packages measured; see reports/README.md).
 vtk_module_autoinit(TARGETS lamiflow_reports MODULES VTK::RenderingOpenGL2 VTK::RenderingFreeType
                     VTK::InteractionStyle VTK::RenderingCore)
 

@@ -10,6 +10,7 @@
 #include <Eigen/Dense>
 #include <fmt/format.h>
 
+#include "core/element/hex8.hpp"
 #include "reports/results_file.hpp"
 
 namespace lamiflow::reports {
@@ -28,9 +29,6 @@ Vec3 point(std::span<const double> x, std::int64_t i) { return {x[3 * i], x[3 * 
 /// Local node coordinates of the VTK hexahedron (signs of xi, eta, zeta).
 constexpr int HEX_SIGN[8][3] = {{-1, -1, -1}, {1, -1, -1}, {1, 1, -1}, {-1, 1, -1},
                                 {-1, -1, 1},  {1, -1, 1},  {1, 1, 1},  {-1, 1, 1}};
-/// The three edge neighbours of each corner, right-handed for a positive element (Verdict order).
-constexpr int HEX_CORNER[8][3] = {{1, 3, 4}, {2, 0, 5}, {3, 1, 6}, {0, 2, 7},
-                                  {7, 5, 0}, {4, 6, 1}, {5, 7, 2}, {6, 4, 3}};
 /// The four edges along each parametric direction.
 constexpr int HEX_EDGES[3][4][2] = {{{0, 1}, {3, 2}, {4, 5}, {7, 6}},
                                     {{0, 3}, {1, 2}, {4, 7}, {5, 6}},
@@ -283,20 +281,20 @@ std::vector<double> wrinkling(const ChargeTopology& t, std::span<const double> x
 }
 
 std::vector<double> scaled_jacobian(std::span<const std::int64_t> hex, std::span<const double> x) {
+  // The solver's own measure (hex8::corner_scaled_jacobian), so the report and the run's
+  // element-quality check agree.
   const std::size_t m = hex.size() / 8;
   std::vector<double> q(m);
 #pragma omp parallel for schedule(static) if (m > 20000)
   for (std::size_t e = 0; e < m; ++e) {
-    const std::int64_t* h = &hex[8 * e];
-    double worst = std::numeric_limits<double>::infinity();
+    double px[8], py[8], pz[8];
     for (int a = 0; a < 8; ++a) {
-      const Vec3 p = point(x, h[a]);
-      const Vec3 e1 = sub(point(x, h[HEX_CORNER[a][0]]), p), e2 = sub(point(x, h[HEX_CORNER[a][1]]), p),
-                 e3 = sub(point(x, h[HEX_CORNER[a][2]]), p);
-      const double l = norm(e1) * norm(e2) * norm(e3);
-      worst = std::min(worst, l > 0 ? dot(cross(e1, e2), e3) / l : -1.0);
+      const auto n = static_cast<std::size_t>(hex[8 * e + a]);
+      px[a] = x[3 * n];
+      py[a] = x[3 * n + 1];
+      pz[a] = x[3 * n + 2];
     }
-    q[e] = worst;
+    q[e] = hex8::corner_scaled_jacobian(px, py, pz);
   }
   return q;
 }

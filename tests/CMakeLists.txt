@@ -2,7 +2,7 @@ find_package(GTest REQUIRED)
 include(GoogleTest)
 set(LAMIFLOW_TEST_DEFS
   LAMIFLOW_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
-  LAMIFLOW_SHARED_DIR="${PROJECT_SOURCE_DIR}/../shared"
+  LAMIFLOW_TEST_DATA="${CMAKE_CURRENT_SOURCE_DIR}/data"
   LAMIFLOW_BINARY="$<TARGET_FILE:lamiflow>")
 
 foreach(kind unit verification regression)

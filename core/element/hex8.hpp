@@ -15,6 +15,9 @@
 /// (STYLE.md 3). Node fields are passed as references to arrays, never decayed pointers, and
 /// the short loops carry unroll pragmas, so that every access has a constant index and the
 /// compiler keeps the values in registers.
+#include <algorithm>
+#include <cmath>
+
 #include "core/element/kernel_common.hpp"
 #include "core/tensor.hpp"
 
@@ -180,6 +183,36 @@ template <class T>
 [[gnu::always_inline]] inline T max_face_area_sq(const T (&x)[8], const T (&y)[8], const T (&z)[8]) {
   T side;  // unused: inlined, its maxima are dropped
   return max_face_area_sq(x, y, z, side);
+}
+
+/// Neighbours of each node (VTK order) along +-xi, +-eta, +-zeta.
+inline constexpr int CORNER_NEIGHBOURS[8][3] = {{1, 3, 4}, {0, 2, 5}, {3, 1, 6}, {2, 0, 7},
+                                                {5, 7, 0}, {4, 6, 1}, {7, 5, 2}, {6, 4, 3}};
+
+/// Corner scaled Jacobian of the hexahedron (the usual quality measure, e.g. Verdict's
+/// "scaled Jacobian"): the smallest over the eight corners of det[e_xi, e_eta, e_zeta] /
+/// (|e_xi| |e_eta| |e_zeta|), e_k the edge from the corner towards +xi_k. 1 for a cube, <= 0
+/// where a corner is inverted; the one-point Jacobian at the centroid does not see a corner
+/// folded over while the centroid volume stays positive.
+inline double corner_scaled_jacobian(const double (&x)[8], const double (&y)[8], const double (&z)[8]) {
+  double q = 1.0;
+  for (int a = 0; a < 8; ++a) {
+    const double s[3] = {XI[a], ETA[a], ZETA[a]};
+    double e[3][3];
+    for (int k = 0; k < 3; ++k) {
+      const int b = CORNER_NEIGHBOURS[a][k];
+      e[k][0] = -s[k] * (x[b] - x[a]);
+      e[k][1] = -s[k] * (y[b] - y[a]);
+      e[k][2] = -s[k] * (z[b] - z[a]);
+    }
+    const double d = e[0][0] * (e[1][1] * e[2][2] - e[1][2] * e[2][1]) - e[0][1] * (e[1][0] * e[2][2] - e[1][2] * e[2][0]) +
+                     e[0][2] * (e[1][0] * e[2][1] - e[1][1] * e[2][0]);
+    const double n = std::sqrt((e[0][0] * e[0][0] + e[0][1] * e[0][1] + e[0][2] * e[0][2]) *
+                               (e[1][0] * e[1][0] + e[1][1] * e[1][1] + e[1][2] * e[1][2]) *
+                               (e[2][0] * e[2][0] + e[2][1] * e[2][1] + e[2][2] * e[2][2]));
+    q = std::min(q, n > 0.0 ? d / n : -1.0);
+  }
+  return q;
 }
 
 // The eight nodal sign patterns 1, xi, eta, zeta, xi eta, eta zeta, zeta xi, xi eta zeta are

@@ -244,6 +244,29 @@ inline Pack pack_stable_dt(const StepIn& in, std::size_t e, int n, Pack M, Pack 
   return dte;
 }
 
+/// Columns of m orthonormalised (Gram-Schmidt): the element's current parametric frame.
+/// T = double or Pack (lane by lane).
+template <class T>
+inline Mat3<T> gram_schmidt(const Mat3<T>& m) {
+  using std::sqrt;
+  T e1[3] = {m.m[0][0], m.m[1][0], m.m[2][0]};
+  const T n1 = 1.0 / sqrt(e1[0] * e1[0] + e1[1] * e1[1] + e1[2] * e1[2]);
+  for (T& v : e1) v *= n1;
+  T e2[3] = {m.m[0][1], m.m[1][1], m.m[2][1]};
+  const T p = e1[0] * e2[0] + e1[1] * e2[1] + e1[2] * e2[2];
+  for (int i = 0; i < 3; ++i) e2[i] -= p * e1[i];
+  const T n2 = 1.0 / sqrt(e2[0] * e2[0] + e2[1] * e2[1] + e2[2] * e2[2]);
+  for (T& v : e2) v *= n2;
+  const T e3[3] = {e1[1] * e2[2] - e1[2] * e2[1], e1[2] * e2[0] - e1[0] * e2[2], e1[0] * e2[1] - e1[1] * e2[0]};
+  Mat3<T> r;
+  for (int i = 0; i < 3; ++i) {
+    r.m[i][0] = e1[i];
+    r.m[i][1] = e2[i];
+    r.m[i][2] = e3[i];
+  }
+  return r;
+}
+
 /// Nodal positions and velocities of the pack of elements e .. e+n (n <= W), [node][lane]:
 /// the connectivity is transposed, and lanes past n repeat element e + n - 1 so that they
 /// compute finite values (their results are not stored).

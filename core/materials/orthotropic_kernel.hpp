@@ -26,29 +26,6 @@ struct OrthotropicData {
 
 inline namespace LAMIFLOW_ISA {
 
-/// Columns of m orthonormalised (Gram-Schmidt): the element's current parametric frame.
-/// T = double or Pack (lane by lane).
-template <class T>
-inline Mat3<T> gram_schmidt(const Mat3<T>& m) {
-  using std::sqrt;
-  T e1[3] = {m.m[0][0], m.m[1][0], m.m[2][0]};
-  const T n1 = 1.0 / sqrt(e1[0] * e1[0] + e1[1] * e1[1] + e1[2] * e1[2]);
-  for (T& v : e1) v *= n1;
-  T e2[3] = {m.m[0][1], m.m[1][1], m.m[2][1]};
-  const T p = e1[0] * e2[0] + e1[1] * e2[1] + e1[2] * e2[2];
-  for (int i = 0; i < 3; ++i) e2[i] -= p * e1[i];
-  const T n2 = 1.0 / sqrt(e2[0] * e2[0] + e2[1] * e2[1] + e2[2] * e2[2]);
-  for (T& v : e2) v *= n2;
-  const T e3[3] = {e1[1] * e2[2] - e1[2] * e2[1], e1[2] * e2[0] - e1[0] * e2[2], e1[0] * e2[1] - e1[1] * e2[0]};
-  Mat3<T> r;
-  for (int i = 0; i < 3; ++i) {
-    r.m[i][0] = e1[i];
-    r.m[i][1] = e2[i];
-    r.m[i][2] = e3[i];
-  }
-  return r;
-}
-
 /// One pack of n <= W woven elements e .. e+n (lanes l .. l+n of the batch): total-Lagrangian
 /// St. Venant-Kirchhoff in material axes (S = C : E, C rotated to the element's reference
 /// frame once), bulk viscosity, co-rotated physical hourglass stiffness, nodal forces. The

@@ -17,6 +17,9 @@ void validate(const SuspensionParams& p, const std::string& where) {
   positive("eta_S", p.eta_S);
   positive("kappa", p.kappa);
   positive("density", p.density);
+  if (!(p.volume_tolerance > 0.0 && p.volume_tolerance <= 0.5))
+    throw std::invalid_argument(fmt::format(
+        "{}: volume_tolerance = {} is not admissible: range (0, 0.5]", where, p.volume_tolerance));
   if (!(p.orientation.xi > 0.0 && p.orientation.xi <= 1.0))
     throw std::invalid_argument(fmt::format(
         "{}: xi = {} is not admissible: range (0, 1] (Eq. 4 with aspect ratio >= 1)", where,

@@ -17,7 +17,15 @@
 namespace lamiflow {
 
 enum class ViscosityModel { iiso, tensor };
-enum class KappaMode { fixed, adaptive };
+/// Penalty modulus: fixed (Eq. 17 with the case's kappa), adaptive (Eq. 19), or limit: per
+/// element, kappa raised from the case's value wherever |J - 1| exceeds half of
+/// volume_tolerance, so that the near-incompressibility holds to that tolerance whatever the
+/// pressure the flow needs (core/simulation/penalty.cpp).
+enum class KappaMode { fixed, adaptive, limit };
+/// Hourglass control of the suspension (README of core, "Hourglass control"): the
+/// co-rotated physical viscosity of the modes without their parasitic shear, or the
+/// Flanagan-Belytschko viscous form eta sqrt(A_max).
+enum class HourglassModel { physical, viscous };
 
 /// Validated parameters of a suspension material (units: MPa*s, MPa, tonne/mm^3).
 struct SuspensionParams {
@@ -27,10 +35,12 @@ struct SuspensionParams {
   double density = 1.455e-9;   ///< tonne/mm^3 (Table 2)
   ViscosityModel viscosity = ViscosityModel::iiso;
   KappaMode kappa_mode = KappaMode::fixed;
+  double volume_tolerance = 0.03;  ///< kappa_mode limit: the |J - 1| the penalty is raised to hold (-)
   orientation::Params orientation;  ///< model, closure, xi, C_I, RSC factor
   orientation::Scheme scheme = orientation::Scheme::euler;
   Sym3<double> A0{0.5, 0.5, 0.0, 0.0, 0.0, 0.0};  ///< initial orientation (Eq. 15: planar isotropic)
-  double hourglass = 0.1;      ///< viscous hourglass coefficient (-), fraction of the physical value
+  double hourglass = 0.1;      ///< hourglass coefficient (-): physical: fraction of the physical viscosity; viscous: FB coefficient
+  HourglassModel hourglass_model = HourglassModel::viscous;
 };
 
 /// Throws std::invalid_argument naming the parameter, value and admissible range.

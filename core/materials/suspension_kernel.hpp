@@ -30,7 +30,8 @@ struct SuspensionCoeffs {
   double eta_E, eta_S, xi;  ///< Eqs. (11)-(14) and (9)
   double vmod;              ///< viscous modulus bound for the stable step (any orientation)
   bool quadratic;           ///< quadratic closure: the stable step uses viscous_modulus(A)
-  double chg;               ///< hourglass viscosity factor, 8/3 of the case's coefficient
+  double chg;               ///< hourglass viscosity factor: viscous: 8/3 of the case's coefficient; physical: the coefficient
+  bool physical;            ///< HourglassModel::physical
 };
 
 /// Minimum of three values in the order of std::min({a, b, c}) (a NaN in a wins).
@@ -148,16 +149,70 @@ inline void suspension_pack(const StepIn& in, const SuspensionParams& mp, const 
     for (int j = 0; j < 3; ++j) pm.m[i][j] *= vol;
   P cc[4][3], r[4][3];
   hex8::hourglass_c(jinv, hx, cc);
-  const P nu = k.chg * eta * sqrt(amax);
   P hg_pow = 0.0;
-#pragma GCC unroll 4
-  for (int al = 0; al < 4; ++al) {
+  P hg_ev = 0.0;  // viscous modulus of the stiffest hourglass mode, for the stable step
+  P hg_in = 0.0;  // selective mass: nu / V of the in-plane (xi eta) mode
+  if (k.physical) {
+    // Physical hourglass viscosity in the co-rotated frame R of the current element (columns:
+    // the parametric directions xi_m orthonormalised; L_m = 2 |dx/dxi_m|), the viscous
+    // analogue of the woven layer's stiffness (setup.cpp): per mode alpha = xi_i xi_j and
+    // local axis m the dissipation of the trilinear velocity mode without its parasitic shear,
+    //   m == i or j (bending, or a thickness change that varies in-plane): 4/3 (3 eta) V / L_m^2,
+    //   otherwise (twist):                            4/3 eta V (1 / L_i^2 + 1 / L_j^2),
+    //   mode xi eta zeta: 4/9 eta V (3 / L_m^2 + sum_{i != m} 1 / L_i^2),
+    // with 3 eta the extensional (Trouton) viscosity of the incompressible fluid. Unlike
+    // eta sqrt(A_max), this resists the thin layer's through-thickness zig-zag modes as a
+    // fully integrated element would, (L_in-plane / h)^2 more than the in-plane ones.
+    const Mat3<P> R = gram_schmidt(je);
+    P il2[3];
 #pragma GCC unroll 3
-    for (int i = 0; i < 3; ++i) {
-      const P qa = 0.125 * (hv[al][i] - (gv.m[i][0] * cc[al][0] + gv.m[i][1] * cc[al][1] + gv.m[i][2] * cc[al][2]));
-      hg_pow += nu * qa * qa;
-      r[al][i] = 0.125 * nu * qa;
+    for (int m = 0; m < 3; ++m)
+      il2[m] = 0.25 / (je.m[0][m] * je.m[0][m] + je.m[1][m] * je.m[1][m] + je.m[2][m] * je.m[2][m]);
+    const P cv = k.chg * eta * vol;
+    constexpr int MI[3] = {0, 1, 2}, MJ[3] = {1, 2, 0};
+#pragma GCC unroll 4
+    for (int al = 0; al < 4; ++al) {
+      P Q[3];
+#pragma GCC unroll 3
+      for (int i = 0; i < 3; ++i)
+        Q[i] = 0.125 * (hv[al][i] - (gv.m[i][0] * cc[al][0] + gv.m[i][1] * cc[al][1] + gv.m[i][2] * cc[al][2]));
+      P floc[3];
+#pragma GCC unroll 3
+      for (int m = 0; m < 3; ++m) {
+        P coef;
+        if (al < 3) {
+          const int i = MI[al], j = MJ[al];
+          coef = (m == i || m == j) ? 4.0 * il2[m] : (4.0 / 3.0) * (il2[i] + il2[j]);
+        } else {
+          coef = (4.0 / 9.0) * (2.0 * il2[m] + il2[0] + il2[1] + il2[2]);
+        }
+        const P ql = R.m[0][m] * Q[0] + R.m[1][m] * Q[1] + R.m[2][m] * Q[2];
+        floc[m] = cv * coef * ql;
+        hg_pow += floc[m] * ql;
+      }
+#pragma GCC unroll 3
+      for (int i = 0; i < 3; ++i) r[al][i] = 0.125 * (R.m[i][0] * floc[0] + R.m[i][1] * floc[1] + R.m[i][2] * floc[2]);
     }
+    // Stable step: the stiffest mode's damping rate c / m = C_max / (rho V) with
+    // C_max <= 4 eta V / L_min^2 (the bending coefficient bounds the others) is the rate
+    // 4 E / (rho lc^2) of E = eta lc^2 / L_min^2; eta bounded by the element's viscous
+    // modulus (vmod = 1.25 * 4/3 eta_max, below). Hourglass modes are orthogonal to the
+    // linear ones, so the element's rate is the larger of the two, not their sum.
+    const P il2max = larger(larger(il2[0], il2[1]), il2[2]);
+    hg_ev = k.chg * il2max;                               // times 0.6 vmod lc^2 below
+    hg_in = 4.0 * k.chg * larger(il2[0], il2[1]);         // times 0.6 vmod below: C / V of the xi eta mode
+  } else {
+    const P nu = k.chg * eta * sqrt(amax);
+#pragma GCC unroll 4
+    for (int al = 0; al < 4; ++al) {
+#pragma GCC unroll 3
+      for (int i = 0; i < 3; ++i) {
+        const P qa = 0.125 * (hv[al][i] - (gv.m[i][0] * cc[al][0] + gv.m[i][1] * cc[al][1] + gv.m[i][2] * cc[al][2]));
+        hg_pow += nu * qa * qa;
+        r[al][i] = 0.125 * nu * qa;
+      }
+    }
+    hg_in = nu / vol;
   }
 #pragma GCC unroll 3
   for (int i = 0; i < 3; ++i)
@@ -188,8 +243,13 @@ inline void suspension_pack(const StepIn& in, const SuspensionParams& mp, const 
   // Stable step (README "Time step"): P-wave modulus kappa, viscous modulus E_v.
   // The viscous modulus of the orientation this element carries into the next step.
   const P vmod = k.quadratic ? smaller(viscous_modulus_quadratic(mp, an), P(k.vmod)) : P(k.vmod);
-  const P ev = vmod + select(trd < 0.0, rho * lc * (in.q1 * cw - 2.0 * in.q2 * lc * trd), 0.0);
-  store(d.dte + e, pack_stable_dt(in, e, n, kap, ev, rho, lc, vol, aside, nu / vol), n);
+  P ev_el = vmod;
+  if (k.physical) {
+    ev_el = larger(vmod, 0.6 * vmod * hg_ev * lc * lc);
+    hg_in = 0.6 * vmod * hg_in;
+  }
+  const P ev = ev_el + select(trd < 0.0, rho * lc * (in.q1 * cw - 2.0 * in.q2 * lc * trd), 0.0);
+  store(d.dte + e, pack_stable_dt(in, e, n, kap, ev, rho, lc, vol, aside, hg_in), n);
   // Admissibility of A: symmetric by storage, unit trace above; PSD via principal minors.
   const P m2 = min3(an.xx * an.yy - an.xy * an.xy, an.xx * an.zz - an.xz * an.xz, an.yy * an.zz - an.yz * an.yz);
   const P m1 = min3(an.xx, an.yy, an.zz);
@@ -224,7 +284,9 @@ void suspension_chunk(const StepIn& in, const SuspensionParams& mp, const Suspen
                       double& p_int, double& p_visc, double& p_hg, double& e_stored,
                       double& max_vol_err, long& bad_elem) {
   const SuspensionCoeffs k{mp.eta_E, mp.eta_S, mp.orientation.xi, viscous_modulus_bound(mp),
-                           mp.orientation.closure == orientation::Closure::quadratic, mp.hourglass * (8.0 / 3.0)};
+                           mp.orientation.closure == orientation::Closure::quadratic,
+                           mp.hourglass_model == HourglassModel::physical ? mp.hourglass : mp.hourglass * (8.0 / 3.0),
+                           mp.hourglass_model == HourglassModel::physical};
   Batch b;
   BatchSums s;
   for (std::size_t e0 = e_begin; e0 < e_end; e0 += NB) {

@@ -2,7 +2,7 @@
 /// error"): the solver's element kernel integrates Eq. (9) once every k steps over the
 /// accumulated time k dt with the velocity gradient of the update step. One element in simple
 /// shear (v1 = gdot x2, every node prescribed: L12 = gdot exactly, constant) is compared
-/// with the V5 reference curves of shared/reference/fiber_orientation at each of their rows.
+/// with the V5 reference curves of tests/data/fiber_orientation at each of their rows.
 /// Explicit Euler over the step h = k dt has a global error c h: the error must stay within
 /// its first-order bound for k = 1, 10, 100, and grow as k (order 1 in k dt).
 #include <gtest/gtest.h>
@@ -43,7 +43,7 @@ constexpr double C_EULER = 0.5;
 constexpr double ORDER_MIN = 0.8, ORDER_MAX = 1.2;
 
 std::filesystem::path reference_file(const std::string& name) {
-  return std::filesystem::path(LAMIFLOW_SHARED_DIR) / "reference" / "fiber_orientation" / name;
+  return std::filesystem::path(LAMIFLOW_TEST_DATA) / "fiber_orientation" / name;
 }
 
 /// Reference rows in our order t, A11, A22, A33, A12, A13, A23 (files: t, A11, A12, A13,

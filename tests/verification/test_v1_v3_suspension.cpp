@@ -1,4 +1,4 @@
-/// V1, V2, V3 (a-d), V8 and V9 of ../shared/VERIFICATION.md for the LFT suspension, run from the
+/// V1, V2, V3 (a-d), V8 and V9 of tests/verification/VERIFICATION.md for the LFT suspension, run from the
 /// scenes in templates/scenes with the platens as prescribed faces.
 #include <gtest/gtest.h>
 

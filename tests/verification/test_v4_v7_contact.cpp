@@ -1,6 +1,6 @@
 /// V4 (rheometer with rigid platens), the anisotropic disk flow of seed Fig. A6 against V3(b)-(d)
 /// with rigid molds, and V7 (pressed block, frictionless and Coulomb sliding on an inclined
-/// plane) of ../shared/VERIFICATION.md.
+/// plane) of tests/verification/VERIFICATION.md.
 #include <gtest/gtest.h>
 
 #include <algorithm>

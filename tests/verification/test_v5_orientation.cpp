@@ -1,6 +1,6 @@
 /// \file test_v5_orientation.cpp
 /// V5 (VERIFICATION.md): fibre orientation in homogeneous flows against the reference
-/// histories in shared/reference/fiber_orientation (README.md there gives every case).
+/// histories in tests/data/fiber_orientation (README.md there gives every case).
 ///
 /// Every file of manifest.json is integrated with the orientation tool's own engine
 /// (run_orientation_tool, i.e. exactly what `lamiflow orientation` prints) and compared in
@@ -54,7 +54,7 @@ constexpr double BIAXIAL_DEPARTURE_MAX = 0.1;
 constexpr double ADMISSIBILITY_TOLERANCE = 1e-12;
 
 std::filesystem::path reference_dir() {
-  return std::filesystem::path(LAMIFLOW_SHARED_DIR) / "reference" / "fiber_orientation";
+  return std::filesystem::path(LAMIFLOW_TEST_DATA) / "fiber_orientation";
 }
 
 /// One manifest entry, turned into tool options.

@@ -29,7 +29,7 @@ enum class Scheme { euler, heun, rk4 };
 /// the ORF closure on trajectories that keep two eigenvalues equal for all time (uniaxial
 /// from I/3, biaxial from I/3 or diag(0.5, 0.5, 0)): there the fitted closure is not
 /// symmetric, its rate jumps where the two eigenvalues cross, and the exact solution slides
-/// on the symmetric state (see shared/reference/fiber_orientation/README.md). The average
+/// on the symmetric state (see tests/data/fiber_orientation/README.md). The average
 /// equals f wherever f is smooth, provided the flow itself is mirror symmetric
 /// (P L P = L, checked by the orientation tool); other uses are the caller's responsibility.
 struct AxisSwap {

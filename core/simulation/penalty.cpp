@@ -1,0 +1,47 @@
+/// \file penalty.cpp
+/// Penalty adaptation (kappa_mode = "limit"): the near-incompressibility of the LFT held to
+/// a tolerance. The penalty pressure p = -kappa (J - 1) of Eq. (17) carries the volumetric
+/// part of an incompressible suspension; with a fixed kappa its volume error is p / kappa, so
+/// wherever the flow needs more pressure than kappa * tol (a thin layer squeezed between a
+/// stiff woven layer and a mold) the material loses volume instead of flowing. Every 100 steps
+/// each element whose |J - 1| exceeds half the tolerance gets kappa *= min(2, |J - 1| / (tol / 2))
+/// (at most KAPPA_GROWTH_MAX times its initial value): the pressure rises until the material
+/// flows out, the volume error settles near tol / 2. The stable step follows kappa (dynamic mass
+/// scaling re-masses the element at once), and the stored energy the new kappa gives the
+/// current J is booked (energy_kappa in the balance), as the mass-scaling energy is.
+#include <algorithm>
+#include <cmath>
+
+#include "core/element/hex8.hpp"
+#include "core/simulation/detail.hpp"
+#include "core/simulation.hpp"
+
+namespace lamiflow {
+
+void Simulation::adapt_penalty() {
+  const std::size_t ne = n_elements();
+  double de = 0.0;
+  for (std::size_t e = 0; e < ne; ++e) {
+    const auto* s = std::get_if<SuspensionParams>(&m_spec.materials[element_material(e)].law);
+    if (!s || s->kappa_mode != KappaMode::limit) continue;
+    double x[8], y[8], z[8];
+    const std::int32_t* c = m_conn.data() + 8 * e;
+    for (int a = 0; a < 8; ++a) {
+      x[a] = m_x[c[a]];
+      y[a] = m_y[c[a]];
+      z[a] = m_z[c[a]];
+    }
+    const double jm1 = 8.0 * det(hex8::parametric_gradient(x, y, z)) / m_V0[e] - 1.0;
+    const double half = 0.5 * s->volume_tolerance;
+    if (!(std::abs(jm1) > half)) continue;
+    const double kmax = KAPPA_GROWTH_MAX * s->kappa;
+    const double knew = std::min(kmax, m_kappa[e] * std::min(2.0, std::abs(jm1) / half));
+    if (!(knew > m_kappa[e])) continue;
+    de += 0.5 * (knew - m_kappa[e]) * jm1 * jm1 * m_V0[e];
+    m_kappa[e] = knew;
+    m_dte[e] = 0.0;  // re-massed by the dynamic mass scaling that follows
+  }
+  m_e_kappa += de;
+}
+
+}  // namespace lamiflow
