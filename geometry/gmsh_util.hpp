@@ -11,15 +11,22 @@
 
 namespace lamiflow::geometry {
 
-/// gmsh sets OpenMP to one thread in initialize() (DEPENDENCIES.md); restore it afterwards.
+/// A gmsh session that meshes on one thread, so that a model is triangulated the same way in
+/// every process: gmsh 4.8 meshes the curves and surfaces of a model in an OpenMP loop over
+/// entities with as many threads as omp_get_max_threads() gives, and its node and element
+/// numbers (which break ties in the Frontal-Delaunay insertion) then depend on the threads'
+/// timing: with 2 threads the small tray's molds differed in every run. General.NumThreads is
+/// only omp_set_num_threads() in 4.8, so OpenMP stays at one thread while the session lives and
+/// the caller's thread count (gmsh::initialize sets it to 1, DEPENDENCIES.md) comes back in the
+/// destructor; Mesh.MaxNumThreads1D/2D/3D = 1 also hold if someone raises it in between.
 class GmshSession {
  public:
   GmshSession() : m_threads(omp_get_max_threads()) {
     gmsh::initialize(0, nullptr, false);
     gmsh::option::setNumber("General.Terminal", 0);
     gmsh::option::setNumber("General.NumThreads", 1);
+    for (const char* o : {"Mesh.MaxNumThreads1D", "Mesh.MaxNumThreads2D", "Mesh.MaxNumThreads3D"}) gmsh::option::setNumber(o, 1);
     gmsh::option::setNumber("Geometry.OCCUnionUnify", 0);  // fuse with coincident faces hangs otherwise
-    omp_set_num_threads(m_threads);
   }
   ~GmshSession() {
     gmsh::finalize();
