@@ -19,6 +19,12 @@ endforeach()
 if(TARGET lamiflow_kernels_avx512)
   target_compile_definitions(lamiflow_unit_tests PRIVATE LAMIFLOW_AVX512_OBJECT="$<TARGET_OBJECTS:lamiflow_kernels_avx512>")
 endif()
+# The reproducibility tests (unit/test_reproducible.cpp) run this probe in separate processes.
+add_executable(lamiflow_repro_probe ${CMAKE_CURRENT_SOURCE_DIR}/tools/repro_probe.cpp)
+target_link_libraries(lamiflow_repro_probe PRIVATE lamiflow_app)
+target_compile_definitions(lamiflow_repro_probe PRIVATE ${LAMIFLOW_TEST_DEFS})
+add_dependencies(lamiflow_unit_tests lamiflow_repro_probe)
+target_compile_definitions(lamiflow_unit_tests PRIVATE LAMIFLOW_REPRO_PROBE="$<TARGET_FILE:lamiflow_repro_probe>")
 # The CAD-mold tests write their STEP/IGES input with gmsh itself.
 target_link_libraries(lamiflow_unit_tests PRIVATE lamiflow_gmsh)
 

@@ -69,8 +69,8 @@ TEST(KernelIsa, Avx512AndBuildKernelsGiveTheSameFormingToRoundOff) {
   const auto avail = kernel::available_kernel_isas();
   if (!has(avail, "avx512")) GTEST_SKIP() << "no AVX-512 kernels in this build or on this CPU";
   IsaGuard guard;
-  // One model for both runs: gmsh 4.8 does not triangulate the molds identically every time
-  // (README "Known limitations"), which alone moves the result by more than round-off.
+  // One model for both runs, built once (its molds are now the same in every build of it:
+  // tests/unit/test_reproducible.cpp).
   const ModelSpec model = test::scene_model("battery_carrier.toml", small_tray_first_second());
   kernel::select_kernel_isa("avx512");
   const auto a = test::run_model(model);
@@ -82,7 +82,7 @@ TEST(KernelIsa, Avx512AndBuildKernelsGiveTheSameFormingToRoundOff) {
   const auto& fb = b->rec.frames.back();
   // Both sets run the same IEEE operations lane by lane; they differ only where the compiler
   // fuses a multiply-add differently (one rounding, ~1e-16 relative). Over 10,000 steps with
-  // contact this grows (measured over 10 processes, whose molds differ slightly: positions
+  // contact this grows (measured over 10 processes, when their molds still differed slightly: positions
   // 1.7-3.4e-10 mm, stress 2-5e-11 of its largest value, A 2.5-3.3e-12, press force 3-6e-8 of
   // its largest value, the contact force being the most sensitive); 1e-6 relative leaves room
   // for that and still fails for a wrong lane, whose error is O(1).
