@@ -83,8 +83,8 @@ TEST(Reproducible, SmallTrayMoldsAreTriangulatedBitForBitTheSameInSeparateProces
   // The molds of the small tray case (test::SMALL_TRAY: quarter model, about 5,000 triangles
   // each) as the model builder gives them, in two processes, and twice in this one. (This
   // executable's molds may differ from the probe's in the last bit of a few vertices: an
-  // executable that exports its symbols, as this one and `lamiflow` do, lends gmsh its own
-  // copies of the Eigen functions they share, compiled for this build's ISA.)
+  // executable's copies of the Eigen functions that gmsh also uses are exported and replace
+  // gmsh's own, and each executable has a different set of them.)
   TempDir dir("molds");
   const test::Dump a = probe("molds", dir.path / "a.bin"), b = probe("molds", dir.path / "b.bin");
   ASSERT_EQ(a.size(), 4u) << "lower and upper mold, vertices and triangles";
