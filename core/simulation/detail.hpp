@@ -13,6 +13,7 @@ constexpr std::size_t CHUNK = 512;   ///< elements per scheduling chunk
 constexpr std::size_t PARALLEL_MIN_ELEMENTS = 4096;
 constexpr std::size_t LOCALITY_MIN_ELEMENTS = 20000;  ///< Morton order of the elements from this size on
 constexpr std::size_t MAX_TOOLS = 16;
+constexpr long PENALTY_INTERVAL = 10;        ///< kappa_mode limit: steps between adaptations of kappa
 constexpr double KAPPA_GROWTH_MAX = 1000.0;  ///< kappa_mode limit: kappa at most this times its initial value  ///< rigid tools per model (contact scratch lives on the stack)
 }  // namespace
 

@@ -129,10 +129,9 @@ void Simulation::advance_clock(double dt_new) {
   m_time += dt_new;
   m_dt = dt_new;
   ++m_step;
-  if (m_step % 100 == 0) {
-    if (m_limit_penalty) adapt_penalty();
-    if (m_spec.time.mass_scaling == MassScaling::dynamic && m_spec.time.target_dt > 0.0) apply_dynamic_mass_scaling();
-  }
+  if (m_limit_penalty && m_step % PENALTY_INTERVAL == 0) adapt_penalty();
+  if (m_spec.time.mass_scaling == MassScaling::dynamic && m_spec.time.target_dt > 0.0 && m_step % 100 == 0)
+    apply_dynamic_mass_scaling();
 }
 
 void Simulation::step(const StepPlan& plan, OutputSink* sink) {
