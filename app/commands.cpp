@@ -233,13 +233,19 @@ int run_case(const RunOptions& o) {
                        "\"quasi_static_gap\": {}, \"selective_mass_ratio\": {:.6g}, \"kernel_isa\": \"{}\", "
                        "\"min_corner_jacobian\": {:.6g}, \"min_corner_jacobian_element\": {}, \"min_corner_jacobian_time\": {:.6g}, "
                        "\"poor_elements_max\": {}, \"inverted_elements_max\": {}, \"min_corner_jacobian_limit\": {:.6g}, "
-                       "\"hourglass_ratio_final\": {:.6g}, \"hourglass_ratio_max\": {:.6g}}}\n",
+                       "\"hourglass_ratio_final\": {:.6g}, \"hourglass_ratio_max\": {:.6g}, \"press_stalled\": {}, \"gap_reached\": {:.6g}}}\n",
                        s.steps, s.time, s.wall_seconds, s.added_mass_ratio, s.energy_balance_error,
                        s.max_volume_error, s.element_cycles_per_second, s.contact_seconds, s.element_seconds,
                        s.node_seconds, s.output_seconds, ke_ratio, num(s.ke_ie_final), num(s.ke_ie_max_late),
                        num(s.quasi_static_gap), s.selective_mass_ratio, kernel::chunk_kernels().isa,
                        s.min_corner_jacobian, s.min_corner_jacobian_element, s.min_corner_jacobian_time, s.poor_elements_max,
-                       s.inverted_elements_max, sim->spec().time.min_corner_jacobian, s.hg_ie_final, s.hg_ie_max);
+                       s.inverted_elements_max, sim->spec().time.min_corner_jacobian, s.hg_ie_final, s.hg_ie_max,
+                       s.press_stalled ? "true" : "false", s.gap_reached);
+    if (s.press_stalled)
+      fmt::print(stderr,
+                 "warning: the press stalled at its capacity press.capacity = {:.4g} N at a gap of {:.4g} mm, short of the "
+                 "final gap {:.4g} mm: the part cannot be closed there with this charge and press\n",
+                 sim->spec().press.capacity, s.gap_reached, sim->spec().press.final_gap);
     if (s.poor_elements_max > 0)
       fmt::print(stderr,
                  "warning: element quality: up to {} elements had a corner scaled Jacobian below time.min_corner_jacobian = {:g} "

@@ -158,6 +158,7 @@ void PressSection::visit(Visitor& v) {
   v.value({"dwell", "s", "Time held at the final gap before the run ends.", 0.0, INF}, dwell);
   v.value({"capacity", "N", "Maximum press force; the speed is reduced to hold it (0: unlimited).", 0.0, INF}, capacity);
   v.value({"ramp_time", "s", "The speed ramps up linearly from 0 over this time (no impulsive start).", 0.0, INF}, ramp_time);
+  v.value({"stall_time", "s", "With a capacity: the press has stalled, and the run ends short of the final gap, once it has been held at its capacity below 1 % of the schedule's speed for this long.", 0.0, INF, true}, stall_time);
   v.end_section();
 }
 
@@ -428,6 +429,7 @@ ModelSpec build_model(const Case& c, Mesh external_mesh, std::vector<ToolSpec> e
     p.dwell = c.press.dwell;
     p.capacity = c.press.capacity;
     p.ramp_time = c.press.ramp_time;
+    p.stall_time = c.press.stall_time;
   }
   if (!(c.time.end_time > 0.0) && !press)
     throw std::invalid_argument("time.end_time = 0 is only allowed with a press (a tool with motion = \"press\"): give the simulated time in s");

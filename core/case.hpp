@@ -165,7 +165,7 @@ struct PressSection {
   std::vector<double> direction{0.0, 0.0, -1.0};
   double speed = 1.0;
   std::vector<std::vector<double>> schedule;
-  double initial_gap = 0.0, final_gap = 0.0, dwell = 0.0, capacity = 0.0, ramp_time = 0.0;
+  double initial_gap = 0.0, final_gap = 0.0, dwell = 0.0, capacity = 0.0, ramp_time = 0.0, stall_time = 0.05;
   void visit(Visitor& v);
 };
 

@@ -64,6 +64,8 @@ struct RunSummary {
   long poor_elements_max = 0;        ///< most elements below the limit in one sample
   long inverted_elements_max = 0;    ///< most elements with an inverted corner in one sample
   double first_poor_time = -1.0;     ///< first sample with an element below the limit (-1: none)
+  bool press_stalled = false;        ///< the press stopped at its capacity short of the final gap
+  double gap_reached = 0.0;          ///< with a press: the gap at the end (mm)
   double element_cycles_per_second = 0.0;
   double contact_seconds = 0.0;      ///< wall time in the contact passes
   double element_seconds = 0.0;      ///< wall time in the element passes (materials, forces, checks)
@@ -320,6 +322,8 @@ class Simulation {
   double m_press_speed = 0.0;
   StableStepReport m_dt_report;
   std::map<std::string, std::vector<double>> m_history;
+  std::vector<std::vector<double>*> m_hist_slots;  ///< the series in record order (record_history)
+  std::size_t m_hist_reserve = 0;                   ///< samples reserved per series
   long m_element_cycles = 0;
   bool m_limit_penalty = false;  ///< a material with kappa_mode limit (adapt_penalty every 100 steps)
   bool m_parallel = true;  ///< OpenMP only when the mesh is large enough to pay for the fork/join

@@ -17,25 +17,30 @@ Press::Press(const PressSpec& spec) : m_spec(spec), m_gap(spec.initial_gap), m_d
     throw std::invalid_argument("press.schedule: every row must be [gap (mm), speed (mm/s)]");
   for (double v : spec.schedule_speed)
     if (!(v > 0.0)) throw std::invalid_argument(fmt::format("press.schedule: speed {} mm/s must be > 0", v));
+  std::vector<std::size_t> order(spec.schedule_gap.size());
+  for (std::size_t i = 0; i < order.size(); ++i) order[i] = i;
+  std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return spec.schedule_gap[a] < spec.schedule_gap[b]; });
+  for (const std::size_t i : order) {
+    m_gaps.push_back(spec.schedule_gap[i]);
+    m_speeds.push_back(spec.schedule_speed[i]);
+  }
 }
 
 double Press::speed(double last_force, double time) const {
   if (m_closed) return 0.0;
   double v = m_spec.speed;
-  const auto& g = m_spec.schedule_gap;
-  const auto& s = m_spec.schedule_speed;
+  const auto& g = m_gaps;
+  const auto& s = m_speeds;
   if (!g.empty()) {
-    // Piecewise linear in the gap, constant beyond the ends (rows in any order of gap).
-    std::vector<std::pair<double, double>> rows;
-    for (std::size_t i = 0; i < g.size(); ++i) rows.emplace_back(g[i], s[i]);
-    std::sort(rows.begin(), rows.end());
-    if (m_gap <= rows.front().first) v = rows.front().second;
-    else if (m_gap >= rows.back().first) v = rows.back().second;
+    // Piecewise linear in the gap, constant beyond the ends (rows sorted by gap once, in the
+    // constructor: no allocation in the step loop).
+    if (m_gap <= g.front()) v = s.front();
+    else if (m_gap >= g.back()) v = s.back();
     else
-      for (std::size_t i = 1; i < rows.size(); ++i)
-        if (m_gap <= rows[i].first) {
-          const double w = (m_gap - rows[i - 1].first) / (rows[i].first - rows[i - 1].first);
-          v = (1 - w) * rows[i - 1].second + w * rows[i].second;
+      for (std::size_t i = 1; i < g.size(); ++i)
+        if (m_gap <= g[i]) {
+          const double w = (m_gap - g[i - 1]) / (g[i] - g[i - 1]);
+          v = (1 - w) * s[i - 1] + w * s[i];
           break;
         }
   }
@@ -60,6 +65,10 @@ void Press::advance(double dt, double speed) {
     m_dwell_left -= dt;
     return;
   }
+  // Stall: held at its capacity below STALL_FACTOR of the schedule's speed for stall_time.
+  if (m_spec.capacity > 0.0 && m_factor < STALL_FACTOR) m_stall_time += dt;
+  else m_stall_time = 0.0;
+  if (m_spec.capacity > 0.0 && m_stall_time >= m_spec.stall_time) m_stalled = true;
   m_travel += speed * dt;
   m_gap = m_spec.initial_gap - m_travel;
   if (m_gap <= m_spec.final_gap * (1.0 + 1e-12) + 1e-12) {

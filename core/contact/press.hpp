@@ -19,7 +19,12 @@ struct PressSpec {
   double dwell = 0.0;                         ///< s held at the final gap before the run ends
   double capacity = 0.0;                      ///< N; 0: unlimited
   double ramp_time = 0.0;                     ///< s over which the speed ramps up from 0 at the start
+  double stall_time = 0.05;                   ///< s held at capacity below STALL_FACTOR of the schedule's speed: stalled
 };
+
+/// A press held at its capacity with its speed below this fraction of the schedule's has
+/// stalled once that lasts PressSpec::stall_time: the run ends there, short of the final gap.
+inline constexpr double STALL_FACTOR = 0.01;
 
 /// Press state advanced by the solver's loop.
 class Press {
@@ -43,13 +48,16 @@ class Press {
   double gap() const { return m_gap; }
   double travel() const { return m_travel; }
   bool closed() const { return m_closed; }
-  bool done() const { return m_closed && m_dwell_left <= 0.0; }
+  bool done() const { return (m_closed && m_dwell_left <= 0.0) || m_stalled; }
+  /// Stopped at its capacity short of the final gap (see STALL_FACTOR).
+  bool stalled() const { return m_stalled; }
   const PressSpec& spec() const { return m_spec; }
 
  private:
   PressSpec m_spec;
-  double m_gap = 0.0, m_travel = 0.0, m_dwell_left = 0.0, m_factor = 1.0;
-  bool m_closed = false;
+  std::vector<double> m_gaps, m_speeds;  ///< the schedule sorted by gap
+  double m_gap = 0.0, m_travel = 0.0, m_dwell_left = 0.0, m_factor = 1.0, m_stall_time = 0.0;
+  bool m_closed = false, m_stalled = false;
 };
 
 }  // namespace lamiflow

@@ -6,6 +6,8 @@
 #include <limits>
 #include <numeric>
 #include <set>
+#include <string>
+#include <type_traits>
 
 #include <fmt/format.h>
 #include <omp.h>
@@ -67,32 +69,47 @@ Simulation::ElementQuality Simulation::element_quality() const {
 }
 
 void Simulation::record_history(const StepSums& s) {
-  auto& h = m_history;
-  h["time"].push_back(m_time);
-  h["dt"].push_back(m_dt);
-  h["kinetic_energy"].push_back(s.ke);
-  h["internal_energy"].push_back(s.e_stored);
-  h["viscous_dissipation"].push_back(m_e_visc);
-  h["hourglass_energy"].push_back(m_e_hg + s.e_hg_stored);
-  h["external_work"].push_back(m_w_ext);
+  // The series are looked up by name on the first sample only; later samples append through
+  // the cached pointers (std::map keeps its nodes in place) into storage reserved for the run's
+  // estimated number of samples: no allocation in the step loop (test AllocationFree).
+  const bool first = m_hist_slots.empty();
+  std::size_t slot = 0;
+  const auto put = [&](const auto& key, double v) {
+    if (first) {
+      std::string name;
+      if constexpr (std::is_invocable_v<decltype(key)>) name = key();
+      else name = key;
+      std::vector<double>& series = m_history[name];
+      series.reserve(m_hist_reserve);
+      m_hist_slots.push_back(&series);
+    }
+    m_hist_slots[slot++]->push_back(v);
+  };
+  put("time", m_time);
+  put("dt", m_dt);
+  put("kinetic_energy", s.ke);
+  put("internal_energy", s.e_stored);
+  put("viscous_dissipation", m_e_visc);
+  put("hourglass_energy", m_e_hg + s.e_hg_stored);
+  put("external_work", m_w_ext);
   double mass = 0.0;
   for (std::size_t e = 0; e < n_elements(); ++e) mass += m_rho[e] * m_V0[e];
   if (!m_rho_in.empty()) {
     // Selective: the added mass that moves with the charge is the translational one; the
     // relative modes' mass is reported apart.
-    h["selective_mass_ratio"].push_back(mass / m_mass_phys - 1.0);
+    put("selective_mass_ratio", mass / m_mass_phys - 1.0);
     mass = 0.0;
     for (const double m : m_mass) mass += m;
   }
-  h["added_mass_ratio"].push_back(mass / m_mass_phys - 1.0);
-  h["mass_scaling_energy"].push_back(m_e_mass);
-  if (m_limit_penalty) h["kappa_energy"].push_back(m_e_kappa);
+  put("added_mass_ratio", mass / m_mass_phys - 1.0);
+  put("mass_scaling_energy", m_e_mass);
+  if (m_limit_penalty) put("kappa_energy", m_e_kappa);
   const double bal = m_w_ext + m_e_mass + m_e_kappa - (s.ke + s.e_stored + m_e_visc + m_e_hg + s.e_hg_stored);
-  h["energy_error"].push_back(bal);
-  h["max_volume_error"].push_back(s.max_vol_err);
+  put("energy_error", bal);
+  put("max_volume_error", s.max_vol_err);
   const ElementQuality q = element_quality();
-  h["min_corner_jacobian"].push_back(q.min_sj);
-  h["poor_elements"].push_back(static_cast<double>(q.n_poor));
+  put("min_corner_jacobian", q.min_sj);
+  put("poor_elements", static_cast<double>(q.n_poor));
   m_quality.n_inverted_max = std::max(m_quality.n_inverted_max, q.n_inverted);
   m_quality.n_poor_max = std::max(m_quality.n_poor_max, q.n_poor);
   if (q.min_sj < m_quality.min_sj) {
@@ -106,24 +123,24 @@ void Simulation::record_history(const StepSums& s) {
   }
   int n_press = 0;
   if (m_spec.press.enabled) {
-    h["gap"].push_back(m_press.gap());
-    h["press_force"].push_back(press_force());
-    h["press_speed"].push_back(m_press_speed);
+    put("gap", m_press.gap());
+    put("press_force", press_force());
+    put("press_speed", m_press_speed);
     ++n_press;
   }
   if (!m_tools.empty()) {
-    h["max_penetration"].push_back(m_max_penetration);
+    put("max_penetration", m_max_penetration);
     for (std::size_t k = 0; k < m_tools.size(); ++k) {
       const double* f = &m_tool_force[3 * k];
-      h["tool_force_" + m_tools[k].spec().name].push_back(std::sqrt(f[0] * f[0] + f[1] * f[1] + f[2] * f[2]));
+      put([&] { return "tool_force_" + m_tools[k].spec().name; }, std::sqrt(f[0] * f[0] + f[1] * f[1] + f[2] * f[2]));
     }
   }
   for (std::size_t b = 0; b < m_spec.bcs.size(); ++b) {
     if (!m_spec.bcs[b].press) continue;
-    const std::string suffix = n_press == 0 ? "" : fmt::format("_{}", n_press);
+    const auto suffix = [&] { return n_press == 0 ? std::string() : fmt::format("_{}", n_press); };
     const double sign = m_spec.bcs[b].value >= 0.0 ? 1.0 : -1.0;
-    h["gap" + suffix].push_back(gap_of(b));
-    h["press_force" + suffix].push_back(sign * m_bc_reaction[b]);
+    put([&] { return "gap" + suffix(); }, gap_of(b));
+    put([&] { return "press_force" + suffix(); }, sign * m_bc_reaction[b]);
     ++n_press;
   }
   bool adaptive = false;
@@ -137,7 +154,7 @@ void Simulation::record_history(const StepSums& s) {
         sum += m_kappa[e];
         ++n;
       }
-    h["kappa_mean"].push_back(n ? sum / n : 0.0);
+    put("kappa_mean", n ? sum / n : 0.0);
   }
   m_max_volume_error = std::max(m_max_volume_error, s.max_vol_err);
 }

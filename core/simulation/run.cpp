@@ -77,6 +77,7 @@ void Simulation::prepare_run() {
   const OutputControl& oc = m_spec.output;
   const long est_steps = m_t_end > 0.0 ? std::max(1L, static_cast<long>(std::ceil(m_t_end / m_dt))) : 1L;
   m_hist_every = oc.history_every > 0 ? oc.history_every : std::max(1L, est_steps / 1000);
+  m_hist_reserve = static_cast<std::size_t>(est_steps / m_hist_every) + static_cast<std::size_t>(std::max(oc.frames, 0)) + 64;
   m_dt_free = m_dt;
   m_prepared = true;
 }
@@ -247,6 +248,8 @@ RunSummary Simulation::run(OutputSink* sink) {
   sum.poor_elements_max = m_quality.n_poor_max;
   sum.inverted_elements_max = m_quality.n_inverted_max;
   sum.first_poor_time = m_quality.first_poor_time;
+  sum.press_stalled = m_spec.press.enabled && m_press.stalled();
+  sum.gap_reached = m_spec.press.enabled ? m_press.gap() : 0.0;
   sum.element_cycles_per_second = static_cast<double>(m_element_cycles - cycles0) / std::max(sum.wall_seconds, 1e-9);
   sum.contact_seconds = m_contact_seconds;
   const QuasiStatic q = quasi_static(h);

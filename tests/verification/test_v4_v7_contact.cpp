@@ -325,3 +325,21 @@ TEST(Press, CapacityIsHeldBySlowingDown) {
 
 }  // namespace
 }  // namespace lamiflow::test
+
+namespace lamiflow::test {
+namespace {
+
+TEST(Press, StallsAtCapacityShortOfTheFinalGapAndSaysSo) {
+  // A 0.3 N press cannot push the rheometer's charge at even 1 % of its 0.1 mm/s schedule
+  // (40 N at 8 mm at full speed, viscous: force ~ speed), so its speed factor falls below
+  // STALL_FACTOR and stays there: after press.stall_time the run ends, the press reports the
+  // stall and the gap it reached, short of the 6 mm final gap.
+  auto r = run_scene("rheometer.toml", {"layers[0].divisions=2", "press.capacity=0.3", "time.end_time=0", "press.stall_time=0.2"});
+  EXPECT_TRUE(r->summary.press_stalled);
+  EXPECT_GT(r->summary.gap_reached, 6.0 + 0.1);
+  EXPECT_TRUE(r->sim->press().stalled());
+  EXPECT_LE(r->sim->history().at("press_force").back(), 0.3 * 1.05);
+}
+
+}  // namespace
+}  // namespace lamiflow::test
