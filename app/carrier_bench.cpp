@@ -14,6 +14,7 @@
 #include "app/case_file.hpp"
 #include "app/model_builder.hpp"
 #include "core/element/hex8.hpp"
+#include "core/numeric/interp.hpp"
 #include "core/simulation.hpp"
 
 namespace lamiflow::app {
@@ -164,7 +165,7 @@ double at_gap(const std::vector<double>& gap, const std::vector<double>& v, doub
     const double d = gap[j - 1] - gap[j];
     if (!(d > 0.0)) return v[j];
     const double w = (gap[j - 1] - g) / d;
-    return (1.0 - w) * v[j - 1] + w * v[j];
+    return lerp_weighted(v[j - 1], v[j], w);
   }
   return v.back();
 }

@@ -10,6 +10,7 @@
 
 #include "app/case_file.hpp"
 #include "app/svg_plot.hpp"
+#include "core/numeric/interp.hpp"
 #include "core/simulation.hpp"
 #include "optimize/squeeze_response.hpp"
 
@@ -280,15 +281,6 @@ std::unique_ptr<Simulation> run_element(const Case& e, KappaHistory& h) {
   return sim;
 }
 
-double interp(const std::vector<double>& xs, const std::vector<double>& ys, double x) {
-  if (x <= xs.front()) return ys.front();
-  if (x >= xs.back()) return ys.back();
-  const auto it = std::upper_bound(xs.begin(), xs.end(), x);
-  const std::size_t i = static_cast<std::size_t>(it - xs.begin());
-  const double w = (x - xs[i - 1]) / (xs[i] - xs[i - 1]);
-  return (1 - w) * ys[i - 1] + w * ys[i];
-}
-
 /// Comparisons skip the start-up transient: the first STARTUP of the run, in which an
 /// impulsively started platen (V1) sets the element moving.
 constexpr double STARTUP = 0.05;
@@ -341,7 +333,7 @@ KappaResult analyze_kappa(const KappaOptions& o) {
   double smax = 0.0;
   for (std::size_t k = 0; k < r.adaptive.t.size(); ++k) {
     if (r.adaptive.t[k] < STARTUP * r.adaptive.t.back()) continue;
-    const double sf = interp(r.fixed.t, r.fixed.sigma22, r.adaptive.t[k]);
+    const double sf = interp_linear(r.fixed.t, r.fixed.sigma22, r.adaptive.t[k]);
     r.stress_difference = std::max(r.stress_difference, std::abs(r.adaptive.sigma22[k] - sf));
     smax = std::max(smax, std::abs(r.adaptive.sigma22[k]));
   }
@@ -427,7 +419,7 @@ int run_kappa_tool(const KappaOptions& o, std::ostream& out) {
   const std::size_t n = r.adaptive.t.size();
   for (std::size_t k = 0; k < n; k += std::max<std::size_t>(1, n / 10))
     out << fmt::format("{:>10.4g} {:>10.4g} {:>12.4g} {:>14.5g} {:>14.5g} {:>12.3e}\n", r.adaptive.t[k], r.adaptive.gap[k],
-                       r.adaptive.kappa[k], r.adaptive.sigma22[k], interp(r.fixed.t, r.fixed.sigma22, r.adaptive.t[k]),
+                       r.adaptive.kappa[k], r.adaptive.sigma22[k], interp_linear(r.fixed.t, r.fixed.sigma22, r.adaptive.t[k]),
                        1.0 - r.adaptive.J[k]);
   out << fmt::format("kappa: initial {:.4g}, min {:.4g}, max {:.4g} MPa; time average {:.4g} MPa (mean of the samples "
                      "{:.4g}); the seed's representative value is 88.7 MPa for its conditions\n",

@@ -8,6 +8,7 @@
 
 #include "core/materials/orientation/orientation.hpp"
 #include "core/mesh/mesh.hpp"
+#include "core/numeric/interp.hpp"
 #include "core/model.hpp"
 #include "core/simulation.hpp"
 
@@ -121,15 +122,6 @@ class SqueezeSink final : public OutputSink {
   std::vector<std::int32_t> m_top;
 };
 
-double interpolate(const std::vector<double>& xs, const std::vector<double>& ys, double x) {
-  if (x <= xs.front()) return ys.front();
-  if (x >= xs.back()) return ys.back();
-  const auto it = std::upper_bound(xs.begin(), xs.end(), x);
-  const std::size_t i = static_cast<std::size_t>(it - xs.begin());
-  const double w = (x - xs[i - 1]) / (xs[i] - xs[i - 1]);
-  return (1.0 - w) * ys[i - 1] + w * ys[i];
-}
-
 }  // namespace
 
 std::vector<double> solver_squeeze_stress(const SuspensionParams& p, const SqueezeHistory& hist,
@@ -181,8 +173,8 @@ std::vector<double> solver_squeeze_stress(const SuspensionParams& p, const Squee
   double gap_err = 0.0;
   for (std::size_t i = 0; i < n; ++i) {
     const double tau = hist.t[i] - hist.t.front();
-    out[i] = interpolate(sink.t, sigma, tau);
-    gap_err = std::max(gap_err, std::abs(interpolate(sink.t, sink.gap, tau) - hist.h[i]));
+    out[i] = interp_linear(sink.t, sigma, tau);
+    gap_err = std::max(gap_err, std::abs(interp_linear(sink.t, sink.gap, tau) - hist.h[i]));
   }
   if (info) {
     info->steps = sum.steps;

@@ -10,6 +10,7 @@
 #include <Eigen/Dense>
 #include <fmt/format.h>
 
+#include "core/numeric/interp.hpp"
 #include "reports/results_file.hpp"
 
 namespace lamiflow::reports {
@@ -528,12 +529,7 @@ double gap_at(const RunContext& c, double t) {
   const auto& ts = c.history_time;
   const auto& g = c.history_gap;
   if (g.empty() || ts.size() != g.size()) return NaN;
-  if (t <= ts.front()) return g.front();
-  if (t >= ts.back()) return g.back();
-  const auto it = std::upper_bound(ts.begin(), ts.end(), t);
-  const std::size_t i = static_cast<std::size_t>(it - ts.begin());
-  const double w = (t - ts[i - 1]) / std::max(ts[i] - ts[i - 1], 1e-300);
-  return g[i - 1] + w * (g[i] - g[i - 1]);
+  return interp_linear(ts, g, t);
 }
 
 FrameData read_frame(const ResultsReader& r, const RunContext& c, int k, bool all_fields) {
