@@ -13,8 +13,8 @@
 #include <omp.h>
 
 #include "app/case_file.hpp"
-#include "app/model_builder.hpp"
-#include "app/stability.hpp"
+#include "geometry/model_builder.hpp"
+#include "optimize/bench/stability.hpp"
 #include "core/case.hpp"
 #include "core/benchmark_block.hpp"
 #include "core/element/chunk_kernels.hpp"
@@ -24,144 +24,13 @@
 #include "geometry/tray.hpp"
 #include "reports/html_report.hpp"
 #include "reports/results_file.hpp"
+#include "reports/results_sink.hpp"
 #include "reports/vtk_export.hpp"
 
 namespace lamiflow::app {
 namespace fs = std::filesystem;
 
 namespace {
-
-/// Triangulation of tool k for the results file: mesh tools as given; planes and disks as a
-/// square or a disk patch around the charge (1.5 times its plan extent), in the tool frame.
-void tool_triangulation(const Simulation& s, std::size_t k, std::vector<double>& v, std::vector<std::int64_t>& t) {
-  const ToolSpec& ts = s.tool(k).spec();
-  if (ts.shape == ToolShape::mesh) {
-    for (const auto& p : ts.surface.vertices) v.insert(v.end(), p.begin(), p.end());
-    for (const auto& tr : ts.surface.triangles) t.insert(t.end(), tr.begin(), tr.end());
-    return;
-  }
-  const double nn = std::sqrt(ts.normal[0] * ts.normal[0] + ts.normal[1] * ts.normal[1] + ts.normal[2] * ts.normal[2]);
-  const double n[3] = {ts.normal[0] / nn, ts.normal[1] / nn, ts.normal[2] / nn};
-  // In-plane axes e1, e2 with e1 x e2 = n (counter-clockwise seen from the charge).
-  double e1[3] = {1, 0, 0};
-  if (std::abs(n[0]) > 0.9) e1[0] = 0, e1[1] = 1;
-  const double dp = e1[0] * n[0] + e1[1] * n[1] + e1[2] * n[2];
-  for (int d = 0; d < 3; ++d) e1[d] -= dp * n[d];
-  const double l1 = std::sqrt(e1[0] * e1[0] + e1[1] * e1[1] + e1[2] * e1[2]);
-  for (double& c : e1) c /= l1;
-  const double e2[3] = {n[1] * e1[2] - n[2] * e1[1], n[2] * e1[0] - n[0] * e1[2], n[0] * e1[1] - n[1] * e1[0]};
-  double extent = ts.radius;
-  if (ts.shape == ToolShape::plane) {
-    double r = 0.0;
-    for (std::size_t i = 0; i < s.n_nodes(); ++i)
-      r = std::max(r, std::hypot(s.x()[i] - ts.point[0], s.y()[i] - ts.point[1], s.z()[i] - ts.point[2]));
-    extent = 1.5 * r;
-  }
-  const int seg = 48;
-  v.insert(v.end(), ts.point.begin(), ts.point.end());
-  for (int i = 0; i < seg; ++i) {
-    const double a = 2 * M_PI * i / seg;
-    const double r = ts.shape == ToolShape::disk ? extent : extent / std::max(std::abs(std::cos(a)), std::abs(std::sin(a)));
-    for (int d = 0; d < 3; ++d) v.push_back(ts.point[d] + r * (std::cos(a) * e1[d] + std::sin(a) * e2[d]));
-  }
-  for (int i = 0; i < seg; ++i) t.insert(t.end(), {0, 1 + i, 1 + (i + 1) % seg});
-}
-
-/// Writes results.h5 as the run goes: mesh at the start, frames when due, the history with
-/// every frame and every 200 samples, and /failure when the run stops on an error.
-class H5Sink final : public OutputSink {
- public:
-  H5Sink(const std::string& path, std::string resolved) : m_w(path), m_resolved(std::move(resolved)) {}
-
-  void on_start(const Simulation& s) override {
-    const Mesh& m = s.mesh();
-    std::vector<double> nodes(3 * m.n_nodes());
-    for (std::size_t i = 0; i < m.n_nodes(); ++i) {
-      nodes[3 * i] = m.x[i];
-      nodes[3 * i + 1] = m.y[i];
-      nodes[3 * i + 2] = m.z[i];
-    }
-    std::vector<std::int64_t> hex(m.hex.begin(), m.hex.end());
-    std::vector<std::int32_t> mat(m.n_elements());
-    for (std::size_t e = 0; e < m.n_elements(); ++e) mat[e] = s.element_material(e);
-    reports::MeshView mv{nodes, hex, mat, m.layer, {}};
-    for (const auto& ms : s.spec().materials) mv.material_names.push_back(ms.name);
-    m_w.write_mesh(mv);
-    m_w.write_attribute("title", s.spec().title);
-    m_w.write_attribute("resolved_case", m_resolved);
-    for (std::size_t k = 0; k < s.n_tools(); ++k) {
-      std::vector<double> v;
-      std::vector<std::int64_t> t;
-      tool_triangulation(s, k, v, t);
-      m_w.write_tool(s.tool(k).spec().name, v, t, s.tool(k).spec().moving);
-    }
-  }
-  void on_frame(const Simulation& s) override {
-    const std::size_t nn = s.n_nodes(), ne = s.n_elements();
-    m_pos.resize(3 * nn);
-    m_vel.resize(3 * nn);
-    for (std::size_t i = 0; i < nn; ++i) {
-      m_pos[3 * i] = s.x()[i];
-      m_pos[3 * i + 1] = s.y()[i];
-      m_pos[3 * i + 2] = s.z()[i];
-      m_vel[3 * i] = s.vx()[i];
-      m_vel[3 * i + 1] = s.vy()[i];
-      m_vel[3 * i + 2] = s.vz()[i];
-    }
-    m_ori.resize(6 * ne);
-    m_sig.resize(6 * ne);
-    for (std::size_t e = 0; e < ne; ++e)
-      for (int k = 0; k < 6; ++k) {
-        m_ori[6 * e + k] = s.orientation(k)[e];
-        m_sig[6 * e + k] = s.stress(k)[e];
-      }
-    reports::FrameView f;
-    f.time = s.time();
-    f.positions = m_pos;
-    f.velocities = m_vel;
-    f.orientation = m_ori;
-    f.stress = m_sig;
-    f.pressure = s.pressure();
-    f.jacobian = s.jacobian();
-    f.viscosity = s.viscosity();
-    if (s.n_tools() > 0) {
-      m_cp = s.contact_pressure();
-      f.extra["contact_pressure"] = {std::span<const double>(m_cp), 1};
-      m_offsets.clear();
-      for (std::size_t k = 0; k < s.n_tools(); ++k)
-        for (double c : s.tool_offset(k)) m_offsets.push_back(c);
-      f.extra["tool_offsets"] = {std::span<const double>(m_offsets), 3};
-    }
-    m_w.write_frame(f);
-    m_w.write_history(s.history());
-  }
-  void on_history(const Simulation& s) override {
-    if (++m_samples % 200 == 0) m_w.write_history(s.history());
-  }
-  void on_failure(const Simulation& s, const SimulationError& e) override {
-    m_w.write_history(s.history());
-    reports::FailureInfo fi;
-    fi.message = e.what();
-    fi.step = e.step;
-    fi.element = e.element;
-    fi.time = e.time;
-    for (int k = 0; k < 3; ++k) fi.position[k] = e.position[k];
-    m_w.write_failure(fi);
-    m_w.write_attribute("steps", std::to_string(s.step()));
-    m_w.write_attribute("wall_seconds", "-");
-  }
-  void on_finish(const Simulation& s, const RunSummary& r) override {
-    m_w.write_history(s.history());
-    m_w.write_attribute("steps", std::to_string(r.steps));
-    m_w.write_attribute("wall_seconds", fmt::format("{:.3f}", r.wall_seconds));
-  }
-
- private:
-  reports::ResultsWriter m_w;
-  std::string m_resolved;
-  std::vector<double> m_pos, m_vel, m_ori, m_sig, m_cp, m_offsets;
-  long m_samples = 0;
-};
 
 void print_model(const Simulation& sim, const std::string& case_file) {
   const StableStepReport& r = sim.stable_step_report();
@@ -180,7 +49,7 @@ int run_case(const RunOptions& o) {
   ModelSpec spec;
   try {
     c = read_case(o.case_file, o.sets);
-    spec = make_model(c);
+    spec = geometry::make_model(c);
   } catch (const std::exception& e) {
     fmt::print(stderr, "error: {}\n", e.what());
     return 2;
@@ -200,7 +69,7 @@ int run_case(const RunOptions& o) {
     return 2;
   }
   if (!o.quiet) print_model(*sim, o.case_file);
-  H5Sink sink((fs::path(dir) / "results.h5").string(), resolved);
+  reports::ResultsSink sink((fs::path(dir) / "results.h5").string(), resolved);
   int rc = 0;
   RunSummary s;
   try {
@@ -213,23 +82,13 @@ int run_case(const RunOptions& o) {
     // Quasi-static check: a mass-scaled run whose kinetic energy is a sizeable share of the work
     // answers for the scaled density, not the material (README "Stability stress tests").
     const double ke_ratio = s.ke_w_max_late;
-    if (ke_ratio > QUASI_STATIC_KE_RATIO)
+    if (ke_ratio > optimize::QUASI_STATIC_KE_RATIO)
       fmt::print(stderr,
                  "warning: the run is inertia-dominated: kinetic energy / external work = {:.3g} in its second half "
                  "(> {:g}); forces and flow include inertia of the mass-scaled density (added mass {:.3g}): "
                  "lower time.target_dt or the press speed\n",
-                 ke_ratio, QUASI_STATIC_KE_RATIO, s.added_mass_ratio);
-    const auto num = [](double v) { return std::isfinite(v) ? fmt::format("{:.6g}", v) : std::string("null"); };
-    std::ofstream(fs::path(dir) / "summary.json")
-        << fmt::format("{{\"steps\": {}, \"time\": {:.9g}, \"wall_seconds\": {:.6g}, \"added_mass_ratio\": {:.6g}, "
-                       "\"energy_balance_error\": {:.6g}, \"max_volume_error\": {:.6g}, \"element_cycles_per_s\": {:.6g}, "
-                       "\"contact_seconds\": {:.6g}, \"element_seconds\": {:.6g}, \"node_seconds\": {:.6g}, "
-                       "\"output_seconds\": {:.6g}, \"kinetic_ratio\": {:.6g}, \"ke_ie_final\": {}, \"ke_ie_max_late\": {}, "
-                       "\"quasi_static_gap\": {}, \"selective_mass_ratio\": {:.6g}, \"kernel_isa\": \"{}\"}}\n",
-                       s.steps, s.time, s.wall_seconds, s.added_mass_ratio, s.energy_balance_error,
-                       s.max_volume_error, s.element_cycles_per_second, s.contact_seconds, s.element_seconds,
-                       s.node_seconds, s.output_seconds, ke_ratio, num(s.ke_ie_final), num(s.ke_ie_max_late),
-                       num(s.quasi_static_gap), s.selective_mass_ratio, kernel::chunk_kernels().isa);
+                 ke_ratio, optimize::QUASI_STATIC_KE_RATIO, s.added_mass_ratio);
+    reports::write_summary_json((fs::path(dir) / "summary.json").string(), s, kernel::chunk_kernels().isa);
     if (!o.quiet) {
       const double w = std::max(s.wall_seconds, 1e-12);
       fmt::print(stderr,
@@ -264,7 +123,7 @@ int run_case(const RunOptions& o) {
 int check_case(const std::string& case_file, const std::vector<std::string>& sets) {
   try {
     Case c = read_case(case_file, sets);
-    Simulation sim(make_model(c));
+    Simulation sim(geometry::make_model(c));
     print_model(sim, case_file);
     if (sim.spec().time.mass_scaling != MassScaling::off && !(c.time.target_dt > 0.0)) {
       const InertiaTarget t = inertia_target_dt(sim.spec(), accuracy_inertia_budget(c.time.accuracy));
@@ -286,7 +145,7 @@ int geometry_case(const std::string& case_file, const std::string& output_dir, c
   try {
     const Case c = read_case(case_file, sets);
     const auto t0 = std::chrono::steady_clock::now();
-    const ModelSpec spec = make_model(c);
+    const ModelSpec spec = geometry::make_model(c);
     const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     const std::string dir = output_dir.empty() ? (fs::path("results") / fs::path(case_file).stem() / "geometry").string() : output_dir;
     fs::create_directories(dir);
@@ -318,76 +177,6 @@ int geometry_case(const std::string& case_file, const std::string& output_dir, c
     fmt::print(stderr, "error: {}\n", e.what());
     return 2;
   }
-}
-
-int bench_squeeze(const SqueezeBenchOptions& o, const std::string& scene) {
-  if (o.threads > 0) omp_set_num_threads(o.threads);
-  constexpr double ETA_STAR = 0.094 + (4.7 - 3 * 0.094) / 12.0, R0 = 20.0, H0 = 4.0, V = 1.0;
-  // Meshes: core = ring = 2n, layers = n (--meshes), or the cross product --inplane x --layers.
-  std::vector<std::pair<int, int>> meshes;
-  if (!o.inplane.empty() || !o.layers.empty()) {
-    for (int c : o.inplane.empty() ? std::vector<int>{4} : o.inplane)
-      for (int l : o.layers.empty() ? std::vector<int>{2} : o.layers) meshes.emplace_back(c, l);
-  } else {
-    for (int n : o.meshes) meshes.emplace_back(2 * n, n);
-  }
-  // Mass scaling: the targets, or the accuracy presets (time.target_dt = 0, time.accuracy).
-  std::vector<std::string> targets;
-  if (!o.accuracy.empty()) {
-    for (const auto& a : o.accuracy) targets.push_back(a);
-  } else {
-    for (double dt : o.target_dt) targets.push_back(fmt::format("{:g}", dt));
-  }
-  std::string extra;
-  for (const auto& x : o.sets) extra += (extra.empty() ? "" : ", ") + x;
-  if (!extra.empty()) fmt::print("Overrides in every row: {}\n\n", extra);
-  fmt::print("| mesh (core x ring x layers) | elements | target dt (s) | added mass | steps | wall (s) | "
-             "max force error | force error at h = 2 mm | V10 inertia term at h = 2 mm |\n|---|---|---|---|---|---|---|---|---|\n");
-  for (const auto& [core, layers] : meshes) {
-    for (const std::string& target : targets) {
-      const bool preset = !o.accuracy.empty();
-      std::vector<std::string> sets = {
-          "materials.lft.kappa=1e3", fmt::format("mesh.cylinder.core_divisions={}", core),
-          fmt::format("mesh.cylinder.ring_divisions={}", core), fmt::format("layers[0].divisions={}", layers),
-          preset ? std::string("time.target_dt=0") : "time.target_dt=" + target, "output.progress_seconds=0",
-          "output.write_frames=false"};
-      if (preset) sets.push_back("time.accuracy=\"" + target + "\"");
-      sets.insert(sets.end(), o.sets.begin(), o.sets.end());
-      Simulation sim(make_model(read_case(scene, sets)));
-      // Meshed (polygonal) area: the reference volume over h0.
-      double vol = 0.0;
-      const Mesh& m = sim.mesh();
-      for (std::size_t e = 0; e < m.n_elements(); ++e) {
-        double x[8], y[8], z[8];
-        for (int a = 0; a < 8; ++a) {
-          x[a] = m.x[m.hex[8 * e + a]];
-          y[a] = m.y[m.hex[8 * e + a]];
-          z[a] = m.z[m.hex[8 * e + a]];
-        }
-        vol += 8.0 * det(hex8::parametric_gradient(x, y, z));
-      }
-      const double area = vol / H0;
-      const double target_dt = sim.spec().time.target_dt;
-      const RunSummary r = sim.run(nullptr);
-      const auto& h = sim.history();
-      double max_err = 0.0, end_err = 0.0;
-      for (std::size_t i = 0; i < h.at("time").size(); ++i) {
-        if (h.at("time")[i] < 0.2) continue;
-        const double gap = h.at("gap")[i];
-        const double f_exact = 3.0 * ETA_STAR * V / gap * area * H0 / gap;
-        const double err = std::abs(h.at("press_force")[i] / f_exact - 1.0);
-        max_err = std::max(max_err, err);
-        end_err = err;
-      }
-      const double rho = 1.455e-9 * (1.0 + h.at("added_mass_ratio").back());
-      const double inertia = rho * (V / 2.0) * R0 * R0 * 2.0 / (16.0 * ETA_STAR);
-      fmt::print("| {}x{}x{} | {} | {}{:.2e} | {:.3g} | {} | {:.2f} | {:.2e} | {:.2e} | {:.2e} |\n", core, core, layers,
-                 sim.n_elements(), preset ? target + " " : "", target_dt, h.at("added_mass_ratio").back(), r.steps,
-                 r.wall_seconds, max_err, end_err, inertia);
-      std::fflush(stdout);
-    }
-  }
-  return 0;
 }
 
 int report_run(const std::string& run_dir, const reports::ReportOptions& options) {

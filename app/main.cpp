@@ -1,24 +1,29 @@
 /// \file main.cpp
 /// The lamiflow command line. CLI11 is confined to this translation unit (it costs ~11 s of
-/// compile time per file); every command is a plain function in app/.
+/// compile time per file); every command is one call of a plain function: in app/commands.hpp
+/// (run, check, geometry, history, report, bench kernel) or in the libraries.
 #include <iostream>
 
 #include <CLI/CLI.hpp>
 #include <fmt/format.h>
 
-#include "app/carrier_bench.hpp"
 #include "app/case_file.hpp"
 #include "app/commands.hpp"
-#include "app/orientation_tool.hpp"
-#include "app/kappa_tool.hpp"
-#include "app/rheology_tool.hpp"
-#include "app/stability.hpp"
-#include "app/study.hpp"
-#include "app/tensile_tool.hpp"
-#include "app/track_tool.hpp"
+#include "optimize/bench/carrier_bench.hpp"
+#include "optimize/bench/squeeze_bench.hpp"
+#include "optimize/bench/stability.hpp"
+#include "optimize/characterize/kappa_tool.hpp"
+#include "optimize/characterize/orientation_tool.hpp"
+#include "optimize/characterize/rheology_tool.hpp"
+#include "optimize/characterize/tensile_tool.hpp"
+#include "optimize/characterize/track_tool.hpp"
+#include "optimize/study/study.hpp"
 
 int main(int argc, char** argv) {
   using namespace lamiflow::app;
+  using namespace lamiflow::characterize;
+  using namespace lamiflow::optimize;
+  using lamiflow::study::StudyRunOptions;
   CLI::App app{"lamiflow: compression molding of hybrid WFT/LFT thermoplastic laminates\n"
                "(explicit Lagrangian solver; units mm, s, tonne, N, MPa)"};
   app.require_subcommand(1);
@@ -246,15 +251,15 @@ int main(int argc, char** argv) {
     }
     if (*c_te) return run_tensile_tool(te, std::cout);
     if (*c_tr) return run_track_tool(tr, std::cout);
-    if (*c_kp) return run_kappa_tool(kp, std::cout);
-    if (*c_opt) return optimize_study(opt_plan, opt_o);
-    if (*c_doe) return doe_study(doe_plan, doe_o);
+    if (*c_kp) return run_kappa_tool(kp, read_case, std::cout);
+    if (*c_opt) return lamiflow::study::optimize_study(opt_plan, opt_o, read_case);
+    if (*c_doe) return lamiflow::study::doe_study(doe_plan, doe_o, read_case);
     if (*c_kernel) return bench_kernel(bo);
-    if (*c_sq) return bench_squeeze(sq, sq_scene);
-    if (*c_st) return bench_stability(st);
+    if (*c_sq) return bench_squeeze(sq, sq_scene, read_case);
+    if (*c_st) return bench_stability(st, read_case);
     if (*c_cb) {
       cb.all_coarse = !cb_no_coarse;
-      return bench_carrier(cb);
+      return bench_carrier(cb, read_case);
     }
   } catch (const std::exception& e) {
     fmt::print(stderr, "error: {}\n", e.what());

@@ -8,9 +8,9 @@
 #include <string>
 #include <vector>
 
-#include "app/carrier_bench.hpp"
+#include "optimize/bench/carrier_bench.hpp"
 #include "app/case_file.hpp"
-#include "app/model_builder.hpp"
+#include "geometry/model_builder.hpp"
 #include "core/simulation.hpp"
 #include "tests/support/cli.hpp"
 
@@ -25,9 +25,9 @@ std::string scene() { return std::string(LAMIFLOW_SOURCE_DIR) + "/templates/scen
 
 /// The reduced carrier's initial state as if it were a finished run: positions = the
 /// initial ones, A = A0 + a layer-dependent constant, a force history linear in the gap.
-app::CarrierRun unrun(const app::CarrierControls& c, double force_scale) {
-  const ModelSpec spec = app::make_model(app::read_case(scene(), app::reduced_carrier_sets(c)));
-  app::CarrierRun r;
+optimize::CarrierRun unrun(const optimize::CarrierControls& c, double force_scale) {
+  const ModelSpec spec = geometry::make_model(app::read_case(scene(), optimize::reduced_carrier_sets(c)));
+  optimize::CarrierRun r;
   r.controls = c;
   r.ok = true;
   r.mesh = spec.mesh;
@@ -53,17 +53,17 @@ TEST(BenchCarrier, SameStateOnAnotherMeshComparesToZero) {
   // Material points of the 10 mm, 2-per-layer charge located in the 30 mm, 1-per-layer one:
   // the identity map is trilinear, so the interpolated initial positions are exact, and A
   // constant per layer is the same at every point of the layer.
-  const app::CarrierRun fine = unrun({2.5e-5, 10.0, 2, 1, "quadratic"}, 1.0);
-  const app::CarrierRun coarse = unrun({2.5e-5, 30.0, 1, 1, "quadratic"}, 1.0);
+  const optimize::CarrierRun fine = unrun({2.5e-5, 10.0, 2, 1, "quadratic"}, 1.0);
+  const optimize::CarrierRun coarse = unrun({2.5e-5, 30.0, 1, 1, "quadratic"}, 1.0);
   ASSERT_GT(fine.n_elements, 4 * coarse.n_elements);
-  const app::CarrierErrors e = app::compare_carrier_runs(fine, coarse);
+  const optimize::CarrierErrors e = optimize::compare_carrier_runs(fine, coarse);
   EXPECT_EQ(e.x_points, fine.mesh.n_nodes());  // every node found
   EXPECT_GT(e.a_points, 0u);
   EXPECT_LE(e.x_max, TOL_POSITION);
   EXPECT_EQ(e.a_max, 0.0);
   EXPECT_EQ(e.f_l2, 0.0);
   // A shifted node, another A in one element and 2 % more force are seen as such.
-  app::CarrierRun moved = coarse;
+  optimize::CarrierRun moved = coarse;
   for (double& z : moved.z) z += 0.5;
   for (std::size_t el = 0; el < moved.n_elements; ++el)
     if (moved.lft[el]) {
@@ -72,7 +72,7 @@ TEST(BenchCarrier, SameStateOnAnotherMeshComparesToZero) {
       break;
     }
   for (double& f : moved.force) f *= 1.02;
-  const app::CarrierErrors m = app::compare_carrier_runs(fine, moved);
+  const optimize::CarrierErrors m = optimize::compare_carrier_runs(fine, moved);
   EXPECT_NEAR(m.x_max, 0.5, TOL_POSITION);
   EXPECT_NEAR(m.x_rms, 0.5, TOL_POSITION);
   EXPECT_NEAR(m.a_max, 0.2 * std::sqrt(2.0), 1e-12);

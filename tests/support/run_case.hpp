@@ -7,7 +7,7 @@
 #include <vector>
 
 #include "app/case_file.hpp"
-#include "app/model_builder.hpp"
+#include "geometry/model_builder.hpp"
 #include "core/case.hpp"
 #include "core/simulation.hpp"
 
@@ -53,7 +53,7 @@ struct CaseRun {
 /// The model of templates/scenes/<name> with the overrides (progress output off).
 inline ModelSpec scene_model(const std::string& name, std::vector<std::string> sets) {
   sets.push_back("output.progress_seconds=0");
-  return app::make_model(app::read_case(scene(name), sets));
+  return geometry::make_model(app::read_case(scene(name), sets));
 }
 
 /// Runs a built model, keeping every frame in memory.

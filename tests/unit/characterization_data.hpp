@@ -14,7 +14,7 @@
 
 #include <fmt/format.h>
 
-#include "app/track_tool.hpp"
+#include "optimize/characterize/track_tool.hpp"
 #include "core/materials/suspension.hpp"
 #include "optimize/squeeze_response.hpp"
 
@@ -148,7 +148,7 @@ struct DotImageSpec {
 
 /// Renders the dots (area coverage per pixel), the holes (background colour, within 0.45 of
 /// the radius from the centre), blur, noise; values kept in 0..255.
-inline app::GreyImage dot_image(const DotImageSpec& s) {
+inline characterize::GreyImage dot_image(const DotImageSpec& s) {
   std::mt19937 rng(s.seed);
   std::normal_distribution<double> n01(0.0, 1.0);
   std::uniform_real_distribution<double> u01(0.0, 1.0);
@@ -163,7 +163,7 @@ inline app::GreyImage dot_image(const DotImageSpec& s) {
       holes.push_back({c.first + d * std::cos(a), c.second + d * std::sin(a), 3.0});
     }
   const double bg = s.dark_dots ? s.dot : s.background, fg = s.dark_dots ? s.background : s.dot;
-  app::GreyImage img;
+  characterize::GreyImage img;
   img.width = s.width;
   img.height = s.height;
   img.v.assign(static_cast<std::size_t>(s.width) * s.height, static_cast<float>(bg));

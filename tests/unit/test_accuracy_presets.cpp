@@ -13,7 +13,7 @@ namespace {
 
 ModelSpec squeeze_model(std::vector<std::string> sets) {
   sets.push_back("output.progress_seconds=0");
-  return app::make_model(app::read_case(scene("squeeze_disk.toml"), sets));
+  return geometry::make_model(app::read_case(scene("squeeze_disk.toml"), sets));
 }
 
 TEST(AccuracyPresets, RuleReadsTheSqueezeFromTheModel) {
@@ -61,7 +61,7 @@ type = "suspension"
 end_time = 0.1
 mass_scaling = "fixed"
 )";
-  EXPECT_THROW(app::make_model(app::parse_case(text, "no_press.toml")), std::invalid_argument);
+  EXPECT_THROW(geometry::make_model(app::parse_case(text, "no_press.toml")), std::invalid_argument);
 }
 
 }  // namespace

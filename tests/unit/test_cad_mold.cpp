@@ -12,7 +12,7 @@
 #include <gmsh.h>
 
 #include "app/case_file.hpp"
-#include "app/model_builder.hpp"
+#include "geometry/model_builder.hpp"
 #include "core/simulation.hpp"
 #include "geometry/cad_mold.hpp"
 
@@ -119,7 +119,7 @@ target_dt = 1e-4
 progress_seconds = 0
 write_frames = false
 )";
-  const ModelSpec m = app::make_model(app::read_case((dir / "case.toml").string(), {}));
+  const ModelSpec m = geometry::make_model(app::read_case((dir / "case.toml").string(), {}));
   ASSERT_EQ(m.tools.size(), 2u);
   EXPECT_EQ(m.tools[0].name, "bottom");
   Simulation sim(m);
@@ -134,7 +134,7 @@ write_frames = false
   std::ofstream(dir / ("bad" + ext)) << "not a CAD file\n";
   std::string what;
   try {
-    app::make_model(app::read_case((dir / "case.toml").string(), {"tools[0].file=\"bad" + ext + "\""}));
+    geometry::make_model(app::read_case((dir / "case.toml").string(), {"tools[0].file=\"bad" + ext + "\""}));
   } catch (const std::invalid_argument& e) {
     what = e.what();
   }

@@ -9,7 +9,7 @@
 #include <sstream>
 #include <unistd.h>
 
-#include "app/csv_table.hpp"
+#include "optimize/characterize/csv_table.hpp"
 #include "characterization_data.hpp"
 
 namespace fs = std::filesystem;
@@ -69,7 +69,7 @@ TEST(CharacterizationCli, TrackOnTheExampleImages) {
   for (int k = 0; k < 6; ++k) imgs += " " + data(fmt::format("track/frame_{:03d}.png", k));
   const Cmd c = run(fmt::format("track{} --fps 1 -o {}", imgs, (d / "strain.csv").string()));
   ASSERT_EQ(c.rc, 0) << c.out;
-  const app::CsvTable t = app::read_csv((d / "strain.csv").string());
+  const characterize::CsvTable t = characterize::read_csv((d / "strain.csv").string());
   ASSERT_EQ(t.rows(), 6u);
   // Generated with 0.2 % strain per frame (templates/data/README.md).
   for (std::size_t k = 0; k < 6; ++k) EXPECT_NEAR(t.column("strain")[k], 0.002 * k, 2e-4) << k;
@@ -136,6 +136,6 @@ TEST(CharacterizationExamples, DISABLED_WriteExampleData) {
     s.x2 = cx + half + 0.4 * k;
     s.y1 = s.y2 = 50.0 + 0.1 * k;
     s.seed = static_cast<unsigned>(100 + k);
-    app::write_grey_image(test::dot_image(s), (root / "track" / fmt::format("frame_{:03d}.png", k)).string());
+    characterize::write_grey_image(test::dot_image(s), (root / "track" / fmt::format("frame_{:03d}.png", k)).string());
   }
 }

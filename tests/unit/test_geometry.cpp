@@ -7,7 +7,7 @@
 #include <map>
 
 #include "app/case_file.hpp"
-#include "app/model_builder.hpp"
+#include "geometry/model_builder.hpp"
 #include "geometry/tray.hpp"
 
 namespace lamiflow::geometry {
@@ -342,7 +342,7 @@ thickness = 4.0
 type = "suspension"
 )";
   try {
-    app::make_model(app::parse_case(text, "case.toml"));
+    geometry::make_model(app::parse_case(text, "case.toml"));
     ADD_FAILURE() << "no error";
   } catch (const std::invalid_argument& e) {
     EXPECT_NE(std::string(e.what()).find("reaches outside the tray"), std::string::npos) << e.what();

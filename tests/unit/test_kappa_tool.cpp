@@ -5,7 +5,7 @@
 #include <cmath>
 
 #include "app/case_file.hpp"
-#include "app/kappa_tool.hpp"
+#include "optimize/characterize/kappa_tool.hpp"
 
 using namespace lamiflow;
 
@@ -16,7 +16,7 @@ std::string path(const std::string& rel) { return std::string(LAMIFLOW_SOURCE_DI
 // The V1 scene is the seed's model itself: the derived element is the same 1 mm cube,
 // compressed along y by 0.5 mm in 0.5 s, A0 = diag(0.5, 0, 0.5) (Eq. 18).
 TEST(Kappa, SingleElementSceneIsTheSeedModel) {
-  const app::KappaModel m = app::kappa_element_model(app::read_case(path("scenes/single_element.toml")), "");
+  const characterize::KappaModel m = characterize::kappa_element_model(app::read_case(path("scenes/single_element.toml")), "");
   EXPECT_DOUBLE_EQ(m.h0, 1.0);
   EXPECT_NEAR(m.stroke, 0.5, 1e-9);
   EXPECT_EQ(m.process_axis, 1);
@@ -29,7 +29,7 @@ TEST(Kappa, SingleElementSceneIsTheSeedModel) {
 // 0.1 s ramp + 1.95 mm at 1 mm/s = 2.05 s. Tolerance 1e-3 s: the press kinematics are
 // integrated with 2e5 steps.
 TEST(Kappa, PressCaseGivesTheChargeElement) {
-  const app::KappaModel m = app::kappa_element_model(app::read_case(path("data/kappa/charge_press.toml")), "");
+  const characterize::KappaModel m = characterize::kappa_element_model(app::read_case(path("data/kappa/charge_press.toml")), "");
   EXPECT_DOUBLE_EQ(m.h0, 4.0);
   EXPECT_EQ(m.process_axis, 2);
   EXPECT_NEAR(m.stroke, 2.0, 1e-12);
@@ -54,9 +54,9 @@ TEST(Kappa, PressCaseGivesTheChargeElement) {
 //   within 2 % and 0.1 %: the lagged update depends on the step sequence, so a change of the
 //   solver's step shows here.
 TEST(Kappa, AdaptiveKappaAndTheFixedRerunOnTheSeedConditions) {
-  app::KappaOptions o;
+  characterize::KappaOptions o;
   o.case_file = path("scenes/single_element.toml");
-  const auto r = app::analyze_kappa(o);
+  const auto r = characterize::analyze_kappa(o, app::read_case);
   EXPECT_DOUBLE_EQ(r.kappa_initial, 88.7);
   EXPECT_GT(r.kappa_max, 400.0);
   EXPECT_LT(r.fixed.J.back(), 1.0);
@@ -78,13 +78,13 @@ TEST(Kappa, CaseWithoutPressOrWithTwoSuspensionsIsRefused) {
       "[[layers]]\nmaterial = \"b\"\nthickness = 1\n[materials.a]\ntype = \"suspension\"\n[materials.b]\n"
       "type = \"suspension\"\n[time]\nend_time = 1\n";
   try {
-    app::kappa_element_model(app::parse_case(base, "two.toml"), "");
+    characterize::kappa_element_model(app::parse_case(base, "two.toml"), "");
     ADD_FAILURE() << "no error";
   } catch (const std::invalid_argument& e) {
     EXPECT_NE(std::string(e.what()).find("several suspension materials (a, b)"), std::string::npos) << e.what();
   }
   try {
-    app::kappa_element_model(app::parse_case(base, "two.toml"), "a");
+    characterize::kappa_element_model(app::parse_case(base, "two.toml"), "a");
     ADD_FAILURE() << "no error";
   } catch (const std::invalid_argument& e) {
     EXPECT_NE(std::string(e.what()).find("no press"), std::string::npos) << e.what();

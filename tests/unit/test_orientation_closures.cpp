@@ -14,7 +14,7 @@
 #include <string>
 #include <vector>
 
-#include "app/orientation_tool.hpp"
+#include "optimize/characterize/orientation_tool.hpp"
 #include "core/materials/orientation/closure_inline.hpp"
 #include "core/materials/orientation/orientation.hpp"
 
@@ -515,8 +515,8 @@ TEST(OrientationParams, ValidateRejectsOutOfRange) {
 
 // --- orientation tool ---------------------------------------------------------------------------
 
-lamiflow::app::OrientationToolOptions shear_options() {
-  lamiflow::app::OrientationToolOptions o;
+lamiflow::characterize::OrientationToolOptions shear_options() {
+  lamiflow::characterize::OrientationToolOptions o;
   o.L = "0 1 0  0 0 0  0 0 0";
   o.A0 = "0.5,0.5,0,0,0,0";
   o.t_end = 2.0;
@@ -525,10 +525,10 @@ lamiflow::app::OrientationToolOptions shear_options() {
 }
 
 /// The tool must throw std::invalid_argument whose message names `option`.
-void expect_rejected(const lamiflow::app::OrientationToolOptions& o, const std::string& option) {
+void expect_rejected(const lamiflow::characterize::OrientationToolOptions& o, const std::string& option) {
   std::ostringstream out;
   try {
-    lamiflow::app::run_orientation_tool(o, out);
+    lamiflow::characterize::run_orientation_tool(o, out);
     ADD_FAILURE() << "no error for a bad " << option;
   } catch (const std::invalid_argument& e) {
     EXPECT_NE(std::string(e.what()).find(option), std::string::npos) << e.what();
@@ -537,7 +537,7 @@ void expect_rejected(const lamiflow::app::OrientationToolOptions& o, const std::
 
 TEST(OrientationTool, WritesHeaderAndRows) {
   std::ostringstream out;
-  EXPECT_EQ(lamiflow::app::run_orientation_tool(shear_options(), out), 0);
+  EXPECT_EQ(lamiflow::characterize::run_orientation_tool(shear_options(), out), 0);
   std::istringstream in(out.str());
   std::string line;
   std::getline(in, line);
@@ -598,9 +598,9 @@ TEST(OrientationTool, FixedAndAutomaticSubstepsAgree) {
   o.closure = "ibof";
   o.ci = 0.01;
   o.A0 = "0.4 0.35 0.25 0.05 0 0";
-  const auto automatic = lamiflow::app::integrate_orientation(o);
+  const auto automatic = lamiflow::characterize::integrate_orientation(o);
   o.substeps_per_sample = 200;
-  const auto fixed = lamiflow::app::integrate_orientation(o);
+  const auto fixed = lamiflow::characterize::integrate_orientation(o);
   ASSERT_EQ(automatic.size(), fixed.size());
   for (std::size_t i = 0; i < fixed.size(); ++i)
     EXPECT_LE(max_abs_diff(automatic[i].A, fixed[i].A), 1e-9) << "row " << i;

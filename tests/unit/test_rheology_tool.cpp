@@ -6,7 +6,7 @@
 #include <filesystem>
 #include <fstream>
 
-#include "app/rheology_tool.hpp"
+#include "optimize/characterize/rheology_tool.hpp"
 #include "characterization_data.hpp"
 #include "optimize/squeeze_calibration.hpp"
 
@@ -35,10 +35,10 @@ TEST(Rheology, NloptFitEqualsTheLinearLeastSquaresSolution) {
   s.force_noise = 0.02;
   s.displacement_noise = 0.002;
   const auto p = write_temp("noisy.csv", test::rheometer_csv(s));
-  app::RheologyOptions o;
+  characterize::RheologyOptions o;
   o.files = {p.string()};
   o.calibrate = "iiso";
-  const auto r = app::analyze_rheology(o);
+  const auto r = characterize::analyze_rheology(o);
   const auto& sp = r.specimens[0];
   optimize::SqueezeFitOptions fo;
   const std::vector<double> m =
@@ -54,8 +54,8 @@ TEST(Rheology, NloptFitEqualsTheLinearLeastSquaresSolution) {
 TEST(Rheology, SolverResponseMatchesTheHomogeneousResponse) {
   test::RheometerSpec s;
   const auto p = write_temp("model.csv", test::rheometer_csv(s));
-  const app::CsvTable tb = app::read_csv(p.string());
-  const auto sp = app::reduce_rheometer(tb, 100.0, 9.5, 0.2, 1.0, 7);
+  const characterize::CsvTable tb = characterize::read_csv(p.string());
+  const auto sp = characterize::reduce_rheometer(tb, 100.0, 9.5, 0.2, 1.0, 7);
   SuspensionParams par;
   par.eta_E = 15.93;
   par.eta_S = 15.93 / 50;
@@ -82,10 +82,10 @@ TEST(Rheology, SolverResponseMatchesTheHomogeneousResponse) {
 // 0.5 % of 3 eta* = 0.295 eta_E and each fitted eta_E within 0.5 % of its generating value:
 // the noise gives about 0.1 % (1 sigma) on the window means, the offset 0.1 %.
 TEST(Rheology, ExampleDataGiveTheirGeneratingViscosities) {
-  app::RheologyOptions o;
+  characterize::RheologyOptions o;
   o.files = {data_dir() + "specimen_1.csv", data_dir() + "specimen_2.csv", data_dir() + "specimen_3.csv"};
   o.calibrate = "iiso";
-  const auto r = app::analyze_rheology(o);
+  const auto r = characterize::analyze_rheology(o);
   const double truth[3] = {15.6, 15.93, 16.3};
   ASSERT_EQ(r.specimens.size(), 3u);
   for (int i = 0; i < 3; ++i) {
@@ -102,11 +102,11 @@ TEST(Rheology, ExampleDataGiveTheirGeneratingViscosities) {
 // ratio and says so.
 TEST(Rheology, RatioIsNotIdentifiableFromPlanarIsotropicSqueeze) {
   const auto p = write_temp("apparent47b.csv", test::apparent_fluid_csv(4.7));
-  app::RheologyOptions o;
+  characterize::RheologyOptions o;
   o.files = {p.string()};
   o.calibrate = "iiso";
   o.fit_ratio = true;
-  const auto r = app::analyze_rheology(o);
+  const auto r = characterize::analyze_rheology(o);
   EXPECT_FALSE(r.fit.ratio_identifiable);
   EXPECT_FALSE(r.fit.ratio_fitted);
   EXPECT_NEAR(r.fit.ratio, 50.0, 1e-12);
@@ -138,15 +138,15 @@ TEST(Rheology, RatioIsFittedWhenTheOrientationEvolves) {
 }
 
 TEST(Rheology, BadDataNameFileAndRow) {
-  app::RheologyOptions o;
+  characterize::RheologyOptions o;
   const auto expect_error = [&](const std::string& name, const std::string& text, std::vector<std::string> parts,
                                 std::string window = "0.2,1") {
     o.files = {write_temp(name, text).string()};
     o.window = window;
     try {
-      app::analyze_rheology(o);
+      characterize::analyze_rheology(o);
       ADD_FAILURE() << name << ": no error";
-    } catch (const app::DataError& e) {
+    } catch (const characterize::DataError& e) {
       for (const auto& p : parts) EXPECT_NE(std::string(e.what()).find(p), std::string::npos) << e.what();
     }
   };

@@ -7,9 +7,11 @@
 #include <fstream>
 #include <unistd.h>
 
-#include "app/study.hpp"
+#include "app/case_file.hpp"
+#include "optimize/study/study.hpp"
 
-using namespace lamiflow::app;
+using namespace lamiflow::study;
+using lamiflow::app::read_case;
 namespace fs = std::filesystem;
 
 namespace {
@@ -36,7 +38,7 @@ min = 0.99
 std::string plan_error(const std::string& name, const std::string& text, const std::string& kind) {
   const std::string path = write_plan(name, text);
   try {
-    (void)read_plan(path, kind);
+    (void)read_plan(path, kind, read_case);
   } catch (const PlanError& e) {
     return e.what();
   }
@@ -133,7 +135,7 @@ trim = [-50.0, 50.0, -30.0, 30.0]
 name = "centre"
 box = [-10.0, 10.0, -10.0, 10.0]
 )");
-  const StudyPlan p = read_plan(path, "doe");
+  const StudyPlan p = read_plan(path, "doe", read_case);
   const auto pts = doe_points(p);
   ASSERT_EQ(pts.size(), 6u);
   EXPECT_EQ(pts[0].sets, (std::vector<std::string>{"charges[0].length=60.0", "charges[0].width=30.0", "mesh.charge.symmetry=\"quarter\""}));
@@ -155,7 +157,7 @@ TEST(StudyPlan, EveryTemplatePlanReads) {
     const bool opt = name.size() > 9 && name.compare(name.size() - 9, 9, "_optimize") == 0;
     const bool doe = name.size() > 4 && name.compare(name.size() - 4, 4, "_doe") == 0;
     if (!opt && !doe) continue;
-    EXPECT_NO_THROW(read_plan(e.path().string(), opt ? "optimize" : "doe")) << e.path();
+    EXPECT_NO_THROW(read_plan(e.path().string(), opt ? "optimize" : "doe", read_case)) << e.path();
     ++n;
   }
   EXPECT_GE(n, 4);

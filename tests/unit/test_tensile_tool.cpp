@@ -6,7 +6,7 @@
 #include <fstream>
 
 #include "app/case_file.hpp"
-#include "app/tensile_tool.hpp"
+#include "optimize/characterize/tensile_tool.hpp"
 #include "characterization_data.hpp"
 
 namespace fs = std::filesystem;
@@ -37,9 +37,9 @@ TEST(Tensile, NoiseFreeDataGiveTheGeneratingConstants) {
   s45.angle = 45.0;
   const auto p0 = write_temp("t0.csv", test::tensile_csv(s0));
   const auto p45 = write_temp("t45.csv", test::tensile_csv(s45));
-  app::TensileOptions o;
+  characterize::TensileOptions o;
   o.files = {p0.string(), p45.string()};
-  const auto r = app::analyze_tensile(o);
+  const auto r = characterize::analyze_tensile(o);
   ASSERT_TRUE(r.has_E1 && r.has_G12 && r.has_nu12);
   EXPECT_NEAR(r.E1 / 4000.0 - 1.0, 0.0, 1e-5);
   EXPECT_NEAR(r.E2 / 4000.0 - 1.0, 0.0, 1e-5);  // = E1 (no 90-degree specimen)
@@ -56,10 +56,10 @@ TEST(Tensile, MaterialBlockIsAValidCaseSection) {
   test::TensileSpec s0;
   test::TensileSpec s45;
   s45.angle = -45.0;
-  app::TensileOptions o;
+  characterize::TensileOptions o;
   o.files = {write_temp("b0.csv", test::tensile_csv(s0)).string(), write_temp("b45.csv", test::tensile_csv(s45)).string()};
   o.material = "wft";
-  const auto r = app::analyze_tensile(o);
+  const auto r = characterize::analyze_tensile(o);
   const std::string text = r.block +
                            "[mesh]\ntype = \"block\"\n[[layers]]\nmaterial = \"wft\"\nthickness = 1.0\n"
                            "[time]\nend_time = 1.0\n";
@@ -78,10 +78,10 @@ TEST(Tensile, MaterialBlockIsAValidCaseSection) {
 // (the slope standard errors are ~0.2 %), nu12 within 0.015 (its amplification E1 d(eps_x +
 // eps_y)/d sigma_x ~ 0.93 turns the ~0.5 % slope error into ~0.005 per specimen).
 TEST(Tensile, ExampleDataGiveTheirGeneratingConstants) {
-  app::TensileOptions o;
+  characterize::TensileOptions o;
   o.files = {data_dir() + "wft_0deg_1.csv", data_dir() + "wft_0deg_2.csv", data_dir() + "wft_45deg_1.csv",
              data_dir() + "wft_45deg_2.csv"};
-  const auto r = app::analyze_tensile(o);
+  const auto r = characterize::analyze_tensile(o);
   EXPECT_EQ(r.n0, 2);
   EXPECT_EQ(r.n45, 2);
   EXPECT_NEAR(r.E1 / 4000.0 - 1.0, 0.0, 1e-2);
@@ -92,12 +92,12 @@ TEST(Tensile, ExampleDataGiveTheirGeneratingConstants) {
 
 TEST(Tensile, BadDataNameFileAndRow) {
   const auto expect_error = [](const std::string& name, const std::string& text, const std::string& part) {
-    app::TensileOptions o;
+    characterize::TensileOptions o;
     o.files = {write_temp(name, text).string()};
     try {
-      app::analyze_tensile(o);
+      characterize::analyze_tensile(o);
       ADD_FAILURE() << name << ": no error";
-    } catch (const app::DataError& e) {
+    } catch (const characterize::DataError& e) {
       EXPECT_NE(std::string(e.what()).find(name), std::string::npos) << e.what();
       EXPECT_NE(std::string(e.what()).find(part), std::string::npos) << e.what();
     }

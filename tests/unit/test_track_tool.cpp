@@ -5,8 +5,8 @@
 #include <cmath>
 #include <filesystem>
 
-#include "app/csv_table.hpp"
-#include "app/track_tool.hpp"
+#include "optimize/characterize/csv_table.hpp"
+#include "optimize/characterize/track_tool.hpp"
 #include "characterization_data.hpp"
 
 namespace fs = std::filesystem;
@@ -36,13 +36,13 @@ std::vector<std::string> write_sequence(const fs::path& dir, const std::string& 
     f.y2 = s.y2 + 0.21 * k + 0.15;
     f.seed = s.seed + 17 * k;
     const std::string p = (dir / fmt::format("frame_{:03d}{}", k, ext)).string();
-    app::write_grey_image(test::dot_image(f), p, bits);
+    characterize::write_grey_image(test::dot_image(f), p, bits);
     files.push_back(p);
   }
   return files;
 }
 
-double max_strain_error(const std::vector<app::TrackRow>& rows, double step) {
+double max_strain_error(const std::vector<characterize::TrackRow>& rows, double step) {
   double e = 0.0;
   for (const auto& r : rows) e = std::max(e, std::abs(r.strain - r.frame * step));
   return e;
@@ -61,10 +61,10 @@ TEST(Track, StrainOfSyntheticDotsWithNoiseBlurAndHoles) {
   const fs::path d = temp_dir("png");
   const double step = 0.001;
   const auto files = write_sequence(d, ".png", 11, step, {});
-  app::TrackOptions o;
+  characterize::TrackOptions o;
   o.images = files;
   o.fps = 2.0;
-  const auto rows = app::track_images(o);
+  const auto rows = characterize::track_images(o);
   ASSERT_EQ(rows.size(), 11u);
   const double err = max_strain_error(rows, step);
   EXPECT_LE(err, 2e-4);
@@ -73,7 +73,7 @@ TEST(Track, StrainOfSyntheticDotsWithNoiseBlurAndHoles) {
   EXPECT_GT(rows[0].dots.first.filled, 20);
   EXPECT_NEAR(rows[0].dots.first.diameter, 40.0, 2.0);
   o.centroid = "binary";
-  const double err_bin = max_strain_error(app::track_images(o), step);
+  const double err_bin = max_strain_error(characterize::track_images(o), step);
   EXPECT_LE(err_bin, 1e-3);
   std::printf("[ measured ] max strain error: grey centroid %.2e, binary centroid %.2e\n", err, err_bin);
 }
@@ -86,9 +86,9 @@ TEST(Track, TiffJpegDarkDotsAndTimeStamps) {
   {
     const fs::path d = temp_dir("tif");
     const auto files = write_sequence(d, ".tif", 6, step, {}, 16);
-    app::TrackOptions o;
+    characterize::TrackOptions o;
     o.images = files;
-    EXPECT_LE(max_strain_error(app::track_images(o), step), 2e-4);
+    EXPECT_LE(max_strain_error(characterize::track_images(o), step), 2e-4);
   }
   {
     const fs::path d = temp_dir("jpg");
@@ -97,10 +97,10 @@ TEST(Track, TiffJpegDarkDotsAndTimeStamps) {
     const auto files = write_sequence(d, ".jpg", 6, step, s);
     const fs::path t = d / "times.txt";
     std::ofstream(t) << "time\n0\n0.5\n1.25\n2\n3\n4.5\n";
-    app::TrackOptions o;
+    characterize::TrackOptions o;
     o.images = files;
     o.times = t.string();
-    const auto rows = app::track_images(o);
+    const auto rows = characterize::track_images(o);
     EXPECT_TRUE(rows[0].dots.dark_dots);
     EXPECT_NEAR(rows[2].time, 1.25, 1e-12);
     EXPECT_LE(max_strain_error(rows, step), 2e-4);
@@ -109,8 +109,8 @@ TEST(Track, TiffJpegDarkDotsAndTimeStamps) {
 
 // The threshold sits in the valley between the two grey levels (40 and 210).
 TEST(Track, ValleyThresholdSeparatesThePhases) {
-  const app::GreyImage img = test::dot_image({});
-  const double t = app::valley_threshold(img, "synthetic");
+  const characterize::GreyImage img = test::dot_image({});
+  const double t = characterize::valley_threshold(img, "synthetic");
   EXPECT_GT(t, 40.0 + 4 * 4.0);
   EXPECT_LT(t, 210.0 - 4 * 4.0);
 }
@@ -118,13 +118,13 @@ TEST(Track, ValleyThresholdSeparatesThePhases) {
 // The CSV written by the command has the columns the issue names.
 TEST(Track, WritesCsvWithFrameTimeDistanceStrain) {
   const fs::path d = temp_dir("csv");
-  app::TrackOptions o;
+  characterize::TrackOptions o;
   o.images = write_sequence(d, ".png", 3, 0.002, {});
   o.output = (d / "out.csv").string();
   o.plots_dir = (d / "plots").string();
   std::ostringstream log;
-  ASSERT_EQ(app::run_track_tool(o, log), 0);
-  const app::CsvTable t = app::read_csv(o.output);
+  ASSERT_EQ(characterize::run_track_tool(o, log), 0);
+  const characterize::CsvTable t = characterize::read_csv(o.output);
   EXPECT_EQ(t.columns, (std::vector<std::string>{"frame", "time", "distance_px", "strain"}));
   EXPECT_EQ(t.rows(), 3u);
   EXPECT_NEAR(t.column("strain")[2], 0.004, 2e-4);
@@ -137,17 +137,17 @@ TEST(Track, ImagesWithoutTwoDotsNameTheFrame) {
   one.x2 = -100.0;  // the second dot is outside the image
   test::DotImageSpec three;
   const std::string f0 = (d / "ok.png").string(), f1 = (d / "one_dot.png").string(), f2 = (d / "edge.png").string();
-  app::write_grey_image(test::dot_image({}), f0);
-  app::write_grey_image(test::dot_image(one), f1);
+  characterize::write_grey_image(test::dot_image({}), f0);
+  characterize::write_grey_image(test::dot_image(one), f1);
   test::DotImageSpec edge;
   edge.x2 = 510.0;  // cut by the border
-  app::write_grey_image(test::dot_image(edge), f2);
-  app::TrackOptions o;
+  characterize::write_grey_image(test::dot_image(edge), f2);
+  characterize::TrackOptions o;
   o.images = {f0, f1};
   try {
-    app::track_images(o);
+    characterize::track_images(o);
     ADD_FAILURE() << "no error";
-  } catch (const app::DataError& e) {
+  } catch (const characterize::DataError& e) {
     const std::string m = e.what();
     EXPECT_NE(m.find("frame 1"), std::string::npos) << m;
     EXPECT_NE(m.find("one_dot.png"), std::string::npos) << m;
@@ -155,16 +155,16 @@ TEST(Track, ImagesWithoutTwoDotsNameTheFrame) {
   }
   o.images = {f0, f2};
   try {
-    app::track_images(o);
+    characterize::track_images(o);
     ADD_FAILURE() << "no error";
-  } catch (const app::DataError& e) {
+  } catch (const characterize::DataError& e) {
     EXPECT_NE(std::string(e.what()).find("border"), std::string::npos) << e.what();
   }
   // A flat image has no bimodal histogram.
-  app::GreyImage flat;
+  characterize::GreyImage flat;
   flat.width = flat.height = 50;
   flat.v.assign(2500, 100.0f);
-  EXPECT_THROW(app::detect_two_dots(flat, std::nullopt, "grey", "flat"), app::DataError);
+  EXPECT_THROW(characterize::detect_two_dots(flat, std::nullopt, "grey", "flat"), characterize::DataError);
   o.images = {(d / "missing.png").string()};
-  EXPECT_THROW(app::track_images(o), app::DataError);
+  EXPECT_THROW(characterize::track_images(o), characterize::DataError);
 }

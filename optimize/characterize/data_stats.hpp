@@ -5,7 +5,7 @@
 #include <cstddef>
 #include <vector>
 
-namespace lamiflow::app {
+namespace lamiflow::characterize {
 
 inline double mean(const std::vector<double>& v) {
   double s = 0.0;
@@ -59,4 +59,4 @@ inline LineFit fit_line(const std::vector<double>& x, const std::vector<double>&
   return f;
 }
 
-}  // namespace lamiflow::app
+}  // namespace lamiflow::characterize

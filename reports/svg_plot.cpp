@@ -1,4 +1,4 @@
-#include "app/svg_plot.hpp"
+#include "reports/svg_plot.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -9,7 +9,7 @@
 
 #include "reports/html_report.hpp"
 
-namespace lamiflow::app {
+namespace lamiflow::reports {
 
 namespace {
 
@@ -112,4 +112,4 @@ void write_plot(const Plot& p, const std::string& path) {
   out << plot_svg(p);
 }
 
-}  // namespace lamiflow::app
+}  // namespace lamiflow::reports

@@ -1,4 +1,4 @@
-#include "app/study_mpi.hpp"
+#include "optimize/study/study_mpi.hpp"
 
 #include <cstdlib>
 
@@ -6,7 +6,7 @@
 #include <mpi.h>
 #endif
 
-namespace lamiflow::app {
+namespace lamiflow::study {
 
 bool started_by_mpirun() {
   return std::getenv("OMPI_COMM_WORLD_SIZE") != nullptr || std::getenv("PMI_SIZE") != nullptr ||
@@ -50,4 +50,4 @@ void MpiSession::barrier() const {}
 bool MpiSession::any(bool value) const { return value; }
 #endif
 
-}  // namespace lamiflow::app
+}  // namespace lamiflow::study

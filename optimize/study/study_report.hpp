@@ -7,9 +7,9 @@
 #include <string>
 #include <vector>
 
-#include "app/study.hpp"
+#include "optimize/study/study.hpp"
 
-namespace lamiflow::app {
+namespace lamiflow::study {
 
 /// One evaluation of an optimization (stage "search" on the coarse sets or "confirm" on the fine sets).
 struct OptimizationRecord {
@@ -47,4 +47,4 @@ std::vector<std::string> default_doe_columns(const StudyPlan& p);
 /// A CSV field: quoted (with doubled quotes) when it has a comma, quote or newline.
 std::string csv_field(const std::string& s);
 
-}  // namespace lamiflow::app
+}  // namespace lamiflow::study

@@ -1,4 +1,4 @@
-#include "app/kappa_tool.hpp"
+#include "optimize/characterize/kappa_tool.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -8,13 +8,15 @@
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
 
-#include "app/case_file.hpp"
-#include "app/svg_plot.hpp"
+#include "reports/svg_plot.hpp"
 #include "core/numeric/interp.hpp"
 #include "core/simulation.hpp"
 #include "optimize/squeeze_response.hpp"
 
-namespace lamiflow::app {
+namespace lamiflow::characterize {
+
+using reports::Plot;
+using reports::PlotSeries;
 
 namespace fs = std::filesystem;
 
@@ -297,7 +299,7 @@ double closed_form_error(const KappaHistory& h) {
 
 }  // namespace
 
-KappaResult analyze_kappa(const KappaOptions& o) {
+KappaResult analyze_kappa(const KappaOptions& o, const CaseReader& read_case) {
   if (o.frames < 2) throw std::invalid_argument(fmt::format("--frames = {} must be >= 2", o.frames));
   std::vector<std::string> sets = o.sets;
   sets.push_back("output.progress_seconds=0");
@@ -345,8 +347,8 @@ KappaResult analyze_kappa(const KappaOptions& o) {
   return r;
 }
 
-int run_kappa_tool(const KappaOptions& o, std::ostream& out) {
-  const KappaResult r = analyze_kappa(o);
+int run_kappa_tool(const KappaOptions& o, const CaseReader& read_case, std::ostream& out) {
+  const KappaResult r = analyze_kappa(o, read_case);
   const KappaModel& m = r.model;
   const char axis = static_cast<char>('x' + m.process_axis);
   if (!o.plots_dir.empty()) {
@@ -438,4 +440,4 @@ int run_kappa_tool(const KappaOptions& o, std::ostream& out) {
   return 0;
 }
 
-}  // namespace lamiflow::app
+}  // namespace lamiflow::characterize

@@ -1,4 +1,4 @@
-#include "app/study.hpp"
+#include "optimize/study/study.hpp"
 
 #include <fcntl.h>
 #include <signal.h>
@@ -19,16 +19,15 @@
 #include <nlohmann/json.hpp>
 #include <toml++/toml.h>
 
-#include "app/case_file.hpp"
-#include "app/study_mpi.hpp"
-#include "app/study_report.hpp"
+#include "optimize/study/study_mpi.hpp"
+#include "optimize/study/study_report.hpp"
 #include "optimize/designs.hpp"
 #include "optimize/minimize.hpp"
 #include "reports/results_file.hpp"
 
 extern char** environ;
 
-namespace lamiflow::app {
+namespace lamiflow::study {
 namespace fs = std::filesystem;
 using Json = nlohmann::json;
 
@@ -184,7 +183,7 @@ std::string case_message(const std::string& what) { return what; }
 
 /// Tries `key=value` on the base case: a key the case does not have, or a value outside its
 /// admissible range, is a plan error naming the plan's key and the case's reason.
-void try_key(const StudyPlan& p, PlanTable& t, const std::string& plan_key, const std::string& key,
+void try_key(const CaseReader& read_case, const StudyPlan& p, PlanTable& t, const std::string& plan_key, const std::string& key,
              const std::string& value) {
   std::vector<std::string> sets = p.sets;
   sets.insert(sets.end(), p.coarse_sets.begin(), p.coarse_sets.end());
@@ -197,7 +196,7 @@ void try_key(const StudyPlan& p, PlanTable& t, const std::string& plan_key, cons
   }
 }
 
-StudyVariable read_variable(StudyPlan& p, PlanTable& t, bool doe) {
+StudyVariable read_variable(const CaseReader& read_case, StudyPlan& p, PlanTable& t, bool doe) {
   StudyVariable v;
   v.key = t.string("key", "");
   if (v.key.empty()) t.fail("key", "is required: the case key to vary, as for --set (e.g. \"charges[0].length\")");
@@ -230,10 +229,10 @@ StudyVariable read_variable(StudyPlan& p, PlanTable& t, bool doe) {
   if (!v.levels.empty()) values = v.levels;
   else values = {set_value(v.lower), set_value(v.upper)};
   for (const auto& val : values) {
-    try_key(p, t, "key", v.key, val);
+    try_key(read_case, p, t, "key", v.key, val);
     if (v.numeric)
       for (std::size_t i = 0; i < v.linked.size(); ++i)
-        try_key(p, t, "linked", v.linked[i], set_value(v.linked_factors[i] * std::stod(val)));
+        try_key(read_case, p, t, "linked", v.linked[i], set_value(v.linked_factors[i] * std::stod(val)));
   }
   t.check_unknown();
   return v;
@@ -247,7 +246,7 @@ std::string set_value(double v) {
   return s;
 }
 
-StudyPlan read_plan(const std::string& path, const std::string& kind) {
+StudyPlan read_plan(const std::string& path, const std::string& kind, const CaseReader& read_case) {
   StudyPlan p;
   p.plan_file = path;
   p.kind = kind;
@@ -358,7 +357,7 @@ StudyPlan read_plan(const std::string& path, const std::string& kind) {
     throw PlanError(fmt::format("{}: {} must be one or more [[{}]] tables", path, var_name, var_name));
   for (std::size_t i = 0; i < va->size(); ++i) {
     PlanTable vt(va->get(i)->as_table(), path, fmt::format("{}[{}].", var_name, i));
-    p.variables.push_back(read_variable(p, vt, kind == "doe"));
+    p.variables.push_back(read_variable(read_case, p, vt, kind == "doe"));
   }
 
   if (kind == "optimize") {
@@ -652,10 +651,10 @@ double metric_of(const PointResult& r, const std::string& name) {
 
 }  // namespace
 
-int optimize_study(const std::string& plan_file, const StudyRunOptions& o) {
+int optimize_study(const std::string& plan_file, const StudyRunOptions& o, const CaseReader& read_case) {
   StudyPlan p;
   try {
-    p = read_plan(plan_file, "optimize");
+    p = read_plan(plan_file, "optimize", read_case);
   } catch (const std::exception& e) {
     fmt::print(stderr, "error: {}\n", e.what());
     return 2;
@@ -851,11 +850,11 @@ std::vector<DoePoint> doe_points(const StudyPlan& p) {
   return out;
 }
 
-int doe_study(const std::string& plan_file, const StudyRunOptions& o) {
+int doe_study(const std::string& plan_file, const StudyRunOptions& o, const CaseReader& read_case) {
   MpiSession mpi;
   StudyPlan p;
   try {
-    p = read_plan(plan_file, "doe");
+    p = read_plan(plan_file, "doe", read_case);
   } catch (const std::exception& e) {
     if (mpi.rank == 0) fmt::print(stderr, "error: {}\n", e.what());
     return 2;
@@ -906,4 +905,4 @@ int doe_study(const std::string& plan_file, const StudyRunOptions& o) {
   return failed == 0 ? 0 : 1;
 }
 
-}  // namespace lamiflow::app
+}  // namespace lamiflow::study

@@ -1,4 +1,4 @@
-#include "app/model_builder.hpp"
+#include "geometry/model_builder.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -9,7 +9,7 @@
 #include "geometry/cad_mold.hpp"
 #include "geometry/tray.hpp"
 
-namespace lamiflow::app {
+namespace lamiflow::geometry {
 
 namespace {
 
@@ -132,4 +132,4 @@ ModelSpec make_model(const Case& in) {
   return build_model(c, std::move(mesh), std::move(tools));
 }
 
-}  // namespace lamiflow::app
+}  // namespace lamiflow::geometry

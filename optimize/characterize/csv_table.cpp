@@ -1,4 +1,4 @@
-#include "app/csv_table.hpp"
+#include "optimize/characterize/csv_table.hpp"
 
 #include <algorithm>
 #include <cctype>
@@ -9,7 +9,7 @@
 
 #include <fmt/format.h>
 
-namespace lamiflow::app {
+namespace lamiflow::characterize {
 
 namespace {
 
@@ -171,4 +171,4 @@ std::vector<double> parse_number_list(const std::string& text, const std::string
   return out;
 }
 
-}  // namespace lamiflow::app
+}  // namespace lamiflow::characterize

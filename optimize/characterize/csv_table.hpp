@@ -8,7 +8,7 @@
 #include <string>
 #include <vector>
 
-namespace lamiflow::app {
+namespace lamiflow::characterize {
 
 /// Bad measured data (file, row or frame named in the message); exit code 2.
 class DataError : public std::runtime_error {
@@ -48,4 +48,4 @@ CsvTable parse_csv(const std::string& text, const std::string& name);
 /// naming `what` when a token is not a number.
 std::vector<double> parse_number_list(const std::string& text, const std::string& what);
 
-}  // namespace lamiflow::app
+}  // namespace lamiflow::characterize

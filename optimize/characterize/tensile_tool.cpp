@@ -1,4 +1,4 @@
-#include "app/tensile_tool.hpp"
+#include "optimize/characterize/tensile_tool.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -8,10 +8,13 @@
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
 
-#include "app/data_stats.hpp"
-#include "app/svg_plot.hpp"
+#include "optimize/characterize/data_stats.hpp"
+#include "reports/svg_plot.hpp"
 
-namespace lamiflow::app {
+namespace lamiflow::characterize {
+
+using reports::Plot;
+using reports::PlotSeries;
 
 namespace fs = std::filesystem;
 
@@ -246,4 +249,4 @@ int run_tensile_tool(const TensileOptions& o, std::ostream& out) {
   return 0;
 }
 
-}  // namespace lamiflow::app
+}  // namespace lamiflow::characterize

@@ -5,7 +5,7 @@
 #include <string>
 #include <vector>
 
-namespace lamiflow::app {
+namespace lamiflow::reports {
 
 struct PlotSeries {
   std::string label;
@@ -26,4 +26,4 @@ std::string plot_svg(const Plot& p);
 /// Writes plot_svg(p) to path; std::runtime_error when the file cannot be written.
 void write_plot(const Plot& p, const std::string& path);
 
-}  // namespace lamiflow::app
+}  // namespace lamiflow::reports

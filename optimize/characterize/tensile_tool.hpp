@@ -9,9 +9,9 @@
 #include <string>
 #include <vector>
 
-#include "app/csv_table.hpp"
+#include "optimize/characterize/csv_table.hpp"
 
-namespace lamiflow::app {
+namespace lamiflow::characterize {
 
 struct TensileOptions {
   /// CSV per specimen with columns force (N), strain_x (axial, -) and, for 45-degree
@@ -62,4 +62,4 @@ TensileResult analyze_tensile(const TensileOptions& o);
 /// The command: text report (or JSON), the material block printed or written. Returns 0.
 int run_tensile_tool(const TensileOptions& o, std::ostream& out);
 
-}  // namespace lamiflow::app
+}  // namespace lamiflow::characterize

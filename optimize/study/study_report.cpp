@@ -1,4 +1,4 @@
-#include "app/study_report.hpp"
+#include "optimize/study/study_report.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -11,7 +11,7 @@
 #include "reports/report_templates.hpp"
 #include "reports/table_file.hpp"
 
-namespace lamiflow::app {
+namespace lamiflow::study {
 namespace fs = std::filesystem;
 using reports::html_escape;
 
@@ -367,4 +367,4 @@ D.metrics.forEach((mname, m) => D.factors.forEach((f, k) => {
        << SCRIPT_END << "</script>\n</body></html>\n";
 }
 
-}  // namespace lamiflow::app
+}  // namespace lamiflow::study

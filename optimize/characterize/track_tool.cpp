@@ -1,4 +1,4 @@
-#include "app/track_tool.hpp"
+#include "optimize/characterize/track_tool.hpp"
 
 #include <algorithm>
 #include <array>
@@ -24,10 +24,13 @@
 #include <vtkTIFFReader.h>
 #include <vtkTIFFWriter.h>
 
-#include "app/csv_table.hpp"
-#include "app/svg_plot.hpp"
+#include "optimize/characterize/csv_table.hpp"
+#include "reports/svg_plot.hpp"
 
-namespace lamiflow::app {
+namespace lamiflow::characterize {
+
+using reports::Plot;
+using reports::PlotSeries;
 
 namespace fs = std::filesystem;
 
@@ -485,4 +488,4 @@ int run_track_tool(const TrackOptions& o, std::ostream& out) {
   return 0;
 }
 
-}  // namespace lamiflow::app
+}  // namespace lamiflow::characterize

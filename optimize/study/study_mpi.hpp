@@ -5,7 +5,7 @@
 /// MPI support (or outside mpirun) there is one rank.
 #include <string>
 
-namespace lamiflow::app {
+namespace lamiflow::study {
 
 struct MpiSession {
   int rank = 0, size = 1;
@@ -25,4 +25,4 @@ std::string mpi_note();
 /// True when the process was started by mpirun/mpiexec (environment), MPI support or not.
 bool started_by_mpirun();
 
-}  // namespace lamiflow::app
+}  // namespace lamiflow::study

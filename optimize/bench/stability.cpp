@@ -1,4 +1,4 @@
-#include "app/stability.hpp"
+#include "optimize/bench/stability.hpp"
 
 #include <algorithm>
 #include <chrono>
@@ -9,17 +9,15 @@
 
 #include <fmt/format.h>
 #include <omp.h>
-#include <unistd.h>
 
-#include "app/case_file.hpp"
-#include "app/model_builder.hpp"
+#include "geometry/model_builder.hpp"
 #include "core/contact/rigid_tool.hpp"
 #include "core/element/hex8.hpp"
 #include "core/materials/orientation/orientation.hpp"
 #include "core/simulation.hpp"
 #include "core/time/accuracy.hpp"
 
-namespace lamiflow::app {
+namespace lamiflow::optimize {
 namespace fs = std::filesystem;
 
 namespace {
@@ -93,125 +91,9 @@ StabilityCase block_case(std::string group, std::string parameter, std::vector<s
   return c;
 }
 
-// --- generated scenes ------------------------------------------------------------------------
-
-/// An LFT block 4 x 4 x 2 mm in the corner of three frictionless planes (floor z = 0, walls
-/// x = 0 and y = 0) squeezed by a press plane from 2 to 1 mm: the walls act as symmetry planes,
-/// so the flow is V3(a)'s homogeneous squeeze; the corner nodes touch three tools at once.
-const char* CORNER_TOML = R"(
-[case]
-title = "stability: block in a three-plane corner"
-[mesh]
-type = "block"
-[mesh.block]
-size = [4.0, 4.0, 2.0]
-divisions = [4, 4, 2]
-[materials.lft]
-type = "suspension"
-kappa = 1e3
-A0 = [0.5, 0.5, 0.0, 0.0, 0.0, 0.0]
-[[tools]]
-name = "floor"
-point = [0.0, 0.0, 0.0]
-normal = [0.0, 0.0, 1.0]
-[[tools]]
-name = "wall_x"
-point = [0.0, 0.0, 0.0]
-normal = [1.0, 0.0, 0.0]
-[[tools]]
-name = "wall_y"
-point = [0.0, 0.0, 0.0]
-normal = [0.0, 1.0, 0.0]
-[[tools]]
-name = "top"
-point = [0.0, 0.0, 2.0]
-normal = [0.0, 0.0, -1.0]
-motion = "press"
-[press]
-speed = 1.0
-final_gap = 1.0
-ramp_time = 0.1
-[time]
-mass_scaling = "dynamic"
-target_dt = 4e-5
-[output]
-frames = 2
-progress_seconds = 0
-write_frames = false
-)";
-
-/// An LFT block 10 x 2 x 2 mm hovering 0.5 mm above a knife-edge ridge (STL, flanks at 60
-/// degrees from the horizontal: a 60-degree edge, its face normals 120 degrees apart), pushed
-/// down by a press plane by 1 mm: it reaches the ridge after 0.5 mm and is cut 0.5 mm deep.
-const char* RIDGE_TOML = R"(
-[case]
-title = "stability: block pressed onto a knife-edge ridge"
-[mesh]
-type = "block"
-[mesh.block]
-origin = [-4.6, 0.0, 0.5]
-size = [10.0, 2.0, 2.0]
-divisions = [8, 2, 2]
-[materials.lft]
-type = "suspension"
-kappa = 1e3
-A0 = [0.5, 0.5, 0.0, 0.0, 0.0, 0.0]
-[[tools]]
-name = "ridge"
-shape = "mesh"
-file = "ridge.stl"
-[[tools]]
-name = "top"
-point = [0.0, 0.0, 2.5]
-normal = [0.0, 0.0, -1.0]
-motion = "press"
-[press]
-speed = 1.0
-initial_gap = 2.5
-final_gap = 1.5
-ramp_time = 0.1
-[time]
-mass_scaling = "dynamic"
-target_dt = 4e-5
-[output]
-frames = 2
-progress_seconds = 0
-write_frames = false
-)";
-constexpr double RIDGE_CLEARANCE = 0.5;  // mm between the block and the apex at t = 0
-
-/// The ridge z = -sqrt(3) |x| for |x| <= 6 mm, y in [-1, 3], triangles counter-clockwise seen
-/// from above; the left flank is listed first.
-TriangleSurface ridge_surface() {
-  TriangleSurface s;
-  const double w = 6.0, z = -std::sqrt(3.0) * w;
-  const int ny = 4;
-  for (int j = 0; j <= ny; ++j) {
-    const double y = -1.0 + 4.0 * j / ny;
-    s.vertices.push_back({-w, y, z});
-    s.vertices.push_back({0.0, y, 0.0});
-    s.vertices.push_back({w, y, z});
-  }
-  const auto id = [](int j, int i) { return static_cast<std::int32_t>(3 * j + i); };
-  for (int j = 0; j < ny; ++j) {  // left flank
-    s.triangles.push_back({id(j, 0), id(j, 1), id(j + 1, 1)});
-    s.triangles.push_back({id(j, 0), id(j + 1, 1), id(j + 1, 0)});
-  }
-  for (int j = 0; j < ny; ++j) {  // right flank
-    s.triangles.push_back({id(j, 1), id(j, 2), id(j + 1, 2)});
-    s.triangles.push_back({id(j, 1), id(j + 1, 2), id(j + 1, 1)});
-  }
-  return s;
-}
-
-std::string write_generated(const std::string& which) {
-  const fs::path dir = fs::temp_directory_path() / fmt::format("lamiflow_stability_{}", ::getpid());
-  fs::create_directories(dir);
-  const fs::path file = dir / (which + ".toml");
-  std::ofstream(file) << (which == "corner" ? CORNER_TOML : RIDGE_TOML);
-  if (which == "ridge") write_stl(ridge_surface(), (dir / "ridge.stl").string());
-  return file.string();
-}
+/// The ridge scene (templates/scenes/stability/ridge.toml): mm between the block and the apex
+/// of the ridge at t = 0.
+constexpr double RIDGE_CLEARANCE = 0.5;
 
 // --- checks ----------------------------------------------------------------------------------
 
@@ -468,7 +350,7 @@ std::vector<StabilityCase> stability_cases(bool quick) {
     StabilityCase c;
     c.group = "sharp corners";
     c.parameter = "three-plane corner";
-    c.scene = "corner";
+    c.scene = "stability/corner.toml";
     c.coeff = eta3;
     c.h0 = 2.0;
     c.kappa = 1e3;
@@ -482,7 +364,7 @@ std::vector<StabilityCase> stability_cases(bool quick) {
     StabilityCase d;
     d.group = "sharp corners";
     d.parameter = "60-degree STL ridge";
-    d.scene = "ridge";
+    d.scene = "stability/ridge.toml";
     d.check = StabilityCheck::ridge;
     add(d, true, true, "no contact before reach, no penetration; or a clean error");
   }
@@ -545,26 +427,15 @@ std::vector<StabilityCase> stability_cases(bool quick) {
   return out;
 }
 
-StabilityResult run_stability_case(const StabilityCase& c, const std::string& scenes_dir, bool trace) {
+StabilityResult run_stability_case(const StabilityCase& c, const std::string& scenes_dir, const CaseReader& read_case, bool trace) {
   StabilityResult r;
   const auto t0 = std::chrono::steady_clock::now();
   std::unique_ptr<Simulation> sim;
   try {
-    const bool generated = c.scene == "corner" || c.scene == "ridge";
-    const std::string file = generated ? write_generated(c.scene) : (fs::path(scenes_dir) / c.scene).string();
+    const std::string file = (fs::path(scenes_dir) / c.scene).string();
     std::vector<std::string> sets = c.sets;
     sets.push_back("output.progress_seconds=0");
-    const auto remove_generated = [&] {
-      std::error_code ec;
-      if (generated) fs::remove_all(fs::path(file).parent_path(), ec);
-    };
-    try {
-      sim = std::make_unique<Simulation>(make_model(read_case(file, sets)));  // reads the STL
-    } catch (...) {
-      remove_generated();
-      throw;
-    }
-    remove_generated();
+    sim = std::make_unique<Simulation>(geometry::make_model(read_case(file, sets)));  // reads the STL
   } catch (const std::exception& e) {
     r.outcome = "bad input";
     r.detail = e.what();
@@ -599,7 +470,7 @@ StabilityResult run_stability_case(const StabilityCase& c, const std::string& sc
   return r;
 }
 
-int bench_stability(const StabilityBenchOptions& o) {
+int bench_stability(const StabilityBenchOptions& o, const CaseReader& read_case) {
   if (o.threads > 0) omp_set_num_threads(o.threads);
   fmt::print("| group | parameter | expected | outcome | error vs closed form | tolerance | steps | wall (s) | measured / message |\n"
              "|---|---|---|---|---|---|---|---|---|\n");
@@ -609,7 +480,7 @@ int bench_stability(const StabilityBenchOptions& o) {
     if (!o.parameter.empty() && c.parameter.find(o.parameter) == std::string::npos) continue;
     StabilityCase cc = c;
     cc.sets.insert(cc.sets.end(), o.sets.begin(), o.sets.end());
-    const StabilityResult r = run_stability_case(cc, o.scenes, o.trace);
+    const StabilityResult r = run_stability_case(cc, o.scenes, read_case, o.trace);
     failed += r.pass || !c.limitation.empty() ? 0 : 1;
     std::string detail = r.detail;
     std::replace(detail.begin(), detail.end(), '|', '/');
@@ -623,4 +494,4 @@ int bench_stability(const StabilityBenchOptions& o) {
   return failed == 0 ? 0 : 1;
 }
 
-}  // namespace lamiflow::app
+}  // namespace lamiflow::optimize

@@ -12,9 +12,10 @@
 #include <string>
 #include <vector>
 
+#include "optimize/case_reader.hpp"
 #include "reports/metrics.hpp"
 
-namespace lamiflow::app {
+namespace lamiflow::study {
 
 /// Bad plan input: the message names the plan file, line, key, value and admissible range.
 class PlanError : public std::runtime_error {
@@ -76,7 +77,7 @@ struct StudyPlan {
 /// Reads and validates a plan (kind "optimize" or "doe"): every key checked, every varied
 /// key tried on the base case at its bounds or levels, metric and algorithm names checked.
 /// Throws PlanError.
-StudyPlan read_plan(const std::string& path, const std::string& kind);
+StudyPlan read_plan(const std::string& path, const std::string& kind, const CaseReader& read_case);
 
 /// One evaluated point.
 struct PointResult {
@@ -107,9 +108,9 @@ std::vector<PointResult> run_points(const StudyPlan& plan, const std::string& st
 
 /// `lamiflow optimize PLAN.toml`: exit 0 (done, the optimum is feasible), 1 (done, no
 /// feasible point found), 2 (bad plan).
-int optimize_study(const std::string& plan_file, const StudyRunOptions& o);
+int optimize_study(const std::string& plan_file, const StudyRunOptions& o, const CaseReader& read_case);
 /// `lamiflow doe PLAN.toml`: exit 0 (every case done), 1 (some cases failed; recorded), 2 (bad plan).
-int doe_study(const std::string& plan_file, const StudyRunOptions& o);
+int doe_study(const std::string& plan_file, const StudyRunOptions& o, const CaseReader& read_case);
 
 /// The points of a DOE plan: overrides of each case (without the plan's common sets) and the
 /// factor values as numbers (NaN for string levels: the level index is in `level`).
@@ -122,4 +123,4 @@ std::vector<DoePoint> doe_points(const StudyPlan& plan);
 /// Formats a number as a --set value (shortest round-trip text, at most 12 significant digits).
 std::string set_value(double v);
 
-}  // namespace lamiflow::app
+}  // namespace lamiflow::study

@@ -9,7 +9,7 @@
 #include <string>
 #include <vector>
 
-namespace lamiflow::app {
+namespace lamiflow::characterize {
 
 /// A grey-level image on the 8-bit scale 0..255 (16-bit images are scaled by 255/65535,
 /// colour images converted with the Rec. 601 luma weights 0.299, 0.587, 0.114).
@@ -81,4 +81,4 @@ std::vector<TrackRow> track_images(const TrackOptions& o);
 /// The command: writes the CSV (and plot), prints a summary on `out`. Returns 0.
 int run_track_tool(const TrackOptions& o, std::ostream& out);
 
-}  // namespace lamiflow::app
+}  // namespace lamiflow::characterize

@@ -1,4 +1,4 @@
-#include "app/carrier_bench.hpp"
+#include "optimize/bench/carrier_bench.hpp"
 
 #include <algorithm>
 #include <array>
@@ -11,13 +11,12 @@
 #include <fmt/format.h>
 #include <omp.h>
 
-#include "app/case_file.hpp"
-#include "app/model_builder.hpp"
+#include "geometry/model_builder.hpp"
 #include "core/element/hex8.hpp"
 #include "core/numeric/interp.hpp"
 #include "core/simulation.hpp"
 
-namespace lamiflow::app {
+namespace lamiflow::optimize {
 
 namespace {
 
@@ -196,13 +195,14 @@ std::vector<std::string> reduced_carrier_sets(const CarrierControls& c) {
           "output.frames=0", "output.progress_seconds=0"};
 }
 
-CarrierRun run_carrier(const std::string& scene, const CarrierControls& c, const std::vector<std::string>& extra) {
+CarrierRun run_carrier(const std::string& scene, const CarrierControls& c, const std::vector<std::string>& extra,
+                       const CaseReader& read_case) {
   CarrierRun r;
   r.controls = c;
   std::vector<std::string> sets = reduced_carrier_sets(c);
   sets.insert(sets.end(), extra.begin(), extra.end());
   try {
-    Simulation sim(make_model(read_case(scene, sets)));
+    Simulation sim(geometry::make_model(read_case(scene, sets)));
     r.n_elements = sim.n_elements();
     r.mesh = sim.mesh();
     const RunSummary s = sim.run(nullptr);
@@ -287,7 +287,7 @@ CarrierErrors compare_carrier_runs(const CarrierRun& ref, const CarrierRun& r) {
   return e;
 }
 
-int bench_carrier(const CarrierBenchOptions& opt) {
+int bench_carrier(const CarrierBenchOptions& opt, const CaseReader& read_case) {
   CarrierBenchOptions o = opt;
   if (o.quick) {
     // Seconds: a coarse reference and one variant per control.
@@ -343,7 +343,7 @@ int bench_carrier(const CarrierBenchOptions& opt) {
   for (std::size_t i = 0; i < plan.size(); ++i) {
     const auto& [group, pc] = plan[i];
     fmt::print(stderr, "bench carrier: run {}/{}: {} {} ({})\n", i + 1, plan.size(), group, pc.first, fmt_controls(pc.second));
-    CarrierRun r = run_carrier(o.scene, pc.second, o.sets);
+    CarrierRun r = run_carrier(o.scene, pc.second, o.sets, read_case);
     if (i == 0) {
       if (!r.ok) {
         fmt::print("reference run failed: {}\n", r.message);
@@ -381,4 +381,4 @@ int bench_carrier(const CarrierBenchOptions& opt) {
   return 0;
 }
 
-}  // namespace lamiflow::app
+}  // namespace lamiflow::optimize

@@ -10,8 +10,9 @@
 #include <vector>
 
 #include "core/case.hpp"
+#include "optimize/case_reader.hpp"
 
-namespace lamiflow::app {
+namespace lamiflow::characterize {
 
 struct KappaOptions {
   std::string case_file;
@@ -65,9 +66,9 @@ struct KappaResult {
 
 /// Runs both single-element models. kappa_average is the time average of kappa over the
 /// adaptive run (trapezoidal rule over its history samples).
-KappaResult analyze_kappa(const KappaOptions& o);
+KappaResult analyze_kappa(const KappaOptions& o, const CaseReader& read_case);
 
 /// The command: text report or JSON on `out`, plots with plots_dir. Returns 0.
-int run_kappa_tool(const KappaOptions& o, std::ostream& out);
+int run_kappa_tool(const KappaOptions& o, const CaseReader& read_case, std::ostream& out);
 
-}  // namespace lamiflow::app
+}  // namespace lamiflow::characterize

@@ -1,6 +1,6 @@
 /// \file orientation_tool.cpp
 /// Homogeneous-flow orientation tool (see orientation_tool.hpp).
-#include "app/orientation_tool.hpp"
+#include "optimize/characterize/orientation_tool.hpp"
 
 #include <algorithm>
 #include <charconv>
@@ -13,7 +13,7 @@
 
 #include "core/materials/orientation/orientation.hpp"
 
-namespace lamiflow::app {
+namespace lamiflow::characterize {
 
 namespace {
 
@@ -259,4 +259,4 @@ int run_orientation_tool(const OrientationToolOptions& options, std::ostream& ou
   return 0;
 }
 
-}  // namespace lamiflow::app
+}  // namespace lamiflow::characterize

@@ -1,4 +1,4 @@
-#include "app/rheology_tool.hpp"
+#include "optimize/characterize/rheology_tool.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -9,11 +9,14 @@
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
 
-#include "app/data_stats.hpp"
-#include "app/svg_plot.hpp"
+#include "optimize/characterize/data_stats.hpp"
+#include "reports/svg_plot.hpp"
 #include "core/materials/orientation/orientation.hpp"
 
-namespace lamiflow::app {
+namespace lamiflow::characterize {
+
+using reports::Plot;
+using reports::PlotSeries;
 
 namespace fs = std::filesystem;
 
@@ -302,4 +305,4 @@ int run_rheology_tool(const RheologyOptions& o, std::ostream& out) {
   return 0;
 }
 
-}  // namespace lamiflow::app
+}  // namespace lamiflow::characterize

@@ -26,8 +26,9 @@
 #include <vector>
 
 #include "core/mesh/mesh.hpp"
+#include "optimize/case_reader.hpp"
 
-namespace lamiflow::app {
+namespace lamiflow::optimize {
 
 /// The controls one run of the benchmark varies.
 struct CarrierControls {
@@ -82,7 +83,8 @@ struct CarrierErrors {
 
 /// Runs the reduced carrier with the controls (and extra overrides); a failed run has
 /// ok = false and its message.
-CarrierRun run_carrier(const std::string& scene, const CarrierControls& c, const std::vector<std::string>& sets);
+CarrierRun run_carrier(const std::string& scene, const CarrierControls& c, const std::vector<std::string>& sets,
+                       const CaseReader& read_case);
 
 /// r against ref at the reference's material points (LFT centroids, nodes).
 CarrierErrors compare_carrier_runs(const CarrierRun& ref, const CarrierRun& r);
@@ -94,6 +96,6 @@ std::vector<std::string> reduced_carrier_sets(const CarrierControls& c);
 
 /// `lamiflow bench carrier`: the Markdown table on stdout; exit 0, or 1 when the reference
 /// run fails (a failed variant is reported in its row).
-int bench_carrier(const CarrierBenchOptions& o);
+int bench_carrier(const CarrierBenchOptions& o, const CaseReader& read_case);
 
-}  // namespace lamiflow::app
+}  // namespace lamiflow::optimize

@@ -1,0 +1,44 @@
+#pragma once
+/// \file results_sink.hpp
+/// What a run leaves behind as it goes: results.h5 written through the run's output
+/// callbacks, and summary.json at its end (README "Results file").
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "core/simulation.hpp"
+#include "reports/results_file.hpp"
+
+namespace lamiflow::reports {
+
+/// Writes results.h5 as the run goes: mesh at the start, frames when due, the history with
+/// every frame and every 200 samples, and /failure when the run stops on an error. It only
+/// records: the run is driven by its caller.
+class ResultsSink final : public OutputSink {
+ public:
+  /// `resolved`: the resolved case (TOML text), kept as the attribute resolved_case.
+  ResultsSink(const std::string& path, std::string resolved);
+
+  void on_start(const Simulation& s) override;
+  void on_frame(const Simulation& s) override;
+  void on_history(const Simulation& s) override;
+  void on_failure(const Simulation& s, const SimulationError& e) override;
+  void on_finish(const Simulation& s, const RunSummary& r) override;
+
+ private:
+  ResultsWriter m_w;
+  std::string m_resolved;
+  std::vector<double> m_pos, m_vel, m_ori, m_sig, m_cp, m_offsets;  ///< frame scratch, 3 or 6 per node/element
+  long m_samples = 0;
+};
+
+/// Triangulation of tool k for the results file: mesh tools as given; planes and disks as a
+/// square or a disk patch around the charge (1.5 times its plan extent), in the tool frame.
+/// v: xyz per vertex (mm), t: three vertex ids per triangle.
+void tool_triangulation(const Simulation& s, std::size_t k, std::vector<double>& v, std::vector<std::int64_t>& t);
+
+/// summary.json of a finished run: the run summary's figures and the element kernels used
+/// (`kernel_isa`); non-finite optional figures are written as null.
+void write_summary_json(const std::string& path, const RunSummary& s, const std::string& kernel_isa);
+
+}  // namespace lamiflow::reports
