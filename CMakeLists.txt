@@ -12,7 +12,7 @@ endif()
 # Target ISA. Not -march=native: Debian 12's g++ 12.2 miscompiles with AVX-512 enabled
 # (-mavx512f, -march=x86-64-v4 or native on AVX-512 CPUs), even at -O1: the aggregate
 # `std::vector<double> v{0.5, 0.5, 0, 0, 0, 0}` inside a struct is stored as four 0.5s (a
-# vpbroadcastq of the first element; README "Known limitations"). x86-64-v3 (AVX2 + FMA) is
+# vpbroadcastq of the first element; core/README.md "Known limitations"). x86-64-v3 (AVX2 + FMA) is
 # the widest level that compiles correctly here.
 set(LAMIFLOW_ARCH "x86-64-v3" CACHE STRING "Value of -march (empty: compiler default)")
 option(LAMIFLOW_BUILD_TESTS "Build the GoogleTest suites and benchmarks" ON)

@@ -80,7 +80,7 @@ int run_case(const RunOptions& o) {
   }
   if (rc == 0) {
     // Quasi-static check: a mass-scaled run whose kinetic energy is a sizeable share of the work
-    // answers for the scaled density, not the material (README "Stability stress tests").
+    // answers for the scaled density, not the material (core/README.md "Stability stress tests").
     const double ke_ratio = s.ke_w_max_late;
     if (ke_ratio > optimize::QUASI_STATIC_KE_RATIO)
       fmt::print(stderr,

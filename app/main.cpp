@@ -100,7 +100,7 @@ int main(int argc, char** argv) {
   c_ori->add_option("--substeps", ot.substeps_per_sample, "Steps per output interval (0: adaptive, error ~1e-9)")->capture_default_str();
   c_ori->add_option("--mirror", ot.mirror_axes, "Filippov mirror average over axes \"i,j\" (ORF sliding modes)");
 
-  // Material characterization (README "Material characterization"): seed Section 2, A1, A2.2.
+  // Material characterization (optimize/README.md "Material characterization"): seed Section 2, A1, A2.2.
   RheologyOptions rh;
   std::string rh_thickness;
   auto* c_rh = app.add_subcommand("rheology", "Rheometer data reduction (seed Eqs. 1-2) and the model-consistent eta_E (NLopt)");
@@ -152,17 +152,17 @@ int main(int argc, char** argv) {
   c_kp->add_flag("--json", kp.json, "Print one JSON object");
   c_kp->add_option("--plots", kp.plots_dir, "Folder for SVG plots");
 
-  // Studies (README "Studies: optimization and design of experiments").
+  // Studies (optimize/README.md "Studies: optimization and design of experiments").
   std::string opt_plan;
   StudyRunOptions opt_o;
   auto* c_opt = app.add_subcommand("optimize", "Optimize case keys with NLopt: PLAN.toml names the base case, variables, objective and constraints");
-  c_opt->add_option("plan", opt_plan, "Optimization plan (TOML; keys in README \"Studies\")")->required()->check(CLI::ExistingFile);
+  c_opt->add_option("plan", opt_plan, "Optimization plan (TOML; keys in optimize/README.md)")->required()->check(CLI::ExistingFile);
   c_opt->add_option("-o,--output", opt_o.output_dir, "Study folder (default: the plan's study.output, else results/studies/<plan name>)");
   c_opt->add_flag("-q,--quiet", opt_o.quiet, "No progress output");
   std::string doe_plan;
   StudyRunOptions doe_o;
   auto* c_doe = app.add_subcommand("doe", "Design of experiments over case keys: full factorial, Latin hypercube or Sobol; cases in parallel, resumable, MPI under mpirun");
-  c_doe->add_option("plan", doe_plan, "DOE plan (TOML; keys in README \"Studies\")")->required()->check(CLI::ExistingFile);
+  c_doe->add_option("plan", doe_plan, "DOE plan (TOML; keys in optimize/README.md)")->required()->check(CLI::ExistingFile);
   c_doe->add_option("-o,--output", doe_o.output_dir, "Study folder (default: the plan's study.output, else results/studies/<plan name>)");
   c_doe->add_option("-j,--jobs", doe_o.jobs, "Cases run at once (default: the plan's study.jobs; 0 there: the machine's cores, shared by the MPI ranks)");
   c_doe->add_flag("-q,--quiet", doe_o.quiet, "No progress output");

@@ -1,6 +1,6 @@
 #pragma once
 /// \file designs.hpp
-/// Designs of experiments on the unit cube [0, 1]^d (README "Design of experiments"): full
+/// Designs of experiments on the unit cube [0, 1]^d (optimize/README.md "Design of experiments"): full
 /// factorial, Latin hypercube (seeded) and the Sobol sequence with the Joe-Kuo direction
 /// numbers [JoeKuo2008]. Points are rows; a study maps each coordinate onto a factor's range
 /// or levels.

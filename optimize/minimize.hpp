@@ -18,7 +18,7 @@ struct Evaluation {
   bool ok = true;
 };
 
-/// Algorithms by name (README "Optimization"): local derivative-free cobyla, bobyqa,
+/// Algorithms by name (optimize/README.md "Algorithms and the acceptance case"): local derivative-free cobyla, bobyqa,
 /// neldermead, sbplx; global direct-l, crs2, isres.
 std::vector<std::string> algorithm_names();
 bool is_algorithm(const std::string& name);

@@ -157,7 +157,7 @@ std::vector<double> solver_squeeze_stress(const SuspensionParams& p, const Squee
   s.time.end_time = duration;
   s.time.safety = o.safety;
   // Fixed mass scaling to about o.steps steps. Inertia adds rho (v/h) L^2 / (16 eta*) to the
-  // stress (V10); with these targets that is below 1e-4 (README "Material characterization").
+  // stress (V10); with these targets that is below 1e-4 (optimize/README.md "Material characterization").
   s.time.mass_scaling = MassScaling::fixed;
   s.time.target_dt = duration / static_cast<double>(o.steps);
   s.output.frames_enabled = false;

@@ -267,7 +267,7 @@ ReportSummary write_report(const std::string& run_dir, const ReportOptions& o) {
       "<p class=\"note\">Thresholds: full fill {:.3g} % of the lower mold, covered where the charge lies within {:.3g} "
       "of its initial thickness ({:.3g} mm) of the mold; press capacity {}; WFT locking angle {:.3g}&deg;; wrinkling "
       "indicator {:.3g}; scaled Jacobian &ge; {:.3g}. Report defaults unless given to <code>lamiflow report</code> "
-      "(README &ldquo;Results, images and the report&rdquo; defines each metric).</p>\n",
+      "(reports/README.md &ldquo;Results, images and the report&rdquo; defines each metric).</p>\n",
       100 * th.fill_required, th.fill_tolerance, th.fill_tolerance * c.topo.initial_thickness,
       th.press_capacity > 0 ? fmt::format("{:.4g} N (given)", th.press_capacity)
                             : (c.info.capacity > 0 ? fmt::format("{:.4g} N (press.capacity of the case)", c.info.capacity)
@@ -382,7 +382,7 @@ ReportSummary write_report(const std::string& run_dir, const ReportOptions& o) {
   const std::string maps = gallery(map_html, "Final frame. Stress maps of the fibre layer with its fibre directions in black (seed Fig. 12); "
                                              "colour limits at the 99th percentile.");
 
-  std::string files = "<ul>\n<li><code>results.h5</code>: every field (README &ldquo;Results file&rdquo;)</li>\n";
+  std::string files = "<ul>\n<li><code>results.h5</code>: every field (reports/README.md &ldquo;Results file&rdquo;)</li>\n";
   if (sum.vtk_frames > 0)
     files += fmt::format("<li><code>results.pvd</code> with <code>vtk/</code>: {} frames of the charge (.vtu) and its tools (.vtp), for ParaView</li>\n", sum.vtk_frames);
   files += "<li><a href=\"history.csv\">history.csv</a>: every history series</li>\n"

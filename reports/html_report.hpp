@@ -2,7 +2,7 @@
 /// \file html_report.hpp
 /// The run report, regenerated from results.h5 alone: RUN_DIR/report/ (index.html from
 /// templates/report/, images, plots, the feasibility verdict; one folder, offline),
-/// RUN_DIR/results.pvd + RUN_DIR/vtk/ (ParaView). README "Results, images and the report".
+/// RUN_DIR/results.pvd + RUN_DIR/vtk/ (ParaView). reports/README.md "Results, images and the report".
 #include <string>
 #include <vector>
 

@@ -2,7 +2,7 @@
 /// \file images.hpp
 /// Offscreen PNG images of a run (VTK through OSMesa, reports/offscreen_gl.hpp): deformation
 /// snapshots (seed Fig. 10), fibre orientation glyphs (Fig. 11), stress maps with black glyphs
-/// (Fig. 12), thickness, contact, fill and WFT shear-angle maps. README "Results, images and
+/// (Fig. 12), thickness, contact, fill and WFT shear-angle maps. reports/README.md "Results, images and
 /// the report" describes every view.
 #include <limits>
 #include <memory>

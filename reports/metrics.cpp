@@ -820,7 +820,7 @@ void add_part_metrics(RunMetrics& m, const RunContext& c, const FrameData& last,
       // quadratic along the line) is integrated exactly by 2-point Gauss. Each volume uses the
       // lines of the in-plane parametric direction most aligned with its bound's normal (x for
       // x bounds, y for y bounds), so the integrand is smooth across the lines: NP midpoints
-      // across, 2 Gauss points through the thickness (README "Studies", "Metrics": 6e-5 against
+      // across, 2 Gauss points through the thickness (optimize/README.md "Studies", "Metrics": 6e-5 against
       // converged sampling on a coarse charge).
       constexpr int NP = 64;
       const Eigen::Matrix3d jc = centroid_jacobian(last.positions, h);

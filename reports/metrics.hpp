@@ -1,6 +1,6 @@
 #pragma once
 /// \file metrics.hpp
-/// Molding-feasibility metrics computed from results.h5 alone (README "Results, images and the
+/// Molding-feasibility metrics computed from results.h5 alone (reports/README.md "Results, images and the
 /// report" defines each): fibre principal direction, formed thickness, WFT in-plane shear
 /// angle, wrinkling indicator, element quality, mold fill, and the feasibility verdict.
 /// Free functions on ResultsReader data, so studies (DOE, optimization) reuse them: a study
@@ -38,7 +38,7 @@ struct Thresholds {
   double wrinkling_limit = 0.25;        ///< wrinkling indicator limit at the final frame (fraction of the laminate thickness)
   double min_scaled_jacobian = 0.2;     ///< element quality limit over all frames
   double gap_tolerance = 0.01;          ///< mm, plus 1e-3 of the stroke: the mold counts as closed
-  /// Trim line of the part (README "Metrics"): plan rectangle [xmin, xmax, ymin, ymax] in mm.
+  /// Trim line of the part (optimize/README.md "Metrics"): plan rectangle [xmin, xmax, ymin, ymax] in mm.
   /// Empty: a tray's outer flange edge (+-length/2, +-width/2), else the plan extent of the
   /// lower mold when it is a disk or a mesh; a plane lower mold has none unless given. When
   /// given, the fill counts only the lower mold inside it (a plane: the rectangle itself).
@@ -262,7 +262,7 @@ struct NamedMetric {
   std::string name, unit, doc;
   double value = NaN;
 };
-/// Every metric of a run as a flat list, in a fixed order (README "Metrics" lists them);
+/// Every metric of a run as a flat list, in a fixed order (optimize/README.md "Metrics" lists them);
 /// `alignment.<region>` for each AlignmentRegion of t.
 std::vector<NamedMetric> metric_list(const RunMetrics& m, const Thresholds& t);
 /// The names, units and docs without values (for validation and help): as metric_list.

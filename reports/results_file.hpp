@@ -1,6 +1,6 @@
 #pragma once
 /// \file results_file.hpp
-/// results.h5: the contract scripts rely on (README "Results file").
+/// results.h5: the contract scripts rely on (reports/README.md "Results file").
 ///
 ///   /mesh/nodes       (N x 3) reference coordinates, mm
 ///   /mesh/hexahedra   (M x 8) 0-based node ids, VTK/gmsh node order

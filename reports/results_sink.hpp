@@ -1,7 +1,7 @@
 #pragma once
 /// \file results_sink.hpp
 /// What a run leaves behind as it goes: results.h5 written through the run's output
-/// callbacks, and summary.json at its end (README "Results file").
+/// callbacks, and summary.json at its end (reports/README.md "Results file").
 #include <cstdint>
 #include <string>
 #include <vector>

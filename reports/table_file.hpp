@@ -1,6 +1,6 @@
 #pragma once
 /// \file table_file.hpp
-/// A study's summary table as HDF5 (README "Design of experiments"): one dataset per column
+/// A study's summary table as HDF5 (optimize/README.md "Design of experiments"): one dataset per column
 /// under /summary (float64 for numbers, variable-length UTF-8 strings for text), the column
 /// order in the attribute `columns` of /summary, and root attributes (plan, design, ...).
 /// HDF5 stays inside reports/ (STYLE.md 1).

@@ -1,7 +1,7 @@
 #pragma once
 /// \file vtk_export.hpp
 /// results.pvd + one .vtu per frame (the charge) and one .vtp per frame and tool (VTK XML
-/// writers, appended raw binary, LZ4-compressed), for ParaView. README "Results, images and
+/// writers, appended raw binary, LZ4-compressed), for ParaView. reports/README.md "Results, images and
 /// the report" lists the arrays.
 #include <cstdint>
 #include <memory>

@@ -182,7 +182,7 @@ std::vector<std::string> reduced_carrier_sets(const CarrierControls& c) {
           "tray.flange_width=80", "tray.corner_radius=30", "tray.bottom_fillet=10", "tray.flange_fillet=6",
           "tray.mesh_size=15", "charges[0].length=420", "charges[0].width=320",
           "charges[0].corner_chamfer=0",  // square corners, as the small-tray test
-          "time.selective_mass=\"off\"",  // lumped scaling, as the table in the README was measured
+          "time.selective_mass=\"off\"",  // lumped scaling, as the table in core/README.md was measured
           "tray.curvature_segments=12",    // the fillet triangulation it was measured with
           fmt::format("charges[0].mesh_size={:g}", c.mesh_size), fmt::format("layers[0].divisions={}", d),
           fmt::format("layers[1].divisions={}", d), fmt::format("layers[2].divisions={}", d),

@@ -1,6 +1,6 @@
 #pragma once
 /// \file carrier_bench.hpp
-/// `lamiflow bench carrier` (issue 8, README "Run time against error"): work against precision
+/// `lamiflow bench carrier` (issue 8, core/README.md "Run time against error"): work against precision
 /// on a reduced battery carrier (a small quarter tray from templates/scenes/battery_carrier.toml
 /// with --set overrides). A reference run, fine in every control, is compared with runs that
 /// coarsen one control at a time (and, to estimate the reference's own error, runs finer in

@@ -28,7 +28,7 @@ constexpr double ETA_E = 4.7, ETA_S = 0.094, RHO_LFT = 1.455e-9;
 /// random in the plane normal to the press), both viscosity models.
 constexpr double eta_star(double eta_e, double eta_s) { return eta_s + (eta_e - 3.0 * eta_s) / 12.0; }
 
-// Tolerances (every finished run must meet them; see README "Stability stress tests").
+// Tolerances (every finished run must meet them; see core/README.md "Stability stress tests").
 /// V8: energy balance as a fraction of the external work.
 constexpr double TOL_ENERGY = 0.01;
 /// V10 is exact for the homogeneous squeeze at constant speed, but the start-up (ramp) and the
@@ -36,7 +36,7 @@ constexpr double TOL_ENERGY = 0.01;
 /// own size: `bench squeeze` measured the force error within 12 % of the V10 term at an 18 %
 /// term. The force tolerance gets 15 % of the V10 term on top of the case's tolerance.
 constexpr double V10_MODEL_SHARE = 0.15;
-/// Contact with a rigid tool: penetration after a step is round-off (README, 1e-15 mm measured).
+/// Contact with a rigid tool: penetration after a step is round-off (core/README.md, 1e-15 mm measured).
 constexpr double TOL_PENETRATION = 1e-6;  // mm
 /// Eigenvalues and trace of A after project_admissible: it accepts A when its principal minors
 /// are >= 0, so an eigenvalue at 0 can sit a few round-offs of the minors below it.
@@ -306,7 +306,7 @@ std::vector<StabilityCase> stability_cases(bool quick) {
     // Flat elements in one column (the thin direction along the press): the column's zig-zag
     // (hourglass) mode grows under the compressive stress, held only by the viscous hourglass
     // control c_hg (8/3) eta sqrt(A_max), far weaker than a thin element's physical resistance
-    // to it (README "Known limitations"). AR 10 holds with hourglass = 1 or a 5x smaller
+    // to it (core/README.md "Known limitations"). AR 10 holds with hourglass = 1 or a 5x smaller
     // target step; AR 20 does not.
     StabilityCase c = block_case("aspect ratio", "10 (flat: 1 x 0.1 x 1), target_dt 1e-5",
                                  {"mesh.block.size=[1.0, 1.0, 1.0]", "mesh.block.divisions=[1, 10, 1]"});
@@ -376,7 +376,7 @@ std::vector<StabilityCase> stability_cases(bool quick) {
       // Eq. (11) with the fibres along the compression: a tilt theta of the fibres adds
       // (eta_E - 3 eta_S) D33 theta to tau13, a negative stiffness (viscous fibre buckling);
       // the homogeneous solution is unstable and the force collapses once the tilt has grown
-      // (README "Known limitations"). IISO's scalar viscosity has no such term.
+      // (core/README.md "Known limitations"). IISO's scalar viscosity has no such term.
       StabilityCase c = squeeze_case("orientation edge", "A0 = e3 e3 (tensor)", quick,
                                      {"materials.lft.A0=[0.0, 0.0, 1.0, 0.0, 0.0, 0.0]", "materials.lft.viscosity=\"tensor\""}, ETA_E);
       c.limitation = "Eq. 11 fibre buckling";

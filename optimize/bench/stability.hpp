@@ -50,7 +50,7 @@ struct StabilityCase {
   /// The run is inertia-dominated by construction: correct means flagged (KE/W above
   /// QUASI_STATIC_KE_RATIO), whatever the force.
   bool flag_inertia = false;
-  /// Non-empty: a documented limitation (README "Known limitations"); a miss is reported as
+  /// Non-empty: a documented limitation (core/README.md "Known limitations"); a miss is reported as
   /// such and not counted as a failure of the sweep.
   std::string limitation;
   std::string note;       ///< what is expected, for the table
@@ -69,7 +69,7 @@ struct StabilityResult {
 /// Largest kinetic energy over external work in the second half of a run (history samples):
 /// the quasi-static check. `lamiflow run` warns above QUASI_STATIC_KE_RATIO.
 double kinetic_ratio(const Simulation& s);
-/// KE / W_ext above which a run is inertia-dominated (README "Stability stress tests").
+/// KE / W_ext above which a run is inertia-dominated (core/README.md "Stability stress tests").
 inline constexpr double QUASI_STATIC_KE_RATIO = 0.05;
 
 /// The sweep. quick = true: the coarse variant of each group (the test subset, ~1 s a case).

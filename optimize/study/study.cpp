@@ -150,7 +150,7 @@ class PlanTable {
       if (m_seen.count(key) || std::find(sub_tables.begin(), sub_tables.end(), key) != sub_tables.end()) continue;
       std::string known;
       for (const auto& s : m_seen) known += (known.empty() ? "" : ", ") + s;
-      fail(key, fmt::format("unknown key (known here: {}; README \"Studies\" lists the plan keys)", known));
+      fail(key, fmt::format("unknown key (known here: {}; optimize/README.md \"Plan keys\" lists them)", known));
     }
   }
 

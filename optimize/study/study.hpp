@@ -1,6 +1,6 @@
 #pragma once
 /// \file study.hpp
-/// Studies on case files (README "Studies: optimization and design of experiments"): a plan
+/// Studies on case files (optimize/README.md "Studies: optimization and design of experiments"): a plan
 /// (TOML) names a base case, the case keys to vary (the paths of --set), the metrics to read
 /// back (reports::metric_list) and either an optimizer (`lamiflow optimize`) or a design of
 /// experiments (`lamiflow doe`). Each point runs as its own `lamiflow run` process in its own

@@ -1,5 +1,5 @@
-/// `lamiflow bench carrier` (app/carrier_bench.cpp): the comparison at common material points
-/// and the command's quick option set. The full benchmark's table is in the README
+/// `lamiflow bench carrier` (optimize/bench/carrier_bench.cpp): the comparison at common material points
+/// and the command's quick option set. The full benchmark's table is in core/README.md
 /// ("Run time against error").
 #include <gtest/gtest.h>
 

@@ -1,4 +1,4 @@
-/// Results, images and the report end to end (README "Results, images and the report"): a
+/// Results, images and the report end to end (reports/README.md "Results, images and the report"): a
 /// small rheometer run, its VTK files read back by VTK's own XML readers (/usr/bin/python3 with
 /// python3-vtk9), the report loaded by headless Chromium, a hybrid LFT/WFT/LFT laminate on a
 /// disk mold (shear angle, fill, verdict), and a run without frames (no images, no VTK files).

@@ -1,4 +1,4 @@
-/// `lamiflow doe` (README "Studies"): a factorial design whose cases run in parallel, with a
+/// `lamiflow doe` (optimize/README.md "Studies"): a factorial design whose cases run in parallel, with a
 /// failing factor level recorded as failed while the study goes on, the summary as CSV, HDF5
 /// and HTML, resuming (finished cases are not rerun), a bad plan, and the cases shared over 2
 /// MPI ranks under mpirun (only when CMake found MPI).

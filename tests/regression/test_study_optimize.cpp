@@ -1,4 +1,4 @@
-/// Acceptance test of `lamiflow optimize` (README "Studies"): the smallest rectangular charge
+/// Acceptance test of `lamiflow optimize` (optimize/README.md "Studies"): the smallest rectangular charge
 /// that fills a flat part, against its closed form, on a coarse mesh with a fine-mesh
 /// confirmation; then the rerun resumes from the study folder without running anything.
 ///

@@ -79,7 +79,7 @@ inline const std::vector<std::string> SMALL_TRAY = {
     "charges[0].length=420", "charges[0].width=320", "charges[0].mesh_size=20", "layers[1].divisions=1",
     "charges[0].corner_chamfer=0",  // square corners (structured mesh): they form on this tray
     "press.schedule=[[41.0, 20.0], [7.0, 20.0], [5.0, 2.0], [3.0, 2.0]]", "output.frames=4",
-    "time.selective_mass=\"off\"", "tray.curvature_segments=12"};  // as its README figures were measured
+    "time.selective_mass=\"off\"", "tray.curvature_segments=12"};  // as its figures in core/README.md were measured
 
 /// Last value of a history series.
 inline double last_value(const Simulation& s, const std::string& key) { return s.history().at(key).back(); }

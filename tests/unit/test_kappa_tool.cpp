@@ -38,7 +38,7 @@ TEST(Kappa, PressCaseGivesTheChargeElement) {
 }
 
 // On the seed's conditions (V1 scene). What the lagged Eq. (19) gives is reported, not tuned
-// (README "Known limitations"): kappa jumps from 88.7 to ~1070 MPa and decays to ~160 MPa
+// (core/README.md "Known limitations"): kappa jumps from 88.7 to ~1070 MPa and decays to ~160 MPa
 // (with the orientation-dependent stable step; with the former orientation-free estimate, a
 // 2.8x smaller step, it peaked at ~800 and decayed to ~40 MPa: the lagged update depends on
 // the step).

@@ -70,7 +70,7 @@ TEST(KernelIsa, Avx512AndBuildKernelsGiveTheSameFormingToRoundOff) {
   if (!has(avail, "avx512")) GTEST_SKIP() << "no AVX-512 kernels in this build or on this CPU";
   IsaGuard guard;
   // One model for both runs: gmsh 4.8 does not triangulate the molds identically every time
-  // (README "Known limitations"), which alone moves the result by more than round-off.
+  // (core/README.md "Known limitations"), which alone moves the result by more than round-off.
   const ModelSpec model = test::scene_model("battery_carrier.toml", small_tray_first_second());
   kernel::select_kernel_isa("avx512");
   const auto a = test::run_model(model);
@@ -113,7 +113,7 @@ TEST(KernelIsa, Avx512ObjectDefinesOnlyItsOwnSymbols) {
   // Every symbol the object exports must lie in lamiflow::kernel::avx512 (or be a template
   // instantiated with its types): an inline function or template compiled for AVX-512 under a
   // shared name could be the copy the linker keeps for the whole program, which would then
-  // need AVX-512 and be exposed to g++ 12.2's AVX-512 constant bug (README "Known limitations").
+  // need AVX-512 and be exposed to g++ 12.2's AVX-512 constant bug (core/README.md "Known limitations").
   const std::string cmd = std::string("nm -C --defined-only '") + LAMIFLOW_AVX512_OBJECT + "'";
   FILE* p = popen(cmd.c_str(), "r");
   ASSERT_NE(p, nullptr) << cmd;

@@ -1,4 +1,4 @@
-/// The README's case-file reference is the output of `lamiflow help case`.
+/// The case-file reference (templates/README.md) is the output of `lamiflow help case`.
 #include <gtest/gtest.h>
 
 #include <fstream>
@@ -7,8 +7,8 @@
 #include "app/case_file.hpp"
 
 TEST(Readme, CaseReferenceIsCurrent) {
-  std::ifstream in(std::string(LAMIFLOW_SOURCE_DIR) + "/README.md");
-  ASSERT_TRUE(in) << "README.md not found";
+  std::ifstream in(std::string(LAMIFLOW_SOURCE_DIR) + "/templates/README.md");
+  ASSERT_TRUE(in) << "templates/README.md not found";
   std::stringstream ss;
   ss << in.rdbuf();
   const std::string text = ss.str();
@@ -18,5 +18,5 @@ TEST(Readme, CaseReferenceIsCurrent) {
   ASSERT_NE(j, std::string::npos);
   const std::string section = text.substr(i + b.size(), j - i - b.size());
   EXPECT_TRUE(section == lamiflow::app::case_reference())
-      << "README.md is stale: replace the section between the markers with the output of `lamiflow help case`";
+      << "templates/README.md is stale: replace the section between the markers with the output of `lamiflow help case`";
 }

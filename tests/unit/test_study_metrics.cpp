@@ -136,8 +136,8 @@ TEST(StudyMetrics, TheNamedListHasUniqueDocumentedNames) {
   }
 }
 
-TEST(StudyMetrics, EveryMetricIsDocumentedInTheReadme) {
-  std::ifstream in(std::string(LAMIFLOW_SOURCE_DIR) + "/README.md");
+TEST(StudyMetrics, EveryMetricIsDocumentedInTheReadme) {  // optimize/README.md "Metrics"
+  std::ifstream in(std::string(LAMIFLOW_SOURCE_DIR) + "/optimize/README.md");
   const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
   const auto b = text.find("<!-- STUDY_METRICS_BEGIN -->"), e = text.find("<!-- STUDY_METRICS_END -->");
   ASSERT_NE(b, std::string::npos);

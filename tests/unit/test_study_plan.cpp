@@ -1,4 +1,4 @@
-/// Study plans (app/study.hpp): bad input names the plan file, line, key, value and the
+/// Study plans (optimize/study/study.hpp): bad input names the plan file, line, key, value and the
 /// admissible range; DOE points and --set values.
 #include <gtest/gtest.h>
 
