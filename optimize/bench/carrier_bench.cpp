@@ -13,6 +13,7 @@
 
 #include "geometry/model_builder.hpp"
 #include "core/element/hex8.hpp"
+#include "core/mesh/element_nodes.hpp"
 #include "core/numeric/interp.hpp"
 #include "core/simulation.hpp"
 
@@ -98,12 +99,7 @@ class PointLocator {
   /// Newton on x(xi) = p (trilinear map of element e); returns max |xi_i|.
   double natural(std::size_t e, const std::array<double, 3>& p, std::array<double, 3>& s) const {
     double X[8], Y[8], Z[8];
-    for (int a = 0; a < 8; ++a) {
-      const std::int32_t n = m_mesh.hex[8 * e + a];
-      X[a] = m_mesh.x[n];
-      Y[a] = m_mesh.y[n];
-      Z[a] = m_mesh.z[n];
-    }
+    gather_hex_nodes(m_mesh, e, X, Y, Z);
     s = {0.0, 0.0, 0.0};
     for (int it = 0; it < 20; ++it) {
       double r[3] = {-p[0], -p[1], -p[2]}, J[3][3] = {};
@@ -302,31 +298,19 @@ int bench_carrier(const CarrierBenchOptions& opt, const CaseReader& read_case) {
   if (o.threads > 0) omp_set_num_threads(o.threads);
   std::vector<std::pair<std::string, std::pair<std::string, CarrierControls>>> plan;
   plan.push_back({"reference", {"-", o.reference}});
-  for (double v : o.target_dt) {
-    CarrierControls c = o.reference;
-    c.target_dt = v;
-    plan.push_back({"time.target_dt", {fmt::format("{:g} s", v), c}});
-  }
-  for (double v : o.mesh_size) {
-    CarrierControls c = o.reference;
-    c.mesh_size = v;
-    plan.push_back({"in-plane mesh", {fmt::format("{:g} mm", v), c}});
-  }
-  for (long v : o.layer_divisions) {
-    CarrierControls c = o.reference;
-    c.layer_divisions = v;
-    plan.push_back({"elements per layer", {fmt::format("{}", v), c}});
-  }
-  for (long v : o.orientation_interval) {
-    CarrierControls c = o.reference;
-    c.orientation_interval = v;
-    plan.push_back({"time.orientation_interval", {fmt::format("{}", v), c}});
-  }
-  for (const std::string& v : o.closure) {
-    CarrierControls c = o.reference;
-    c.closure = v;
-    plan.push_back({"closure (model)", {v, c}});
-  }
+  // One control at a time away from the reference.
+  const auto vary = [&](const char* control, const auto& values, auto member, const char* label) {
+    for (const auto& v : values) {
+      CarrierControls c = o.reference;
+      c.*member = v;
+      plan.push_back({control, {fmt::format(fmt::runtime(label), v), c}});
+    }
+  };
+  vary("time.target_dt", o.target_dt, &CarrierControls::target_dt, "{:g} s");
+  vary("in-plane mesh", o.mesh_size, &CarrierControls::mesh_size, "{:g} mm");
+  vary("elements per layer", o.layer_divisions, &CarrierControls::layer_divisions, "{}");
+  vary("time.orientation_interval", o.orientation_interval, &CarrierControls::orientation_interval, "{}");
+  vary("closure (model)", o.closure, &CarrierControls::closure, "{}");
   if (o.all_coarse) {
     CarrierControls c = o.reference;
     if (!o.target_dt.empty()) c.target_dt = *std::max_element(o.target_dt.begin(), o.target_dt.end());

@@ -7,9 +7,9 @@
 #include <fmt/format.h>
 #include <omp.h>
 
-#include "core/element/hex8.hpp"
 #include "core/simulation.hpp"
 #include "geometry/model_builder.hpp"
+#include "optimize/bench/stability.hpp"
 
 namespace lamiflow::optimize {
 
@@ -48,17 +48,7 @@ int bench_squeeze(const SqueezeBenchOptions& o, const std::string& scene, const 
       sets.insert(sets.end(), o.sets.begin(), o.sets.end());
       Simulation sim(geometry::make_model(read_case(scene, sets)));
       // Meshed (polygonal) area: the reference volume over h0.
-      double vol = 0.0;
-      const Mesh& m = sim.mesh();
-      for (std::size_t e = 0; e < m.n_elements(); ++e) {
-        double x[8], y[8], z[8];
-        for (int a = 0; a < 8; ++a) {
-          x[a] = m.x[m.hex[8 * e + a]];
-          y[a] = m.y[m.hex[8 * e + a]];
-          z[a] = m.z[m.hex[8 * e + a]];
-        }
-        vol += 8.0 * det(hex8::parametric_gradient(x, y, z));
-      }
+      const double vol = reference_volume(sim.mesh());
       const double area = vol / H0;
       const double target_dt = sim.spec().time.target_dt;
       const RunSummary r = sim.run(nullptr);

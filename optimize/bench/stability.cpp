@@ -13,6 +13,7 @@
 #include "geometry/model_builder.hpp"
 #include "core/contact/rigid_tool.hpp"
 #include "core/element/hex8.hpp"
+#include "core/mesh/element_nodes.hpp"
 #include "core/materials/orientation/orientation.hpp"
 #include "core/simulation.hpp"
 #include "core/time/accuracy.hpp"
@@ -96,21 +97,6 @@ StabilityCase block_case(std::string group, std::string parameter, std::vector<s
 constexpr double RIDGE_CLEARANCE = 0.5;
 
 // --- checks ----------------------------------------------------------------------------------
-
-double reference_volume(const Mesh& m) {
-  double v = 0.0;
-  for (std::size_t e = 0; e < m.n_elements(); ++e) {
-    double x[8], y[8], z[8];
-    for (int a = 0; a < 8; ++a) {
-      const auto n = m.hex[8 * e + a];
-      x[a] = m.x[n];
-      y[a] = m.y[n];
-      z[a] = m.z[n];
-    }
-    v += 8.0 * det(hex8::parametric_gradient(x, y, z));
-  }
-  return v;
-}
 
 /// Largest edge over smallest edge of any element of the reference mesh.
 double max_aspect_ratio(const Mesh& m) {
@@ -260,6 +246,16 @@ void check_admissible(const Simulation& s, StabilityResult& r) {
 }
 
 }  // namespace
+
+double reference_volume(const Mesh& m) {
+  double v = 0.0;
+  for (std::size_t e = 0; e < m.n_elements(); ++e) {
+    double x[8], y[8], z[8];
+    gather_hex_nodes(m, e, x, y, z);
+    v += 8.0 * det(hex8::parametric_gradient(x, y, z));
+  }
+  return v;
+}
 
 double kinetic_ratio(const Simulation& s) { return quasi_static(s.history()).ke_w_max_late; }
 

@@ -13,6 +13,7 @@
 
 namespace lamiflow {
 class Simulation;
+struct Mesh;
 }
 
 namespace lamiflow::optimize {
@@ -65,6 +66,10 @@ struct StabilityResult {
   double wall_seconds = 0.0;
   std::string detail;     ///< the error message, or what was measured
 };
+
+/// Volume of a mesh in its reference configuration (mm^3): the sum of the one-point element
+/// volumes 8 det(dx/dxi), as the element pass measures them.
+double reference_volume(const Mesh& m);
 
 /// Largest kinetic energy over external work in the second half of a run (history samples):
 /// the quasi-static check. `lamiflow run` warns above QUASI_STATIC_KE_RATIO.
