@@ -153,19 +153,21 @@ int main(int argc, char** argv) {
   c_kp->add_option("--plots", kp.plots_dir, "Folder for SVG plots");
 
   // Studies (optimize/README.md "Studies: optimization and design of experiments").
-  std::string opt_plan;
-  StudyRunOptions opt_o;
-  auto* c_opt = app.add_subcommand("optimize", "Optimize case keys with NLopt: PLAN.toml names the base case, variables, objective and constraints");
-  c_opt->add_option("plan", opt_plan, "Optimization plan (TOML; keys in optimize/README.md)")->required()->check(CLI::ExistingFile);
-  c_opt->add_option("-o,--output", opt_o.output_dir, "Study folder (default: the plan's study.output, else results/studies/<plan name>)");
-  c_opt->add_flag("-q,--quiet", opt_o.quiet, "No progress output");
-  std::string doe_plan;
-  StudyRunOptions doe_o;
-  auto* c_doe = app.add_subcommand("doe", "Design of experiments over case keys: full factorial, Latin hypercube or Sobol; cases in parallel, resumable, MPI under mpirun");
-  c_doe->add_option("plan", doe_plan, "DOE plan (TOML; keys in optimize/README.md)")->required()->check(CLI::ExistingFile);
-  c_doe->add_option("-o,--output", doe_o.output_dir, "Study folder (default: the plan's study.output, else results/studies/<plan name>)");
+  const auto study_command = [&](const char* name, const char* what, const char* plan_what, std::string& plan,
+                                  StudyRunOptions& so) {
+    auto* c = app.add_subcommand(name, what);
+    c->add_option("plan", plan, plan_what)->required()->check(CLI::ExistingFile);
+    c->add_option("-o,--output", so.output_dir, "Study folder (default: the plan's study.output, else results/studies/<plan name>)");
+    c->add_flag("-q,--quiet", so.quiet, "No progress output");
+    return c;
+  };
+  std::string opt_plan, doe_plan;
+  StudyRunOptions opt_o, doe_o;
+  auto* c_opt = study_command("optimize", "Optimize case keys with NLopt: PLAN.toml names the base case, variables, objective and constraints",
+                              "Optimization plan (TOML; keys in optimize/README.md)", opt_plan, opt_o);
+  auto* c_doe = study_command("doe", "Design of experiments over case keys: full factorial, Latin hypercube or Sobol; cases in parallel, resumable, MPI under mpirun",
+                              "DOE plan (TOML; keys in optimize/README.md)", doe_plan, doe_o);
   c_doe->add_option("-j,--jobs", doe_o.jobs, "Cases run at once (default: the plan's study.jobs; 0 there: the machine's cores, shared by the MPI ranks)");
-  c_doe->add_flag("-q,--quiet", doe_o.quiet, "No progress output");
 
   auto* c_bench = app.add_subcommand("bench", "Benchmarks");
   c_bench->require_subcommand(1);

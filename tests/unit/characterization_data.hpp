@@ -6,6 +6,7 @@
 /// generators (test CharacterizationExamples.DISABLED_WriteExampleData).
 #include <algorithm>
 #include <cmath>
+#include <filesystem>
 #include <fstream>
 #include <numbers>
 #include <random>
@@ -19,6 +20,15 @@
 #include "optimize/squeeze_response.hpp"
 
 namespace lamiflow::test {
+
+/// Writes `text` to <temporary folder>/<folder>/<name> and returns that path.
+inline std::filesystem::path write_temp_file(const std::string& folder, const std::string& name, const std::string& text) {
+  const std::filesystem::path d = std::filesystem::temp_directory_path() / folder;
+  std::filesystem::create_directories(d);
+  const std::filesystem::path p = d / name;
+  std::ofstream(p) << text;
+  return p;
+}
 
 /// Rheometer test of seed 2.1.2: a disk squeezed at constant platen speed after a linear ramp.
 struct RheometerSpec {

@@ -15,13 +15,7 @@ using namespace lamiflow;
 
 namespace {
 
-fs::path write_temp(const std::string& name, const std::string& text) {
-  const fs::path d = fs::temp_directory_path() / "lamiflow_rheology_test";
-  fs::create_directories(d);
-  const fs::path p = d / name;
-  std::ofstream(p) << text;
-  return p;
-}
+fs::path write_temp(const std::string& name, const std::string& text) { return test::write_temp_file("lamiflow_rheology_test", name, text); }
 
 std::string data_dir() { return std::string(LAMIFLOW_SOURCE_DIR) + "/templates/data/rheometer/"; }
 
