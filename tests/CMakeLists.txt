@@ -5,8 +5,25 @@ set(LAMIFLOW_TEST_DEFS
   LAMIFLOW_SHARED_DIR="${PROJECT_SOURCE_DIR}/../shared"
   LAMIFLOW_BINARY="$<TARGET_FILE:lamiflow>")
 
+# Unit tests of one library live in unit/<library>/ and link that library only; the rest of
+# unit/ (tests that read case files with the app's reader or run the lamiflow binary), the
+# verification and the regression tests link the app library.
+foreach(lib core reports optimize characterize)
+  file(GLOB_RECURSE SRC CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/unit/${lib}/*.cpp)
+  if(SRC)
+    add_executable(lamiflow_${lib}_unit_tests ${SRC})
+    target_link_libraries(lamiflow_${lib}_unit_tests PRIVATE lamiflow_${lib} GTest::gtest_main)
+    target_compile_definitions(lamiflow_${lib}_unit_tests PRIVATE ${LAMIFLOW_TEST_DEFS})
+    gtest_discover_tests(lamiflow_${lib}_unit_tests PROPERTIES LABELS unit DISCOVERY_TIMEOUT 60)
+  endif()
+endforeach()
+
 foreach(kind unit verification regression)
-  file(GLOB_RECURSE SRC CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${kind}/*.cpp)
+  if(kind STREQUAL "unit")
+    file(GLOB SRC CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/unit/*.cpp)
+  else()
+    file(GLOB_RECURSE SRC CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${kind}/*.cpp)
+  endif()
   if(SRC)
     add_executable(lamiflow_${kind}_tests ${SRC})
     target_link_libraries(lamiflow_${kind}_tests PRIVATE lamiflow_app GTest::gtest_main)

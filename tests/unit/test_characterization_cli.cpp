@@ -10,7 +10,7 @@
 #include <unistd.h>
 
 #include "optimize/characterize/csv_table.hpp"
-#include "characterization_data.hpp"
+#include "tests/unit/characterization_data.hpp"
 
 namespace fs = std::filesystem;
 using namespace lamiflow;

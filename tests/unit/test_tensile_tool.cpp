@@ -7,7 +7,7 @@
 
 #include "app/case_file.hpp"
 #include "optimize/characterize/tensile_tool.hpp"
-#include "characterization_data.hpp"
+#include "tests/unit/characterization_data.hpp"
 
 namespace fs = std::filesystem;
 using namespace lamiflow;

@@ -7,7 +7,7 @@
 #include <fstream>
 
 #include "optimize/characterize/rheology_tool.hpp"
-#include "characterization_data.hpp"
+#include "tests/unit/characterization_data.hpp"
 #include "optimize/squeeze_calibration.hpp"
 
 namespace fs = std::filesystem;

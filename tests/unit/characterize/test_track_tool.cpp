@@ -7,7 +7,7 @@
 
 #include "optimize/characterize/csv_table.hpp"
 #include "optimize/characterize/track_tool.hpp"
-#include "characterization_data.hpp"
+#include "tests/unit/characterization_data.hpp"
 
 namespace fs = std::filesystem;
 using namespace lamiflow;
