@@ -1,24 +1,29 @@
 /// \file main.cpp
 /// The lamiflow command line. CLI11 is confined to this translation unit (it costs ~11 s of
-/// compile time per file); every command is a plain function in app/.
+/// compile time per file); every command is one call of a plain function: in app/commands.hpp
+/// (run, check, geometry, history, report, bench kernel) or in the libraries.
 #include <iostream>
 
 #include <CLI/CLI.hpp>
 #include <fmt/format.h>
 
-#include "app/carrier_bench.hpp"
 #include "app/case_file.hpp"
 #include "app/commands.hpp"
-#include "app/orientation_tool.hpp"
-#include "app/kappa_tool.hpp"
-#include "app/rheology_tool.hpp"
-#include "app/stability.hpp"
-#include "app/study.hpp"
-#include "app/tensile_tool.hpp"
-#include "app/track_tool.hpp"
+#include "optimize/bench/carrier_bench.hpp"
+#include "optimize/bench/squeeze_bench.hpp"
+#include "optimize/bench/stability.hpp"
+#include "optimize/characterize/kappa_tool.hpp"
+#include "optimize/characterize/orientation_tool.hpp"
+#include "optimize/characterize/rheology_tool.hpp"
+#include "optimize/characterize/tensile_tool.hpp"
+#include "optimize/characterize/track_tool.hpp"
+#include "optimize/study/study.hpp"
 
 int main(int argc, char** argv) {
   using namespace lamiflow::app;
+  using namespace lamiflow::characterize;
+  using namespace lamiflow::optimize;
+  using lamiflow::study::StudyRunOptions;
   CLI::App app{"lamiflow: compression molding of hybrid WFT/LFT thermoplastic laminates\n"
                "(explicit Lagrangian solver; units mm, s, tonne, N, MPa)"};
   app.require_subcommand(1);
@@ -95,7 +100,7 @@ int main(int argc, char** argv) {
   c_ori->add_option("--substeps", ot.substeps_per_sample, "Steps per output interval (0: adaptive, error ~1e-9)")->capture_default_str();
   c_ori->add_option("--mirror", ot.mirror_axes, "Filippov mirror average over axes \"i,j\" (ORF sliding modes)");
 
-  // Material characterization (README "Material characterization"): seed Section 2, A1, A2.2.
+  // Material characterization (optimize/README.md "Material characterization"): seed Section 2, A1, A2.2.
   RheologyOptions rh;
   std::string rh_thickness;
   auto* c_rh = app.add_subcommand("rheology", "Rheometer data reduction (seed Eqs. 1-2) and the model-consistent eta_E (NLopt)");
@@ -147,20 +152,22 @@ int main(int argc, char** argv) {
   c_kp->add_flag("--json", kp.json, "Print one JSON object");
   c_kp->add_option("--plots", kp.plots_dir, "Folder for SVG plots");
 
-  // Studies (README "Studies: optimization and design of experiments").
-  std::string opt_plan;
-  StudyRunOptions opt_o;
-  auto* c_opt = app.add_subcommand("optimize", "Optimize case keys with NLopt: PLAN.toml names the base case, variables, objective and constraints");
-  c_opt->add_option("plan", opt_plan, "Optimization plan (TOML; keys in README \"Studies\")")->required()->check(CLI::ExistingFile);
-  c_opt->add_option("-o,--output", opt_o.output_dir, "Study folder (default: the plan's study.output, else results/studies/<plan name>)");
-  c_opt->add_flag("-q,--quiet", opt_o.quiet, "No progress output");
-  std::string doe_plan;
-  StudyRunOptions doe_o;
-  auto* c_doe = app.add_subcommand("doe", "Design of experiments over case keys: full factorial, Latin hypercube or Sobol; cases in parallel, resumable, MPI under mpirun");
-  c_doe->add_option("plan", doe_plan, "DOE plan (TOML; keys in README \"Studies\")")->required()->check(CLI::ExistingFile);
-  c_doe->add_option("-o,--output", doe_o.output_dir, "Study folder (default: the plan's study.output, else results/studies/<plan name>)");
+  // Studies (optimize/README.md "Studies: optimization and design of experiments").
+  const auto study_command = [&](const char* name, const char* what, const char* plan_what, std::string& plan,
+                                  StudyRunOptions& so) {
+    auto* c = app.add_subcommand(name, what);
+    c->add_option("plan", plan, plan_what)->required()->check(CLI::ExistingFile);
+    c->add_option("-o,--output", so.output_dir, "Study folder (default: the plan's study.output, else results/studies/<plan name>)");
+    c->add_flag("-q,--quiet", so.quiet, "No progress output");
+    return c;
+  };
+  std::string opt_plan, doe_plan;
+  StudyRunOptions opt_o, doe_o;
+  auto* c_opt = study_command("optimize", "Optimize case keys with NLopt: PLAN.toml names the base case, variables, objective and constraints",
+                              "Optimization plan (TOML; keys in optimize/README.md)", opt_plan, opt_o);
+  auto* c_doe = study_command("doe", "Design of experiments over case keys: full factorial, Latin hypercube or Sobol; cases in parallel, resumable, MPI under mpirun",
+                              "DOE plan (TOML; keys in optimize/README.md)", doe_plan, doe_o);
   c_doe->add_option("-j,--jobs", doe_o.jobs, "Cases run at once (default: the plan's study.jobs; 0 there: the machine's cores, shared by the MPI ranks)");
-  c_doe->add_flag("-q,--quiet", doe_o.quiet, "No progress output");
 
   auto* c_bench = app.add_subcommand("bench", "Benchmarks");
   c_bench->require_subcommand(1);
@@ -246,15 +253,15 @@ int main(int argc, char** argv) {
     }
     if (*c_te) return run_tensile_tool(te, std::cout);
     if (*c_tr) return run_track_tool(tr, std::cout);
-    if (*c_kp) return run_kappa_tool(kp, std::cout);
-    if (*c_opt) return optimize_study(opt_plan, opt_o);
-    if (*c_doe) return doe_study(doe_plan, doe_o);
+    if (*c_kp) return run_kappa_tool(kp, read_case, std::cout);
+    if (*c_opt) return lamiflow::study::optimize_study(opt_plan, opt_o, read_case);
+    if (*c_doe) return lamiflow::study::doe_study(doe_plan, doe_o, read_case);
     if (*c_kernel) return bench_kernel(bo);
-    if (*c_sq) return bench_squeeze(sq, sq_scene);
-    if (*c_st) return bench_stability(st);
+    if (*c_sq) return bench_squeeze(sq, sq_scene, read_case);
+    if (*c_st) return bench_stability(st, read_case);
     if (*c_cb) {
       cb.all_coarse = !cb_no_coarse;
-      return bench_carrier(cb);
+      return bench_carrier(cb, read_case);
     }
   } catch (const std::exception& e) {
     fmt::print(stderr, "error: {}\n", e.what());

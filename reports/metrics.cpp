@@ -11,6 +11,7 @@
 #include <fmt/format.h>
 
 #include "core/element/hex8.hpp"
+#include "core/numeric/interp.hpp"
 #include "reports/results_file.hpp"
 
 namespace lamiflow::reports {
@@ -526,12 +527,7 @@ double gap_at(const RunContext& c, double t) {
   const auto& ts = c.history_time;
   const auto& g = c.history_gap;
   if (g.empty() || ts.size() != g.size()) return NaN;
-  if (t <= ts.front()) return g.front();
-  if (t >= ts.back()) return g.back();
-  const auto it = std::upper_bound(ts.begin(), ts.end(), t);
-  const std::size_t i = static_cast<std::size_t>(it - ts.begin());
-  const double w = (t - ts[i - 1]) / std::max(ts[i] - ts[i - 1], 1e-300);
-  return g[i - 1] + w * (g[i] - g[i - 1]);
+  return interp_linear(ts, g, t);
 }
 
 FrameData read_frame(const ResultsReader& r, const RunContext& c, int k, bool all_fields) {
@@ -822,7 +818,7 @@ void add_part_metrics(RunMetrics& m, const RunContext& c, const FrameData& last,
       // quadratic along the line) is integrated exactly by 2-point Gauss. Each volume uses the
       // lines of the in-plane parametric direction most aligned with its bound's normal (x for
       // x bounds, y for y bounds), so the integrand is smooth across the lines: NP midpoints
-      // across, 2 Gauss points through the thickness (README "Studies", "Metrics": 6e-5 against
+      // across, 2 Gauss points through the thickness (optimize/README.md "Studies", "Metrics": 6e-5 against
       // converged sampling on a coarse charge).
       constexpr int NP = 64;
       const Eigen::Matrix3d jc = centroid_jacobian(last.positions, h);
@@ -1036,12 +1032,16 @@ Feasibility judge(const RunMetrics& m, const Thresholds& t) {
     item("Press force", CheckStatus::not_applicable, fmt::format("{:.4g} N", m.max_press_force), "-",
          "no press capacity: press.capacity = 0 in the case (set it, or --press-capacity)");
   } else {
-    const bool ok = m.max_press_force <= cap * (1 + t.press_force_allowance);
-    item("Press force", pass(ok), fmt::format("{:.4g} N", m.max_press_force),
+    // The capacity is the press's: compared with the whole part's force (a half or quarter
+    // model carries 1/2 or 1/4 of it), as the solver's press control does.
+    const double whole = m.max_press_force * m.symmetry_factor;
+    const bool ok = whole <= cap * (1 + t.press_force_allowance);
+    const std::string part = m.symmetry_factor > 1.0 ? fmt::format(" (whole part: {:g} x the model's)", m.symmetry_factor) : "";
+    item("Press force", pass(ok), fmt::format("{:.4g} N", whole),
          fmt::format("<= {:.4g} N ({} capacity + {:.3g} %)", cap * (1 + t.press_force_allowance),
                      t.press_capacity > 0 ? "given" : "case", 100 * t.press_force_allowance),
-         ok ? fmt::format("{:.1f} % of the capacity", 100 * m.max_press_force / cap)
-            : fmt::format("the force exceeds the capacity by {:.1f} %", 100 * (m.max_press_force / cap - 1)));
+         (ok ? fmt::format("{:.1f} % of the capacity", 100 * whole / cap)
+             : fmt::format("the force exceeds the capacity by {:.1f} %", 100 * (whole / cap - 1))) + part);
   }
   if (std::isnan(m.max_shear)) {
     item("WFT shear angle", CheckStatus::not_applicable, "-", fmt::format("<= {:.3g} deg", t.locking_angle),

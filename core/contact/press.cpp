@@ -51,7 +51,8 @@ double Press::speed(double last_force, double time) const {
 
 void Press::observe(double force) {
   if (!(m_spec.capacity > 0.0)) return;
-  const double ratio = force > 0.0 ? m_spec.capacity / force : 2.0;
+  const double whole = force * m_spec.force_scale;  // the capacity holds for the whole part
+  const double ratio = whole > 0.0 ? m_spec.capacity / whole : 2.0;
   m_factor = std::clamp(m_factor * std::pow(std::clamp(ratio, 0.5, 2.0), 0.05), 1e-6, 1.0);
 }
 

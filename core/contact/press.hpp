@@ -19,6 +19,7 @@ struct PressSpec {
   double dwell = 0.0;                         ///< s held at the final gap before the run ends
   double capacity = 0.0;                      ///< N; 0: unlimited
   double ramp_time = 0.0;                     ///< s over which the speed ramps up from 0 at the start
+  double force_scale = 1.0;                   ///< whole part's press force over the model's (2, 4: half, quarter charge models)
   double stall_time = 0.05;                   ///< s held at capacity below STALL_FACTOR of the schedule's speed: stalled
 };
 

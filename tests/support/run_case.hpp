@@ -7,7 +7,7 @@
 #include <vector>
 
 #include "app/case_file.hpp"
-#include "app/model_builder.hpp"
+#include "geometry/model_builder.hpp"
 #include "core/case.hpp"
 #include "core/simulation.hpp"
 
@@ -53,7 +53,7 @@ struct CaseRun {
 /// The model of templates/scenes/<name> with the overrides (progress output off).
 inline ModelSpec scene_model(const std::string& name, std::vector<std::string> sets) {
   sets.push_back("output.progress_seconds=0");
-  return app::make_model(app::read_case(scene(name), sets));
+  return geometry::make_model(app::read_case(scene(name), sets));
 }
 
 /// Runs a built model, keeping every frame in memory.
@@ -79,7 +79,7 @@ inline const std::vector<std::string> SMALL_TRAY = {
     "charges[0].length=420", "charges[0].width=320", "charges[0].mesh_size=20", "layers[1].divisions=1",
     "charges[0].corner_chamfer=0",  // square corners (structured mesh): they form on this tray
     "press.schedule=[[41.0, 20.0], [7.0, 20.0], [5.0, 2.0], [3.0, 2.0]]", "output.frames=4",
-    "time.selective_mass=\"off\"", "tray.curvature_segments=12"};  // as its README figures were measured
+    "time.selective_mass=\"off\"", "tray.curvature_segments=12"};  // as its figures in core/README.md were measured
 
 /// Last value of a history series.
 inline double last_value(const Simulation& s, const std::string& key) { return s.history().at(key).back(); }

@@ -6,6 +6,7 @@
 /// generators (test CharacterizationExamples.DISABLED_WriteExampleData).
 #include <algorithm>
 #include <cmath>
+#include <filesystem>
 #include <fstream>
 #include <numbers>
 #include <random>
@@ -14,11 +15,20 @@
 
 #include <fmt/format.h>
 
-#include "app/track_tool.hpp"
+#include "optimize/characterize/track_tool.hpp"
 #include "core/materials/suspension.hpp"
 #include "optimize/squeeze_response.hpp"
 
 namespace lamiflow::test {
+
+/// Writes `text` to <temporary folder>/<folder>/<name> and returns that path.
+inline std::filesystem::path write_temp_file(const std::string& folder, const std::string& name, const std::string& text) {
+  const std::filesystem::path d = std::filesystem::temp_directory_path() / folder;
+  std::filesystem::create_directories(d);
+  const std::filesystem::path p = d / name;
+  std::ofstream(p) << text;
+  return p;
+}
 
 /// Rheometer test of seed 2.1.2: a disk squeezed at constant platen speed after a linear ramp.
 struct RheometerSpec {
@@ -148,7 +158,7 @@ struct DotImageSpec {
 
 /// Renders the dots (area coverage per pixel), the holes (background colour, within 0.45 of
 /// the radius from the centre), blur, noise; values kept in 0..255.
-inline app::GreyImage dot_image(const DotImageSpec& s) {
+inline characterize::GreyImage dot_image(const DotImageSpec& s) {
   std::mt19937 rng(s.seed);
   std::normal_distribution<double> n01(0.0, 1.0);
   std::uniform_real_distribution<double> u01(0.0, 1.0);
@@ -163,7 +173,7 @@ inline app::GreyImage dot_image(const DotImageSpec& s) {
       holes.push_back({c.first + d * std::cos(a), c.second + d * std::sin(a), 3.0});
     }
   const double bg = s.dark_dots ? s.dot : s.background, fg = s.dark_dots ? s.background : s.dot;
-  app::GreyImage img;
+  characterize::GreyImage img;
   img.width = s.width;
   img.height = s.height;
   img.v.assign(static_cast<std::size_t>(s.width) * s.height, static_cast<float>(bg));

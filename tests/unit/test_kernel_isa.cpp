@@ -113,7 +113,7 @@ TEST(KernelIsa, Avx512ObjectDefinesOnlyItsOwnSymbols) {
   // Every symbol the object exports must lie in lamiflow::kernel::avx512 (or be a template
   // instantiated with its types): an inline function or template compiled for AVX-512 under a
   // shared name could be the copy the linker keeps for the whole program, which would then
-  // need AVX-512 and be exposed to g++ 12.2's AVX-512 constant bug (README "Known limitations").
+  // need AVX-512 and be exposed to g++ 12.2's AVX-512 constant bug (core/README.md "Known limitations").
   const std::string cmd = std::string("nm -C --defined-only '") + LAMIFLOW_AVX512_OBJECT + "'";
   FILE* p = popen(cmd.c_str(), "r");
   ASSERT_NE(p, nullptr) << cmd;

@@ -300,10 +300,12 @@ namespace lamiflow::test {
 namespace {
 
 TEST(Press, CapacityIsHeldBySlowingDown) {
-  // Without a capacity the rheometer force rises to ~50 N at 6 mm (35.5 s). With a 40 N press
+  // Without a capacity the rheometer's quarter model force rises to ~50 N at 6 mm (35.5 s). A
+  // 160 N press holds the whole disk, four quarters (the capacity is the press's: it is compared
+  // with the whole part's force, PressSpec::force_scale = 4 here), at 160 N, so the model at 40 N:
   // the speed drops once 40 N is reached (at about 8 mm) and the force stays at the capacity:
   // measured peak 40.006 N after the first crossing. 2 % allows the inertia of the mass scaling.
-  auto r = run_scene("rheometer.toml", {"layers[0].divisions=2", "press.capacity=40", "time.end_time=60"});
+  auto r = run_scene("rheometer.toml", {"layers[0].divisions=2", "press.capacity=160", "time.end_time=60"});
   const auto& h = r->sim->history();
   const auto& f = h.at("press_force");
   std::size_t first = 0;
@@ -338,7 +340,7 @@ TEST(Press, StallsAtCapacityShortOfTheFinalGapAndSaysSo) {
   EXPECT_TRUE(r->summary.press_stalled);
   EXPECT_GT(r->summary.gap_reached, 6.0 + 0.1);
   EXPECT_TRUE(r->sim->press().stalled());
-  EXPECT_LE(r->sim->history().at("press_force").back(), 0.3 * 1.05);
+  EXPECT_LE(4.0 * r->sim->history().at("press_force").back(), 0.3 * 1.05);  // the whole disk's force
 }
 
 }  // namespace
