@@ -40,6 +40,65 @@ inline Pack min3(Pack a, Pack b, Pack c) {
   return select(c < ab, c, ab);
 }
 
+/// Coefficient of the physical hourglass viscosity of mode al (xi eta, eta zeta, zeta xi,
+/// xi eta zeta) along the element axis m, in units of eta V (il2: 1 / L_m^2); see the
+/// physical branch of suspension_pack.
+template <class T>
+[[gnu::always_inline]] inline T physical_hourglass_coef(int al, int m, const T (&il2)[3]) {
+  constexpr int MI[3] = {0, 1, 2}, MJ[3] = {1, 2, 0};
+  if (al < 3) {
+    const int i = MI[al], j = MJ[al];
+    return (m == i || m == j) ? T(4.0) * il2[m] : T(4.0 / 3.0) * (il2[i] + il2[j]);
+  }
+  return T(4.0 / 9.0) * (T(2.0) * il2[m] + il2[0] + il2[1] + il2[2]);
+}
+
+/// Stable-step bound of the physical hourglass viscosity, exact for the forces of
+/// suspension_pack. Its damping matrix is sum_m sum_alpha (k_alpha,m / 64) (gamma_alpha (x) R_m)
+/// (gamma_alpha (x) R_m)^T with k = chg eta V coef and gamma_alpha = h_alpha - (g . c_alpha), whose
+/// Gram matrix is 8 I + c c^T / 8 (h orthogonal to the linear patterns, sum g g^T = I / 8). So
+/// with the lumped mass rho V / 8 the largest rate is
+///   chg eta / rho * max_m [max_alpha coef_alpha,m + sum_alpha coef_alpha,m |c_alpha|^2 / 64],
+/// kc below (times chg eta / rho); the distortion term |c|^2 / 64 reaches 1 to 80 in the drawn
+/// charge's elements. The gamma vectors are not orthogonal to the linear patterns that the
+/// centroid gradient g J^-1 acts on (the cosine of the largest principal angle between the two
+/// spans is at most s / (64 + s), s = sum |c_alpha|^2, returned as cos2), so the element's rate is
+/// combined_modulus of the two, between their maximum (c = 0) and their sum. il2: 1 / L_m^2;
+/// cc: the kernel's c^alpha = J^-1 (h^alpha . x). kin: the rate of the xi eta mode along the
+/// in-plane axes (selective mass), in the same units as kc.
+template <class T>
+[[gnu::always_inline]] inline void physical_hourglass_bound(const T (&il2)[3], const T (&cc)[4][3], T& kc, T& kin,
+                                                            T& cos2) {
+  T c2[4];
+#pragma GCC unroll 4
+  for (int al = 0; al < 4; ++al) c2[al] = (1.0 / 64.0) * (cc[al][0] * cc[al][0] + cc[al][1] * cc[al][1] + cc[al][2] * cc[al][2]);
+  kc = T(0.0);
+#pragma GCC unroll 3
+  for (int m = 0; m < 3; ++m) {
+    T cmax = T(0.0), csum = T(0.0);
+#pragma GCC unroll 4
+    for (int al = 0; al < 4; ++al) {
+      const T coef = physical_hourglass_coef(al, m, il2);
+      cmax = larger(cmax, coef);
+      csum += coef * c2[al];
+    }
+    kc = larger(kc, cmax + csum);
+  }
+  kin = T(4.0) * larger(il2[0], il2[1]) * (T(1.0) + c2[0]);
+  const T s = T(64.0) * (c2[0] + c2[1] + c2[2] + c2[3]);
+  cos2 = s / (T(64.0) + s);
+}
+
+/// Largest eigenvalue of a P_A + b P_B for two subspaces whose largest principal-angle cosine
+/// squared is cos2: the rate of two damping matrices with the rates a and b on those spans
+/// (a P_A >= A), max(a, b) for orthogonal spans, a + b for cos2 = 1.
+template <class T>
+[[gnu::always_inline]] inline T combined_modulus(T a, T b, T cos2) {
+  using std::sqrt;
+  const T h = 0.5 * (a - b);
+  return 0.5 * (a + b) + sqrt(h * h + cos2 * a * b);
+}
+
 /// One pack of n <= W elements e .. e+n, lanes l .. l+n of the batch: kinematics (A2.1),
 /// viscosity (Eqs. 11-14), orientation (Eq. 9), penalty pressure (Eqs. 17, 19), viscous
 /// hourglass and nodal forces. Written with P = Pack, lane i being element e + i; the scalar
@@ -152,6 +211,7 @@ inline void suspension_pack(const StepIn& in, const SuspensionParams& mp, const 
   P hg_pow = 0.0;
   P hg_ev = 0.0;  // viscous modulus of the stiffest hourglass mode, for the stable step
   P hg_in = 0.0;  // selective mass: nu / V of the in-plane (xi eta) mode
+  P hg_cos2 = 0.0;  // physical: squared cosine between the hourglass and the linear patterns
   if (k.physical) {
     // Physical hourglass viscosity in the co-rotated frame R of the current element (columns:
     // the parametric directions xi_m orthonormalised; L_m = 2 |dx/dxi_m|), the viscous
@@ -169,7 +229,6 @@ inline void suspension_pack(const StepIn& in, const SuspensionParams& mp, const 
     for (int m = 0; m < 3; ++m)
       il2[m] = 0.25 / (je.m[0][m] * je.m[0][m] + je.m[1][m] * je.m[1][m] + je.m[2][m] * je.m[2][m]);
     const P cv = k.chg * eta * vol;
-    constexpr int MI[3] = {0, 1, 2}, MJ[3] = {1, 2, 0};
 #pragma GCC unroll 4
     for (int al = 0; al < 4; ++al) {
       P Q[3];
@@ -179,13 +238,7 @@ inline void suspension_pack(const StepIn& in, const SuspensionParams& mp, const 
       P floc[3];
 #pragma GCC unroll 3
       for (int m = 0; m < 3; ++m) {
-        P coef;
-        if (al < 3) {
-          const int i = MI[al], j = MJ[al];
-          coef = (m == i || m == j) ? 4.0 * il2[m] : (4.0 / 3.0) * (il2[i] + il2[j]);
-        } else {
-          coef = (4.0 / 9.0) * (2.0 * il2[m] + il2[0] + il2[1] + il2[2]);
-        }
+        const P coef = physical_hourglass_coef(al, m, il2);
         const P ql = R.m[0][m] * Q[0] + R.m[1][m] * Q[1] + R.m[2][m] * Q[2];
         floc[m] = cv * coef * ql;
         hg_pow += floc[m] * ql;
@@ -193,14 +246,16 @@ inline void suspension_pack(const StepIn& in, const SuspensionParams& mp, const 
 #pragma GCC unroll 3
       for (int i = 0; i < 3; ++i) r[al][i] = 0.125 * (R.m[i][0] * floc[0] + R.m[i][1] * floc[1] + R.m[i][2] * floc[2]);
     }
-    // Stable step: the stiffest mode's damping rate c / m = C_max / (rho V) with
-    // C_max <= 4 eta V / L_min^2 (the bending coefficient bounds the others) is the rate
-    // 4 E / (rho lc^2) of E = eta lc^2 / L_min^2; eta bounded by the element's viscous
-    // modulus (vmod = 1.25 * 4/3 eta_max, below). Hourglass modes are orthogonal to the
-    // linear ones, so the element's rate is the larger of the two, not their sum.
-    const P il2max = larger(larger(il2[0], il2[1]), il2[2]);
-    hg_ev = k.chg * il2max;                               // times 0.6 vmod lc^2 below
-    hg_in = 4.0 * k.chg * larger(il2[0], il2[1]);         // times 0.6 vmod below: C / V of the xi eta mode
+    // Stable step: the rate of the stiffest hourglass pattern, chg eta kc / rho
+    // (physical_hourglass_bound, exact for these forces, including the element's distortion
+    // through c), is the rate 4 E / (rho lc^2) of E = chg eta kc lc^2 / 4; eta bounded by the
+    // element's viscous modulus (vmod = 1.25 * 4/3 eta_max, below). The hourglass patterns are
+    // orthogonal to the linear ones only in a parallelepiped (c = 0): in general the element's
+    // rate lies between the larger of the two and their sum (combined_modulus, below).
+    P kc, kin;
+    physical_hourglass_bound(il2, cc, kc, kin, hg_cos2);
+    hg_ev = (0.25 * k.chg) * kc;                          // times 0.6 vmod lc^2 below
+    hg_in = k.chg * kin;                                  // times 0.6 vmod below: C / V of the xi eta mode
   } else {
     const P nu = k.chg * eta * sqrt(amax);
 #pragma GCC unroll 4
@@ -245,7 +300,7 @@ inline void suspension_pack(const StepIn& in, const SuspensionParams& mp, const 
   const P vmod = k.quadratic ? smaller(viscous_modulus_quadratic(mp, an), P(k.vmod)) : P(k.vmod);
   P ev_el = vmod;
   if (k.physical) {
-    ev_el = larger(vmod, 0.6 * vmod * hg_ev * lc * lc);
+    ev_el = combined_modulus(vmod, 0.6 * vmod * hg_ev * lc * lc, hg_cos2);
     hg_in = 0.6 * vmod * hg_in;
   }
   const P ev = ev_el + select(trd < 0.0, rho * lc * (in.q1 * cw - 2.0 * in.q2 * lc * trd), 0.0);

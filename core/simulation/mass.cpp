@@ -44,13 +44,17 @@ static void element_limits(const Simulation& sim, const std::vector<std::int32_t
     const auto A = [&](int k) { return sim.orientation(k)[e]; };
     Ev = viscous_modulus(*s, Sym3<double>{A(0), A(1), A(2), A(3), A(4), A(5)});
     if (s->hourglass_model == HourglassModel::physical) {
-      // The kernel's bound (suspension_kernel.hpp): the stiffest physical hourglass mode.
+      // The kernel's bound (suspension_kernel.hpp): the stiffest physical hourglass pattern of
+      // the distorted element, combined with the linear modes.
       double il2[3];
       for (int m = 0; m < 3; ++m)
         il2[m] = 0.25 / (je.m[0][m] * je.m[0][m] + je.m[1][m] * je.m[1][m] + je.m[2][m] * je.m[2][m]);
-      const double il2max = std::max({il2[0], il2[1], il2[2]});
-      nu = vol * 0.6 * Ev * 4.0 * s->hourglass * std::max(il2[0], il2[1]);
-      Ev = std::max(Ev, 0.6 * Ev * s->hourglass * il2max * L * L);
+      double hx[4][3], cc[4][3], kc, kin, cos2;
+      hex8::hourglass_moments(x, y, z, hx);
+      hex8::hourglass_c(hex8::inverse(je, det(je)), hx, cc);
+      physical_hourglass_bound(il2, cc, kc, kin, cos2);
+      nu = vol * 0.6 * Ev * s->hourglass * kin;
+      Ev = combined_modulus(Ev, 0.6 * Ev * 0.25 * s->hourglass * kc * L * L, cos2);
     } else {
       nu = s->hourglass * (8.0 / 3.0) * 0.6 * Ev * std::sqrt(amax);
     }
