@@ -2,6 +2,7 @@
 
 #include <cctype>
 #include <cmath>
+#include <set>
 #include <stdexcept>
 
 #include <fmt/format.h>
@@ -430,6 +431,17 @@ ModelSpec build_model(const Case& c, Mesh external_mesh, std::vector<ToolSpec> e
     p.capacity = c.press.capacity;
     p.ramp_time = c.press.ramp_time;
     p.stall_time = c.press.stall_time;
+    // A model cut by symmetry planes carries 1/2 per plane of the whole part's press force: the
+    // press's capacity (a property of the press) is compared with the whole part's force. The
+    // planes are counted as the report counts them: the axes of the symmetry conditions and the
+    // charge's own planes (y = 0 for half, and x = 0 for quarter).
+    std::set<int> planes;
+    for (const BcSection& b : c.bcs)
+      if (b.type == "symmetry" && !b.components.empty() && !b.components[0].empty()) planes.insert(b.components[0][0] - 'x');
+    const std::string& sym = c.mesh.charge.symmetry;
+    if (c.mesh.type == "charge" && (sym == "half" || sym == "quarter")) planes.insert(1);
+    if (c.mesh.type == "charge" && sym == "quarter") planes.insert(0);
+    p.force_scale = std::ldexp(1.0, static_cast<int>(planes.size()));
   }
   if (!(c.time.end_time > 0.0) && !press)
     throw std::invalid_argument("time.end_time = 0 is only allowed with a press (a tool with motion = \"press\"): give the simulated time in s");

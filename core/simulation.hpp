@@ -56,6 +56,7 @@ struct RunSummary {
   double selective_mass_ratio = 0.0; ///< selective mass scaling: (mass of the relative modes - physical) / physical (0: off)
   double energy_balance_error = 0.0; ///< |W_ext - (KE + IE + D_visc + E_hg)| / max(|W_ext|, tiny)
   double max_volume_error = 0.0;     ///< max over elements and history samples of |J - 1|
+  double max_volume_error_lft = 0.0; ///< the same over the suspension (LFT) elements only
   /// Element quality over the history samples: the corner scaled Jacobian (1 for a cube, <= 0
   /// where a corner is inverted) and how many elements fell below time.min_corner_jacobian.
   double min_corner_jacobian = 1.0;
@@ -299,6 +300,7 @@ class Simulation {
   double m_e_kappa = 0.0;   ///< stored energy given by raising kappa (kappa_mode limit), mJ
   double m_e_mass = 0.0;    ///< kinetic energy of the mass added by dynamic mass scaling, mJ
   double m_max_volume_error = 0.0;
+  double m_max_volume_error_lft = 0.0;
   QualityRecord m_quality;
   std::vector<double> m_bc_reaction;                ///< summed reaction per bc (last step), N
   // Contact with rigid tools (core/contact): only boundary nodes are ever searched.

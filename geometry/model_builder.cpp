@@ -132,18 +132,7 @@ ModelSpec make_model(const Case& in) {
     const double z0 = c.mesh.charge.z0 >= 0.0 ? c.mesh.charge.z0 : (tray ? c.tray.depth - c.tray.thickness : 0.0);
     mesh = geometry::make_charge_mesh(charges, stack, z0, sym);
   }
-  ModelSpec spec = build_model(c, std::move(mesh), std::move(tools));
-  // A model cut by symmetry planes carries 1/2 per plane of the whole part's press force: the
-  // press's capacity (a property of the press) is compared with the whole part's force. The
-  // planes are counted as the report counts them: the axes of the symmetry conditions and the
-  // charge's own planes (y = 0 for half, and x = 0 for quarter).
-  std::set<int> planes;
-  for (const BcSection& b : c.bcs)
-    if (b.type == "symmetry" && !b.components.empty() && !b.components[0].empty()) planes.insert(b.components[0][0] - 'x');
-  if (c.mesh.type == "charge" && (c.mesh.charge.symmetry == "half" || c.mesh.charge.symmetry == "quarter")) planes.insert(1);
-  if (c.mesh.type == "charge" && c.mesh.charge.symmetry == "quarter") planes.insert(0);
-  spec.press.force_scale = std::ldexp(1.0, static_cast<int>(planes.size()));
-  return spec;
+  return build_model(c, std::move(mesh), std::move(tools));
 }
 
 }  // namespace lamiflow::geometry

@@ -7,6 +7,8 @@
 
 #include <fmt/format.h>
 
+#include "core/numeric/interp.hpp"
+
 namespace lamiflow {
 
 Press::Press(const PressSpec& spec) : m_spec(spec), m_gap(spec.initial_gap), m_dwell_left(spec.dwell) {
@@ -31,19 +33,9 @@ double Press::speed(double last_force, double time) const {
   double v = m_spec.speed;
   const auto& g = m_gaps;
   const auto& s = m_speeds;
-  if (!g.empty()) {
-    // Piecewise linear in the gap, constant beyond the ends (rows sorted by gap once, in the
-    // constructor: no allocation in the step loop).
-    if (m_gap <= g.front()) v = s.front();
-    else if (m_gap >= g.back()) v = s.back();
-    else
-      for (std::size_t i = 1; i < g.size(); ++i)
-        if (m_gap <= g[i]) {
-          const double w = (m_gap - g[i - 1]) / (g[i] - g[i - 1]);
-          v = (1 - w) * s[i - 1] + w * s[i];
-          break;
-        }
-  }
+  // Piecewise linear in the gap, constant beyond the ends (rows sorted by gap once, in the
+  // constructor: no allocation in the step loop).
+  if (!g.empty()) v = interp_linear(g, s, m_gap);
   if (m_spec.ramp_time > 0.0 && time < m_spec.ramp_time) v *= time / m_spec.ramp_time;
   (void)last_force;
   return v * m_factor;

@@ -26,7 +26,8 @@ struct Simulation::StepSums {
   double dt_min = std::numeric_limits<double>::infinity();
   long dt_elem = -1;
   long bad_elem = -1;
-  double max_vol_err = 0.0;
+  double max_vol_err = 0.0;      ///< |J - 1| over all elements (the volume check)
+  double max_vol_err_lft = 0.0;  ///< |J - 1| over the suspension (LFT) elements
   double ke = 0.0;
 };
 

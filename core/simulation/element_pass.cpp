@@ -89,7 +89,7 @@ Simulation::StepSums Simulation::element_pass(bool store, bool energy) {
           // One dispatch per chunk, outside the element loop (STYLE.md 3).
           kern.suspension[kernel::suspension_index(tensor, adaptive, fast)](
               in, *s, sd, ch.begin, ch.end, fx, fy, fz, loc.p_int, loc.p_visc, loc.p_hg, loc.e_stored,
-              loc.max_vol_err, bad);
+              loc.max_vol_err_lft, bad);
         } else {
           const auto& C = m_stiffness[ch.material];
           const double mwave = m_wave_modulus[ch.material];
@@ -111,7 +111,8 @@ Simulation::StepSums Simulation::element_pass(bool store, bool energy) {
       total.p_hg += loc.p_hg;
       total.e_stored += loc.e_stored;
       total.e_hg_stored += loc.e_hg_stored;
-      total.max_vol_err = std::max(total.max_vol_err, loc.max_vol_err);
+      total.max_vol_err_lft = std::max(total.max_vol_err_lft, loc.max_vol_err_lft);
+      total.max_vol_err = std::max({total.max_vol_err, loc.max_vol_err, loc.max_vol_err_lft});
       if (loc.dt_min < total.dt_min || (loc.dt_min == total.dt_min && loc.dt_elem < total.dt_elem)) {
         total.dt_min = loc.dt_min;
         total.dt_elem = loc.dt_elem;

@@ -107,6 +107,7 @@ void Simulation::record_history(const StepSums& s) {
   const double bal = m_w_ext + m_e_mass + m_e_kappa - (s.ke + s.e_stored + m_e_visc + m_e_hg + s.e_hg_stored);
   put("energy_error", bal);
   put("max_volume_error", s.max_vol_err);
+  put("max_volume_error_lft", s.max_vol_err_lft);
   const ElementQuality q = element_quality();
   put("min_corner_jacobian", q.min_sj);
   put("poor_elements", static_cast<double>(q.n_poor));
@@ -157,6 +158,7 @@ void Simulation::record_history(const StepSums& s) {
     put("kappa_mean", n ? sum / n : 0.0);
   }
   m_max_volume_error = std::max(m_max_volume_error, s.max_vol_err);
+  m_max_volume_error_lft = std::max(m_max_volume_error_lft, s.max_vol_err_lft);
 }
 
 void Simulation::check_energy(const StepSums& s) const {

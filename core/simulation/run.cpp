@@ -16,6 +16,7 @@
 #include "core/materials/suspension_kernel.hpp"
 #include "core/simulation/detail.hpp"
 #include "core/simulation.hpp"
+#include "core/numeric/interp.hpp"
 
 namespace lamiflow {
 
@@ -23,12 +24,7 @@ using namespace kernel;
 
 double TimeFunction::operator()(double time) const {
   if (t.empty()) return 1.0;
-  if (time <= t.front()) return value.front();
-  if (time >= t.back()) return value.back();
-  const auto it = std::upper_bound(t.begin(), t.end(), time);
-  const std::size_t i = static_cast<std::size_t>(it - t.begin());
-  const double w = (time - t[i - 1]) / (t[i] - t[i - 1]);
-  return (1.0 - w) * value[i - 1] + w * value[i];
+  return interp_linear(t, value, time);
 }
 
 void Simulation::refresh_fields() {
@@ -242,6 +238,7 @@ RunSummary Simulation::run(OutputSink* sink) {
   const double w = std::abs(h.at("external_work").back());
   sum.energy_balance_error = std::abs(h.at("energy_error").back()) / std::max(w, 1e-300);
   sum.max_volume_error = m_max_volume_error;
+  sum.max_volume_error_lft = m_max_volume_error_lft;
   sum.min_corner_jacobian = std::min(1.0, m_quality.min_sj);
   sum.min_corner_jacobian_element = m_quality.element;
   sum.min_corner_jacobian_time = m_quality.time;
