@@ -126,7 +126,7 @@ struct MaterialSection {
   std::string type = "suspension";
   // suspension
   double eta_E = 4.7, eta_S = 0.094, kappa = 88.7, density = -1.0;
-  std::string viscosity = "iiso", kappa_mode = "fixed", hourglass_model = "viscous";
+  std::string viscosity = "iiso", kappa_mode = "fixed", hourglass_model = "physical";
   std::string model = "jeffery", closure = "quadratic", scheme = "euler";
   double xi = 1.0, aspect_ratio = 0.0, C_I = 0.0, rsc_kappa = 1.0;
   std::vector<double> A0{0.5, 0.5, 0.0, 0.0, 0.0, 0.0};

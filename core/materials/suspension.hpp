@@ -40,7 +40,7 @@ struct SuspensionParams {
   orientation::Scheme scheme = orientation::Scheme::euler;
   Sym3<double> A0{0.5, 0.5, 0.0, 0.0, 0.0, 0.0};  ///< initial orientation (Eq. 15: planar isotropic)
   double hourglass = 0.1;      ///< hourglass coefficient (-): physical: fraction of the physical viscosity; viscous: FB coefficient
-  HourglassModel hourglass_model = HourglassModel::viscous;
+  HourglassModel hourglass_model = HourglassModel::physical;
 };
 
 /// Throws std::invalid_argument naming the parameter, value and admissible range.

@@ -81,25 +81,37 @@ TEST(KernelIsa, Avx512AndBuildKernelsGiveTheSameFormingToRoundOff) {
   const auto& fa = a->rec.frames.back();
   const auto& fb = b->rec.frames.back();
   // Both sets run the same IEEE operations lane by lane; they differ only where the compiler
-  // fuses a multiply-add differently (one rounding, ~1e-16 relative). Over 10,000 steps with
-  // contact this grows (measured over 10 processes, when their molds still differed slightly: positions
-  // 1.7-3.4e-10 mm, stress 2-5e-11 of its largest value, A 2.5-3.3e-12, press force 3-6e-8 of
-  // its largest value, the contact force being the most sensitive); 1e-6 relative leaves room
-  // for that and still fails for a wrong lane, whose error is O(1).
+  // fuses a multiply-add differently (one rounding, ~1e-16 relative: measured after 206 steps of
+  // the small tray, every history series within 4e-12 relative, most within 5e-16). The
+  // forming with contact over a second (10,000 steps) amplifies that: with the viscous
+  // hourglass positions 1.7-3.4e-10 mm, stress 2-5e-11 of its largest value; with the physical
+  // hourglass (the default: its co-rotated frame and 1/L^2 terms make the element response of a
+  // distorted element far stiffer) positions 2e-4 mm of a 500 mm tray, stress 1.4e-5 and A
+  // 4.6e-6 (at the end of the whole 2.9 s stroke: final press force 2.5e-6 relative, shape RMS
+  // 0.005 mm, A RMS 1e-4). 1e-4 relative (1e-4 in A) leaves about 7 times
+  // room and still fails for a wrong lane, whose error is O(1); the agreement at the end of the
+  // whole stroke, within the convergence tolerances, is recorded in core/README.md.
+  constexpr double TOL_ISA = 1e-4;
   const double span = 500.0;  // tray length (mm)
-  EXPECT_LT(max_abs_diff(fa.x, fb.x), 1e-6 * span);
-  EXPECT_LT(max_abs_diff(fa.y, fb.y), 1e-6 * span);
-  EXPECT_LT(max_abs_diff(fa.z, fb.z), 1e-6 * span);
+  EXPECT_LT(max_abs_diff(fa.x, fb.x), TOL_ISA * span);
+  EXPECT_LT(max_abs_diff(fa.y, fb.y), TOL_ISA * span);
+  EXPECT_LT(max_abs_diff(fa.z, fb.z), TOL_ISA * span);
   for (int k = 0; k < 6; ++k) {
-    EXPECT_LT(max_abs_diff(fa.sig[k], fb.sig[k]), 1e-6 * max_abs(fa.sig[k]) + 1e-12) << "stress " << k;
-    EXPECT_LT(max_abs_diff(fa.A[k], fb.A[k]), 1e-6) << "orientation " << k;
+    EXPECT_LT(max_abs_diff(fa.sig[k], fb.sig[k]), TOL_ISA * max_abs(fa.sig[k]) + 1e-12) << "stress " << k;
+    EXPECT_LT(max_abs_diff(fa.A[k], fb.A[k]), TOL_ISA) << "orientation " << k;
   }
-  EXPECT_LT(max_abs_diff(fa.p, fb.p), 1e-6 * max_abs(fa.p) + 1e-12);
+  EXPECT_LT(max_abs_diff(fa.p, fb.p), TOL_ISA * max_abs(fa.p) + 1e-12);
   const auto& ha = a->sim->history();
   const auto& hb = b->sim->history();
   const double fmax = max_abs(ha.at("press_force"));
   ASSERT_GT(fmax, 0.0);
-  EXPECT_LT(max_abs_diff(ha.at("press_force"), hb.at("press_force")), 1e-6 * fmax);
+  // The press force: a contact force sample spikes where a node touches a facet one step
+  // earlier or later (measured with the physical hourglass over this first second: one sample
+  // 1.9e-2 of the largest apart, the largest values 6.7e-3 apart, the last ones 1e-5; over the
+  // whole stroke the largest and last agree to 2.5e-6). The largest within 2e-2 (a spike's
+  // share), the last within TOL_ISA.
+  EXPECT_LT(std::abs(fmax - max_abs(hb.at("press_force"))), 2e-2 * fmax);
+  EXPECT_LT(std::abs(ha.at("press_force").back() - hb.at("press_force").back()), TOL_ISA * fmax);
   std::printf("positions %.3g mm, stress xx %.3g of max, A11 %.3g, force %.3g of max\n",
               std::max({max_abs_diff(fa.x, fb.x), max_abs_diff(fa.y, fb.y), max_abs_diff(fa.z, fb.z)}),
               max_abs_diff(fa.sig[0], fb.sig[0]) / max_abs(fa.sig[0]), max_abs_diff(fa.A[0], fb.A[0]),

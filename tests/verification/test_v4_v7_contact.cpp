@@ -112,8 +112,11 @@ InertiaRun rheometer_inertia(const std::string& mode) {
 
 /// With columns the force follows V10 with the translational density: the homogeneous squeeze
 /// has no other error on this mesh than the volume error and the decaying start-up transient
-/// (measured 8e-5 from t = 5 s on, 2.9e-4 at 4.2 s); 5e-4.
-constexpr double TOL_V10_COLUMNS = 5e-4;
+/// (measured with the viscous hourglass 8e-5 from t = 5 s on, 2.9e-4 at 4.2 s). The physical
+/// hourglass (the default) bounds the in-plane hourglass modes' damping in the translational
+/// step too, which on this O-grid's distorted elements adds 38 % translational mass (1.8e5 ->
+/// 2.5e5) and makes the start-up transient ring longer: measured 5.9e-4; 1e-3.
+constexpr double TOL_V10_COLUMNS = 1e-3;
 
 TEST(SelectiveMass, RheometerInertiaFollowsTheTranslationalMass) {
   const InertiaRun lumped = rheometer_inertia("off");
