@@ -445,23 +445,12 @@ ModelSpec build_model(const Case& c, Mesh external_mesh, std::vector<ToolSpec> e
   }
   if (!(c.time.end_time > 0.0) && !press)
     throw std::invalid_argument("time.end_time = 0 is only allowed with a press (a tool with motion = \"press\"): give the simulated time in s");
-  s.time.end_time = c.time.end_time;
-  s.time.safety = c.time.safety;
-  s.time.dt = c.time.dt;
+  s.time = static_cast<const TimeControl&>(c.time);  // every number of [time]
   s.time.mass_scaling = c.time.mass_scaling == "fixed" ? MassScaling::fixed
                         : c.time.mass_scaling == "dynamic" ? MassScaling::dynamic : MassScaling::off;
-  s.time.target_dt = c.time.target_dt;
   s.time.selective_mass = c.time.selective_mass == "columns";
   if (s.time.selective_mass && s.time.mass_scaling == MassScaling::off)
     throw std::invalid_argument("time.selective_mass = \"columns\" needs time.mass_scaling = \"fixed\" or \"dynamic\" (it decides where the scaled mass goes)");
-  s.time.bulk_q1 = c.time.bulk_q1;
-  s.time.bulk_q2 = c.time.bulk_q2;
-  s.time.max_steps = c.time.max_steps;
-  s.time.dt_floor = c.time.dt_floor;
-  s.time.energy_tolerance = c.time.energy_tolerance;
-  s.time.max_volume_change = c.time.max_volume_change;
-  s.time.min_corner_jacobian = c.time.min_corner_jacobian;
-  s.time.orientation_interval = c.time.orientation_interval;
   if (s.time.mass_scaling != MassScaling::off && !(s.time.target_dt > 0.0))
     s.time.target_dt = inertia_target_dt(s, accuracy_inertia_budget(c.time.accuracy)).target_dt;
   s.output.frames = static_cast<int>(c.output.frames);

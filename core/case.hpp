@@ -169,18 +169,13 @@ struct PressSection {
   void visit(Visitor& v);
 };
 
-struct TimeSection {
-  double end_time = 0.0;
-  double safety = 0.9;
-  double dt = 0.0;
-  std::string mass_scaling = "off";
-  std::string selective_mass = "off";  ///< off | columns
-  double target_dt = 0.0;
-  double bulk_q1 = 0.06, bulk_q2 = 1.5;
-  long max_steps = 50'000'000;
-  double dt_floor = 1e-3, energy_tolerance = 0.2, max_volume_change = 0.5, min_corner_jacobian = 0.2;
-  std::string accuracy = "standard";  ///< draft | standard | fine (core/time/accuracy.hpp)
-  long orientation_interval = 1;      ///< steps between updates of A (Eq. 9)
+/// [time]: the solver's TimeControl itself (its numbers and their defaults, stated once in
+/// core/model.hpp), with the keys that are words in a case file. The words hide the base's
+/// enum and flag of the same name; build_model sets those from them.
+struct TimeSection : TimeControl {
+  std::string mass_scaling = "off";    ///< off | fixed | dynamic (TimeControl::mass_scaling)
+  std::string selective_mass = "off";  ///< off | columns (TimeControl::selective_mass)
+  std::string accuracy = "standard";   ///< draft | standard | fine (core/time/accuracy.hpp)
   void visit(Visitor& v);
 };
 

@@ -46,7 +46,7 @@ struct BoundaryCondition {
 enum class MassScaling { off, fixed, dynamic };
 
 struct TimeControl {
-  double end_time = 1.0;             ///< s; 0 with a press: until the press has closed and dwelt
+  double end_time = 0.0;             ///< s; 0 with a press: until the press has closed and dwelt
   double safety = 0.9;               ///< factor on the stable-step estimate
   double dt = 0.0;                   ///< fixed step (s) if > 0, else automatic
   MassScaling mass_scaling = MassScaling::off;

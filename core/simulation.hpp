@@ -220,6 +220,9 @@ class Simulation {
     return {m_tool_offset[3 * k], m_tool_offset[3 * k + 1], m_tool_offset[3 * k + 2]};
   }
 
+  /// J = V / V0 of element e at its centroid, current configuration.
+  double volume_ratio(std::size_t e) const;
+
   /// Centroid of element e in the current configuration.
   std::array<double, 3> element_centroid(std::size_t e) const;
 

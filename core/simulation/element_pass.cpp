@@ -14,12 +14,19 @@
 #include "core/element/hex8.hpp"
 #include "core/materials/orthotropic_kernel.hpp"
 #include "core/materials/suspension_kernel.hpp"
+#include "core/mesh/element_nodes.hpp"
 #include "core/simulation/detail.hpp"
 #include "core/simulation.hpp"
 
 namespace lamiflow {
 
 using namespace kernel;
+
+double Simulation::volume_ratio(std::size_t e) const {
+  double x[8], y[8], z[8];
+  gather_hex_nodes(m_conn, m_x, m_y, m_z, e, x, y, z);
+  return 8.0 * det(hex8::parametric_gradient(x, y, z)) / m_V0[e];
+}
 
 std::array<double, 3> Simulation::element_centroid(std::size_t e) const {
   std::array<double, 3> c{0, 0, 0};

@@ -16,6 +16,7 @@
 #include "core/element/hex8.hpp"
 #include "core/materials/orthotropic_kernel.hpp"
 #include "core/materials/suspension_kernel.hpp"
+#include "core/mesh/element_nodes.hpp"
 #include "core/simulation/detail.hpp"
 #include "core/simulation.hpp"
 
@@ -37,12 +38,7 @@ Simulation::ElementQuality Simulation::element_quality() const {
 #pragma omp for schedule(static)
     for (std::size_t e = 0; e < ne; ++e) {
       double x[8], y[8], z[8];
-      const std::int32_t* c = m_conn.data() + 8 * e;
-      for (int a = 0; a < 8; ++a) {
-        x[a] = m_x[c[a]];
-        y[a] = m_y[c[a]];
-        z[a] = m_z[c[a]];
-      }
+      gather_hex_nodes(m_conn, m_x, m_y, m_z, e, x, y, z);
       const double sj = hex8::corner_scaled_jacobian(x, y, z);
       if (sj < limit) ++lp;
       if (sj <= 0.0) ++li;
@@ -183,13 +179,7 @@ void Simulation::check_energy(const StepSums& s) const {
     long worst = 0;
     double wv = -1.0;
     for (std::size_t e = 0; e < n_elements(); ++e) {
-      double x[8], y[8], z[8];
-      for (int a = 0; a < 8; ++a) {
-        x[a] = m_x[m_conn[8 * e + a]];
-        y[a] = m_y[m_conn[8 * e + a]];
-        z[a] = m_z[m_conn[8 * e + a]];
-      }
-      const double j = 8.0 * det(hex8::parametric_gradient(x, y, z)) / m_V0[e];
+      const double j = volume_ratio(e);
       if (std::abs(j - 1.0) > wv) {
         wv = std::abs(j - 1.0);
         worst = static_cast<long>(e);

@@ -15,6 +15,7 @@
 #include "core/element/hex8.hpp"
 #include "core/materials/orthotropic_kernel.hpp"
 #include "core/materials/suspension_kernel.hpp"
+#include "core/mesh/element_nodes.hpp"
 #include "core/simulation/detail.hpp"
 #include "core/simulation.hpp"
 
@@ -27,11 +28,7 @@ static void element_limits(const Simulation& sim, const std::vector<std::int32_t
                            std::size_t e, double& M, double& Ev, double& L, double* Lin = nullptr,
                            double* Ev_in = nullptr) {
   double x[8], y[8], z[8];
-  for (int a = 0; a < 8; ++a) {
-    x[a] = sim.x()[conn[8 * e + a]];
-    y[a] = sim.y()[conn[8 * e + a]];
-    z[a] = sim.z()[conn[8 * e + a]];
-  }
+  gather_hex_nodes(conn, sim.x(), sim.y(), sim.z(), e, x, y, z);
   const Mat3<double> je = hex8::parametric_gradient(x, y, z);
   const double vol = 8.0 * det(je);
   double side = 0.0;

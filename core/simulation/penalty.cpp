@@ -27,14 +27,7 @@ void Simulation::adapt_penalty() {
   for (std::size_t e = 0; e < ne; ++e) {
     const auto* s = std::get_if<SuspensionParams>(&m_spec.materials[element_material(e)].law);
     if (!s || s->kappa_mode != KappaMode::limit) continue;
-    double x[8], y[8], z[8];
-    const std::int32_t* c = m_conn.data() + 8 * e;
-    for (int a = 0; a < 8; ++a) {
-      x[a] = m_x[c[a]];
-      y[a] = m_y[c[a]];
-      z[a] = m_z[c[a]];
-    }
-    const double jm1 = 8.0 * det(hex8::parametric_gradient(x, y, z)) / m_V0[e] - 1.0;
+    const double jm1 = volume_ratio(e) - 1.0;
     const double half = 0.5 * s->volume_tolerance;
     if (!(std::abs(jm1) > half)) continue;
     const double kmax = KAPPA_GROWTH_MAX * s->kappa;

@@ -15,6 +15,7 @@
 #include "core/element/hex8.hpp"
 #include "core/materials/orthotropic_kernel.hpp"
 #include "core/materials/suspension_kernel.hpp"
+#include "core/mesh/element_nodes.hpp"
 #include "core/simulation/detail.hpp"
 #include "core/simulation.hpp"
 
@@ -30,14 +31,10 @@ namespace {
 
 const char* material_where(const MaterialSpec& m) { return m.name.c_str(); }
 
-/// Reference Jacobian of element e.
-Mat3<double> reference_jacobian(const Mesh& mesh, const std::int32_t* c) {
+/// Reference Jacobian of element e (the mesh's connectivity and reference positions).
+Mat3<double> reference_jacobian(const Mesh& mesh, std::size_t e) {
   double x[8], y[8], z[8];
-  for (int a = 0; a < 8; ++a) {
-    x[a] = mesh.x[c[a]];
-    y[a] = mesh.y[c[a]];
-    z[a] = mesh.z[c[a]];
-  }
+  gather_hex_nodes(mesh, e, x, y, z);
   return hex8::parametric_gradient(x, y, z);
 }
 
@@ -222,8 +219,7 @@ void Simulation::setup_elements() {
     }
 
   for (std::size_t e = 0; e < ne; ++e) {
-    const std::int32_t* c = m_conn.data() + 8 * e;
-    const Mat3<double> j0 = reference_jacobian(mesh, c);
+    const Mat3<double> j0 = reference_jacobian(mesh, e);
     const double d0 = det(j0);
     if (!(d0 > 0.0)) {
       const auto p = element_centroid(e);
@@ -246,11 +242,7 @@ void Simulation::setup_elements() {
       for (int i = 0; i < 3; ++i)
         for (int j = 0; j < 3; ++j) m_J0inv[3 * i + j][e] = j0i.m[i][j];
       double X[8], Y[8], Z[8];
-      for (int a = 0; a < 8; ++a) {
-        X[a] = mesh.x[c[a]];
-        Y[a] = mesh.y[c[a]];
-        Z[a] = mesh.z[c[a]];
-      }
+      gather_hex_nodes(mesh, e, X, Y, Z);
       double hX[4][3], c0[4][3];
       hex8::hourglass_moments(X, Y, Z, hX);
       hex8::hourglass_c(j0i, hX, c0);
@@ -315,19 +307,8 @@ void Simulation::setup_chunks() {
   const std::size_t nn = n_nodes();
   const std::size_t nc = m_chunks.size();
   std::vector<std::int32_t> stamp(nn, -1), start(nn + 1, 0);
-  for (std::size_t ci = 0; ci < nc; ++ci)
-    for (std::size_t e = m_chunks[ci].begin; e < m_chunks[ci].end; ++e)
-      for (int a = 0; a < 8; ++a) {
-        const std::int32_t n = m_conn[8 * e + a];
-        if (stamp[n] != static_cast<std::int32_t>(ci)) {
-          stamp[n] = static_cast<std::int32_t>(ci);
-          ++start[n + 1];
-        }
-      }
-  for (std::size_t i = 0; i < nn; ++i) start[i + 1] += start[i];
-  std::vector<std::int32_t> node_chunks(static_cast<std::size_t>(start[nn]));
-  {
-    std::vector<std::int32_t> fill(start.begin(), start.end() - 1);
+  // Visits every (chunk, node) pair once, in chunk order.
+  const auto each_chunk_node = [&](auto&& visit) {
     std::fill(stamp.begin(), stamp.end(), -1);
     for (std::size_t ci = 0; ci < nc; ++ci)
       for (std::size_t e = m_chunks[ci].begin; e < m_chunks[ci].end; ++e)
@@ -335,9 +316,16 @@ void Simulation::setup_chunks() {
           const std::int32_t n = m_conn[8 * e + a];
           if (stamp[n] != static_cast<std::int32_t>(ci)) {
             stamp[n] = static_cast<std::int32_t>(ci);
-            node_chunks[fill[n]++] = static_cast<std::int32_t>(ci);
+            visit(static_cast<std::int32_t>(ci), n);
           }
         }
+  };
+  each_chunk_node([&](std::int32_t, std::int32_t n) { ++start[n + 1]; });
+  for (std::size_t i = 0; i < nn; ++i) start[i + 1] += start[i];
+  std::vector<std::int32_t> node_chunks(static_cast<std::size_t>(start[nn]));
+  {
+    std::vector<std::int32_t> fill(start.begin(), start.end() - 1);
+    each_chunk_node([&](std::int32_t ci, std::int32_t n) { node_chunks[fill[n]++] = ci; });
   }
   std::vector<int> color(nc, -1);
   std::vector<std::int32_t> used;  // used[c] == ci: colour c is taken by a neighbour of chunk ci

@@ -180,6 +180,10 @@ std::vector<std::string> reduced_carrier_sets(const CarrierControls& c) {
           "charges[0].corner_chamfer=0",  // square corners, as the small-tray test
           "time.selective_mass=\"off\"",  // lumped scaling, as the table in core/README.md was measured
           "tray.curvature_segments=12",    // the fillet triangulation it was measured with
+          // The penalty, press and volume check the table was measured with (the scene now holds
+          // the LFT's volume and has a press capacity: core/README.md "Forming quality of the
+          // tray scenes"; on this reduced tray the woven layer then gives way in compression).
+          "materials.lft.kappa_mode=\"fixed\"", "press.capacity=0", "time.max_volume_change=0.75",
           fmt::format("charges[0].mesh_size={:g}", c.mesh_size), fmt::format("layers[0].divisions={}", d),
           fmt::format("layers[1].divisions={}", d), fmt::format("layers[2].divisions={}", d),
           "press.schedule=[[41.0, 20.0], [7.0, 20.0], [5.0, 2.0], [3.0, 2.0]]",

@@ -79,7 +79,11 @@ inline const std::vector<std::string> SMALL_TRAY = {
     "charges[0].length=420", "charges[0].width=320", "charges[0].mesh_size=20", "layers[1].divisions=1",
     "charges[0].corner_chamfer=0",  // square corners (structured mesh): they form on this tray
     "press.schedule=[[41.0, 20.0], [7.0, 20.0], [5.0, 2.0], [3.0, 2.0]]", "output.frames=4",
-    "time.selective_mass=\"off\"", "tray.curvature_segments=12"};  // as its figures in core/README.md were measured
+    "time.selective_mass=\"off\"", "tray.curvature_segments=12",
+    // The small tray is squeezed to 3 mm as before the scene held the LFT's volume: fixed kappa,
+    // no press capacity, and the volume check of that time (the woven layer's St. Venant-
+    // Kirchhoff compression gives way once the LFT no longer does: core/README.md).
+    "materials.lft.kappa_mode=\"fixed\"", "press.capacity=0", "time.max_volume_change=0.75"};  // as its figures in core/README.md were measured
 
 /// Last value of a history series.
 inline double last_value(const Simulation& s, const std::string& key) { return s.history().at(key).back(); }

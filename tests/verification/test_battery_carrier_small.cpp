@@ -9,6 +9,7 @@
 #include <cstdio>
 #include <cstdlib>
 
+#include "core/element/hex8.hpp"
 #include "tests/support/run_case.hpp"
 
 namespace lamiflow::test {
@@ -16,7 +17,10 @@ namespace {
 
 // SMALL_TRAY (tests/support/run_case.hpp): lumped scaling; the selective test below sets "columns".
 
-TEST(BatteryCarrierSmall, FormsIntoTheTrayWithoutInvertedElements) {
+// The centroid Jacobian stays positive, but that does not make the formed part sound: its corner
+// scaled Jacobian (summary.json min_corner_jacobian) shows folded corners in the LFT (core/README.md,
+// "Forming quality of the tray scenes"); the last test below checks that measure, not soundness.
+TEST(BatteryCarrierSmall, FormsIntoTheTrayWithPositiveCentroidJacobians) {
   auto r = run_scene("battery_carrier.toml", SMALL_TRAY);
   const Simulation& s = *r->sim;
   const auto& h = s.history();
@@ -105,6 +109,41 @@ TEST(BatteryCarrierSmall, SelectiveMassFormsItWithLessInertia) {
   // point, so a node that the column's motion slides over a fillet of the triangulated mold
   // can end slightly inside (pushed out the next step); measured 1.3e-3 mm (lumped: 1e-6).
   EXPECT_LE(*std::max_element(h.at("max_penetration").begin(), h.at("max_penetration").end()), 5e-3);
+}
+
+TEST(BatteryCarrierSmall, ElementQualityIsMeasuredAtTheCornersAndReported) {
+  // The run's corner-quality figures (history min_corner_jacobian, summary) agree with the corner
+  // scaled Jacobian recomputed here from each frame's positions (every frame is a history
+  // sample), and the poor-element count of the summary is at least that of any frame. A
+  // round-off bound (1e-12): the same formula on the same positions.
+  auto r = run_scene("battery_carrier.toml", SMALL_TRAY);
+  const Mesh& mesh = r->sim->mesh();
+  const double limit = r->sim->spec().time.min_corner_jacobian;
+  double worst = 2.0;
+  long poor_max = 0;
+  for (const Frame& f : r->rec.frames) {
+    long poor = 0;
+    for (std::size_t e = 0; e < mesh.n_elements(); ++e) {
+      double x[8], y[8], z[8];
+      for (int a = 0; a < 8; ++a) {
+        const auto n = static_cast<std::size_t>(mesh.hex[8 * e + a]);
+        x[a] = f.x[n];
+        y[a] = f.y[n];
+        z[a] = f.z[n];
+      }
+      const double q = hex8::corner_scaled_jacobian(x, y, z);
+      worst = std::min(worst, q);
+      poor += q < limit ? 1 : 0;
+    }
+    poor_max = std::max(poor_max, poor);
+  }
+  EXPECT_LE(r->summary.min_corner_jacobian, worst + 1e-12);
+  EXPECT_GE(r->summary.poor_elements_max, poor_max);
+  const auto& hq = r->sim->history().at("min_corner_jacobian");
+  EXPECT_NEAR(*std::min_element(hq.begin(), hq.end()), r->summary.min_corner_jacobian, 1e-12);
+  std::printf("[small tray] min corner scaled Jacobian %.3g (frames %.3g), poor elements at most %ld (frames %ld), inverted %ld of %zu\n",
+              r->summary.min_corner_jacobian, worst, r->summary.poor_elements_max, poor_max,
+              r->summary.inverted_elements_max, mesh.n_elements());
 }
 
 }  // namespace
