@@ -146,5 +146,30 @@ TEST(BatteryCarrierSmall, ElementQualityIsMeasuredAtTheCornersAndReported) {
               r->summary.inverted_elements_max, mesh.n_elements());
 }
 
+TEST(BatteryCarrierSmall, IncompressibleLftStallsThePressShortOfTheFinalGap) {
+  // Issue 16, item 2 on the small tray: the 4 mm laminate squeezed towards 3 mm. With the
+  // seed's fixed kappa the LFT reaches the gap by losing volume (|J - 1| 0.60 measured); with
+  // kappa_mode = "limit" it keeps within volume_tolerance = 0.03 at every history sample, the
+  // force rises until a 1e6 N press (whole part: four quarters) holds at its capacity and
+  // stalls, and the run ends there with the gap reached (measured 3.939 mm, LFT 0.0216).
+  std::vector<std::string> fixed = SMALL_TRAY;
+  fixed.push_back("time.max_volume_change=0.75");
+  const auto lossy = run_scene("battery_carrier.toml", fixed);
+  EXPECT_NEAR(lossy->sim->history().at("gap").back(), 3.0, 1e-9);
+  EXPECT_GT(lossy->summary.max_volume_error_lft, 0.3);
+  std::vector<std::string> sets = SMALL_TRAY;
+  sets.insert(sets.end(), {"materials.lft.kappa_mode=\"limit\"", "materials.lft.volume_tolerance=0.03", "press.capacity=1e6",
+                           "time.max_volume_change=0.5"});
+  const auto r = run_scene("battery_carrier.toml", sets);
+  EXPECT_TRUE(r->summary.press_stalled);
+  EXPECT_GT(r->summary.gap_reached, 3.0 + 0.1);
+  for (const double v : r->sim->history().at("max_volume_error_lft")) ASSERT_LE(v, 0.03);
+  // The press control holds the whole part's force at the capacity (its inertia allowance, 5 %).
+  EXPECT_LE(4.0 * r->sim->history().at("press_force").back(), 1e6 * 1.05);
+  std::printf("[small tray] fixed kappa: LFT |J-1| %.3g at 3 mm; limit: stalled at %.4g mm, LFT |J-1| %.3g, all %.3g\n",
+              lossy->summary.max_volume_error_lft, r->summary.gap_reached, r->summary.max_volume_error_lft,
+              r->summary.max_volume_error);
+}
+
 }  // namespace
 }  // namespace lamiflow::test
