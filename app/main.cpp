@@ -214,6 +214,19 @@ int main(int argc, char** argv) {
   c_cb->add_option("--set", cb.sets, "Override a case key in every run: key.path=value (repeatable)");
   c_cb->add_option("--threads", cb.threads, "OpenMP threads")->capture_default_str();
 
+  ConvergenceOptions cv;
+  auto* c_cv = c_bench->add_subcommand("convergence", "Each control of the reduced carrier (in-plane mesh, elements per layer, mass-scaling target) at three levels: differences between successive levels and the observed order (Markdown table and a JSON line)");
+  c_cv->add_option("--scene", cv.scene, "Battery-carrier scene")->capture_default_str();
+  c_cv->add_option("--base-target-dt", cv.base.target_dt, "time.target_dt of the other controls' runs (s)")->capture_default_str();
+  c_cv->add_option("--base-mesh-size", cv.base.mesh_size, "Charge mesh size of the other controls' runs (mm)")->capture_default_str();
+  c_cv->add_option("--base-layers", cv.base.layer_divisions, "Elements per layer of the other controls' runs")->capture_default_str();
+  c_cv->add_option("--mesh-size", cv.mesh_size, "Three charge mesh sizes, coarse to fine (mm)")->delimiter(',')->expected(3)->capture_default_str();
+  c_cv->add_option("--layers", cv.layer_divisions, "Three element counts per layer, coarse to fine")->delimiter(',')->expected(3)->capture_default_str();
+  c_cv->add_option("--target-dt", cv.target_dt, "Three mass-scaling targets, coarse to fine (s)")->delimiter(',')->expected(3)->capture_default_str();
+  c_cv->add_flag("--quick", cv.quick, "Coarse levels (seconds): the test of the machinery");
+  c_cv->add_option("--set", cv.sets, "Override a case key in every run: key.path=value (repeatable)");
+  c_cv->add_option("--threads", cv.threads, "OpenMP threads")->capture_default_str();
+
   StabilityBenchOptions st;
   auto* c_st = c_bench->add_subcommand("stability", "Stability stress tests: each case ends on its closed form or a clean error (Markdown table; exit 1 on a failure)");
   c_st->add_option("--scenes", st.scenes, "Folder of the scene files")->capture_default_str();
@@ -263,6 +276,7 @@ int main(int argc, char** argv) {
       cb.all_coarse = !cb_no_coarse;
       return bench_carrier(cb, read_case);
     }
+    if (*c_cv) return bench_convergence(cv, read_case);
   } catch (const std::exception& e) {
     fmt::print(stderr, "error: {}\n", e.what());
     return 2;

@@ -369,4 +369,90 @@ int bench_carrier(const CarrierBenchOptions& opt, const CaseReader& read_case) {
   return 0;
 }
 
+int bench_convergence(const ConvergenceOptions& opt, const CaseReader& read_case) {
+  ConvergenceOptions o = opt;
+  if (o.quick) {
+    o.base = {4e-4, 40.0, 1, 1, "quadratic"};
+    o.mesh_size = {80.0, 40.0, 20.0};
+    o.layer_divisions = {};
+    o.target_dt = {8e-4, 4e-4, 2e-4};
+  }
+  if (o.threads > 0) omp_set_num_threads(o.threads);
+  struct Series {
+    std::string control;
+    std::vector<std::string> labels;
+    std::vector<CarrierControls> levels;
+    double ratio = 0.0;  ///< refinement ratio of both steps (0: not constant)
+  };
+  std::vector<Series> plan;
+  const auto ratio_of = [](double a, double b, double c) {
+    const double r1 = a / b, r2 = b / c;
+    return std::abs(r1 - r2) <= 1e-9 * r1 ? r1 : 0.0;
+  };
+  const auto add = [&](const char* name, const auto& values, auto member, const char* label, bool finer_is_larger) {
+    if (values.size() != 3) return;
+    Series sr{name, {}, {}, 0.0};
+    for (const auto& v : values) {
+      CarrierControls c = o.base;
+      c.*member = v;
+      sr.levels.push_back(c);
+      sr.labels.push_back(fmt::format(fmt::runtime(label), v));
+    }
+    const double a = static_cast<double>(values[0]), b = static_cast<double>(values[1]), c = static_cast<double>(values[2]);
+    sr.ratio = finer_is_larger ? ratio_of(1.0 / a, 1.0 / b, 1.0 / c) : ratio_of(a, b, c);
+    plan.push_back(std::move(sr));
+  };
+  add("in-plane mesh", o.mesh_size, &CarrierControls::mesh_size, "{:g} mm", false);
+  add("elements per layer", o.layer_divisions, &CarrierControls::layer_divisions, "{}", true);
+  add("time.target_dt", o.target_dt, &CarrierControls::target_dt, "{:g} s", false);
+  fmt::print("Convergence on the reduced carrier ({}): base {}\n\n", o.scene, fmt_controls(o.base));
+  fmt::print("| control | levels | elements | wall (s) | step | max force | final force | A RMS | A max | shape RMS (mm) | "
+             "shape max (mm) |\n|---|---|---|---|---|---|---|---|---|---|---|\n");
+  std::string json = "{\"scene\": \"" + o.scene + "\", \"controls\": [";
+  bool ok = true;
+  const auto order = [](double d12, double d23, double r) {
+    return r > 1.0 && d12 > 0.0 && d23 > 0.0 ? std::log(d12 / d23) / std::log(r) : std::numeric_limits<double>::quiet_NaN();
+  };
+  const auto num = [](double v) { return std::isfinite(v) ? fmt::format("{:.4g}", v) : std::string("null"); };
+  for (std::size_t k = 0; k < plan.size(); ++k) {
+    const Series& sr = plan[k];
+    std::vector<CarrierRun> runs;
+    for (std::size_t l = 0; l < 3; ++l) {
+      fmt::print(stderr, "bench convergence: {} level {}/3: {}\n", sr.control, l + 1, sr.labels[l]);
+      runs.push_back(run_carrier(o.scene, sr.levels[l], o.sets, read_case));
+      if (!runs.back().ok) {
+        fmt::print("| {} | {} | - | - | - | failed: {} | | | | | |\n", sr.control, sr.labels[l], runs.back().message);
+        ok = false;
+      }
+    }
+    if (!runs[0].ok || !runs[1].ok || !runs[2].ok) continue;
+    // Differences between successive levels, the finer run as the reference.
+    const CarrierErrors d12 = compare_carrier_runs(runs[1], runs[0]);
+    const CarrierErrors d23 = compare_carrier_runs(runs[2], runs[1]);
+    const auto row = [&](const char* step, const CarrierErrors& e, std::size_t coarse, std::size_t fine) {
+      fmt::print("| {} | {} -> {} | {} -> {} | {:.1f} + {:.1f} | {} | {:.2e} | {:.2e} | {:.2e} | {:.2e} | {:.2e} | {:.2e} |\n",
+                 sr.control, sr.labels[coarse], sr.labels[fine], runs[coarse].n_elements, runs[fine].n_elements,
+                 runs[coarse].wall, runs[fine].wall, step, e.f_max, e.f_end, e.a_rms, e.a_max, e.x_rms, e.x_max);
+    };
+    row("1-2", d12, 0, 1);
+    row("2-3", d23, 1, 2);
+    const double r = sr.ratio;
+    fmt::print("| {} | observed order (r = {}) | | | | {} | {} | {} | {} | {} | {} |\n", sr.control, r > 0 ? fmt::format("{:g}", r) : "-",
+               num(order(d12.f_max, d23.f_max, r)), num(order(d12.f_end, d23.f_end, r)), num(order(d12.a_rms, d23.a_rms, r)),
+               num(order(d12.a_max, d23.a_max, r)), num(order(d12.x_rms, d23.x_rms, r)), num(order(d12.x_max, d23.x_max, r)));
+    std::fflush(stdout);
+    const auto errs = [&](const CarrierErrors& e) {
+      return fmt::format("{{\"max_force\": {}, \"final_force\": {}, \"a_rms\": {}, \"a_max\": {}, \"shape_rms\": {}, \"shape_max\": {}}}",
+                         num(e.f_max), num(e.f_end), num(e.a_rms), num(e.a_max), num(e.x_rms), num(e.x_max));
+    };
+    json += fmt::format("{}{{\"control\": \"{}\", \"levels\": [\"{}\", \"{}\", \"{}\"], \"ratio\": {}, \"d12\": {}, \"d23\": {}, "
+                        "\"order_max_force\": {}, \"order_a_rms\": {}, \"order_shape_rms\": {}}}",
+                        k ? ", " : "", sr.control, sr.labels[0], sr.labels[1], sr.labels[2], num(r), errs(d12), errs(d23),
+                        num(order(d12.f_max, d23.f_max, r)), num(order(d12.a_rms, d23.a_rms, r)), num(order(d12.x_rms, d23.x_rms, r)));
+  }
+  json += "]}";
+  fmt::print("\njson: {}\n", json);
+  return ok ? 0 : 1;
+}
+
 }  // namespace lamiflow::optimize

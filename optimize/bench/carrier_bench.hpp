@@ -98,4 +98,23 @@ std::vector<std::string> reduced_carrier_sets(const CarrierControls& c);
 /// run fails (a failed variant is reported in its row).
 int bench_carrier(const CarrierBenchOptions& o, const CaseReader& read_case);
 
+/// `lamiflow bench convergence` (issue 16, item 3): each control at three levels, coarse to
+/// fine (the others at the base's values), and between successive levels the errors of
+/// compare_carrier_runs (the finer run as the reference), with the observed order
+/// p = ln(d_12 / d_23) / ln(r) for the refinement ratio r = level_1 / level_2 (level_2 /
+/// level_1 for the elements per layer) where it is the same for both steps.
+struct ConvergenceOptions {
+  std::string scene = "templates/scenes/battery_carrier.toml";
+  CarrierControls base{5e-5, 10.0, 2, 1, "quadratic"};
+  std::vector<double> mesh_size{20.0, 10.0, 5.0};          ///< charges[0].mesh_size, coarse to fine (mm)
+  std::vector<long> layer_divisions{1, 2, 4};              ///< elements through each layer
+  std::vector<double> target_dt{2e-4, 1e-4, 5e-5};         ///< time.target_dt, coarse to fine (s)
+  bool quick = false;                                      ///< coarse levels (seconds): the test of the machinery
+  std::vector<std::string> sets;                           ///< --set overrides appended to every run
+  int threads = 1;
+};
+
+/// Prints the Markdown table and one line "json: {...}"; exit 0, or 1 when a run fails.
+int bench_convergence(const ConvergenceOptions& o, const CaseReader& read_case);
+
 }  // namespace lamiflow::optimize

@@ -116,5 +116,26 @@ TEST(BenchCarrier, QuickOptionSetPrintsTheTable) {
   }
 }
 
+TEST(BenchConvergence, QuickLevelsPrintTheTableAndTheJsonLine) {
+  // About 6 s: two controls at three coarse levels each (the machinery, not the figures).
+  const Cmd c = run_cli("bench convergence --quick --threads 1 --scene " + scene());
+  ASSERT_EQ(c.rc, 0) << c.out;
+  std::istringstream in(c.out);
+  std::string line, json;
+  std::vector<std::string> rows;
+  while (std::getline(in, line)) {
+    if (line.rfind("| in-plane mesh", 0) == 0 || line.rfind("| time.target_dt", 0) == 0) rows.push_back(line);
+    if (line.rfind("json: ", 0) == 0) json = line;
+  }
+  ASSERT_EQ(rows.size(), 6u) << c.out;  // per control: two steps and the observed order
+  EXPECT_NE(rows[2].find("observed order (r = 2)"), std::string::npos) << rows[2];
+  ASSERT_FALSE(json.empty()) << c.out;
+  for (const char* key : {"\"in-plane mesh\"", "\"time.target_dt\"", "\"d12\"", "\"d23\"", "\"order_max_force\""})
+    EXPECT_NE(json.find(key), std::string::npos) << key;
+  // Different levels give different results: no difference is exactly zero.
+  EXPECT_EQ(json.find("\"shape_rms\": 0,"), std::string::npos) << json;
+  EXPECT_EQ(c.out.find("nan"), std::string::npos) << c.out;
+}
+
 }  // namespace
 }  // namespace lamiflow::test
