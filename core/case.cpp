@@ -68,7 +68,7 @@ void TraySection::visit(Visitor& v) {
   v.value({"flange_fillet", "mm", "Fillet between wall and flange (outer surface; inner = plus thickness).", 0.0, INF}, flange_fillet);
   v.value({"thickness", "mm", "Part thickness: the final mold gap.", 0.0, INF, true}, thickness);
   v.value({"mesh_size", "mm", "Mold triangle size (refined on the fillets).", 0.0, INF, true}, mesh_size);
-  v.value({"curvature_segments", "-", "Mold triangles per full circle on curved faces (fillets, plan corners): 24 keeps the chordal deviation of the 10 mm flange fillet at 0.09 mm, a tenth of a 1 mm layer (README \"Tray geometry and charges\").", 6, 120}, curvature_segments);
+  v.value({"curvature_segments", "-", "Mold triangles per full circle on curved faces (fillets, plan corners): 24 keeps the chordal deviation of the 10 mm flange fillet at 0.09 mm, a tenth of a 1 mm layer (core/README.md \"Tray geometry and charges\").", 6, 120}, curvature_segments);
   v.end_section();
 }
 
@@ -78,7 +78,7 @@ void ChargeSection::visit(Visitor& v) {
   v.value({"width", "mm", "Rectangle width (y before rotation).", 0.0, INF, true}, width);
   v.value({"center", "mm", "Rectangle centre [x, y].", -INF, INF, false, false, {}, 2, 2}, center);
   v.value({"rotation", "deg", "Rectangle rotation about z.", -360.0, 360.0}, rotation);
-  v.value({"corner_chamfer", "mm", "Rectangle: each corner cut off by this length along both edges (0: square corners); a chamfered charge is meshed with unstructured quadrilaterals. Keeps the corners of a charge that overlaps the flange from folding over the pocket's plan corner (README \"Full-scale battery carrier\").", 0.0, INF}, corner_chamfer);
+  v.value({"corner_chamfer", "mm", "Rectangle: each corner cut off by this length along both edges (0: square corners); a chamfered charge is meshed with unstructured quadrilaterals. Keeps the corners of a charge that overlaps the flange from folding over the pocket's plan corner (templates/README.md \"Full-scale battery carrier\").", 0.0, INF}, corner_chamfer);
   v.value({"points", "mm", "Polygon corners [[x, y], ...], counter-clockwise.", -INF, INF, false, false, {}, 0, 100000}, points);
   v.value({"mesh_size", "mm", "In-plane element size (seed: 5 mm).", 0.0, INF, true}, mesh_size);
 }
@@ -114,7 +114,7 @@ void MaterialSection::visit(Visitor& v) {
   if (type == "orthotropic" || all) {
     v.value({"E1", "MPa", "[orthotropic] Warp modulus (Table 2: 4000).", 0.0, INF, true}, ortho.E1);
     v.value({"E2", "MPa", "[orthotropic] Weft modulus (Table 2: 4000).", 0.0, INF, true}, ortho.E2);
-    v.value({"E3", "MPa", "[orthotropic] Through-thickness modulus (default E1/4, see README).", 0.0, INF, true}, ortho.E3);
+    v.value({"E3", "MPa", "[orthotropic] Through-thickness modulus (default E1/4, see core/README.md).", 0.0, INF, true}, ortho.E3);
     v.value({"nu12", "-", "[orthotropic] In-plane Poisson ratio (Table 2: 0.067); |nu12| < sqrt(E1/E2).", -INF, INF}, ortho.nu12);
     v.value({"nu13", "-", "[orthotropic] Poisson ratio 13 (default 0.3).", -INF, INF}, ortho.nu13);
     v.value({"nu23", "-", "[orthotropic] Poisson ratio 23 (default 0.3).", -INF, INF}, ortho.nu23);
@@ -164,15 +164,15 @@ void PressSection::visit(Visitor& v) {
 }
 
 void TimeSection::visit(Visitor& v) {
-  v.begin_section("time", "Time integration: central difference, stable step from the element wave and viscous limits (README \"Time step\").");
+  v.begin_section("time", "Time integration: central difference, stable step from the element wave and viscous limits (core/README.md \"Time step\").");
   v.value({"end_time", "s", "Simulated time; 0 with a [press]: until the press has closed and dwelt.", 0.0, INF}, end_time);
   v.value({"safety", "-", "Factor on the estimated stable step (> 1 only for stability studies).", 0.0, 100.0, true}, safety);
   v.value({"dt", "s", "Fixed time step; 0 = automatic.", 0.0, INF}, dt);
   v.value({"mass_scaling", "-", "off; fixed: scale element densities once so the step reaches target_dt; dynamic: also rescale every 100 steps.", -INF, INF, false, false, {"off", "fixed", "dynamic"}}, mass_scaling);
-  v.value({"selective_mass", "-", "With mass scaling on: off (lumped: the added mass moves with the charge); columns: the mass a thin layer needs for target_dt goes only to the relative motion of the nodes of each through-thickness column, and the translational mass is what the in-plane element size needs (README \"Selective mass scaling\"). Tools with friction are not supported with columns.", -INF, INF, false, false, {"off", "columns"}}, selective_mass);
+  v.value({"selective_mass", "-", "With mass scaling on: off (lumped: the added mass moves with the charge); columns: the mass a thin layer needs for target_dt goes only to the relative motion of the nodes of each through-thickness column, and the translational mass is what the in-plane element size needs (core/README.md \"Selective mass scaling\"). Tools with friction are not supported with columns.", -INF, INF, false, false, {"off", "columns"}}, selective_mass);
   v.value({"target_dt", "s", "Target stable step for mass scaling; 0 with mass scaling on: from time.accuracy.", 0.0, INF}, target_dt);
-  v.value({"accuracy", "-", "Preset for what the case leaves open: with mass scaling on and target_dt = 0, the target that keeps the V10 inertia term of the squeeze below 5e-2 (draft), 1e-2 (standard) or 2e-3 (fine); README \"Accuracy presets\".", -INF, INF, false, false, {"draft", "standard", "fine"}}, accuracy);
-  v.value({"orientation_interval", "-", "Steps between updates of the fibre orientation A of the suspension layers (Eq. 9): A advances over the time accumulated since its last update with the velocity gradient of that step, the viscosity uses the latest A in between; frame steps also update A. 1: every step (seed A2.1); README \"Run time against error\".", 1, 1e9}, orientation_interval);
+  v.value({"accuracy", "-", "Preset for what the case leaves open: with mass scaling on and target_dt = 0, the target that keeps the V10 inertia term of the squeeze below 5e-2 (draft), 1e-2 (standard) or 2e-3 (fine); core/README.md \"Accuracy presets\".", -INF, INF, false, false, {"draft", "standard", "fine"}}, accuracy);
+  v.value({"orientation_interval", "-", "Steps between updates of the fibre orientation A of the suspension layers (Eq. 9): A advances over the time accumulated since its last update with the velocity gradient of that step, the viscosity uses the latest A in between; frame steps also update A. 1: every step (seed A2.1); core/README.md \"Run time against error\".", 1, 1e9}, orientation_interval);
   v.value({"bulk_q1", "-", "Linear bulk viscosity coefficient.", 0.0, 10.0}, bulk_q1);
   v.value({"bulk_q2", "-", "Quadratic bulk viscosity coefficient.", 0.0, 100.0}, bulk_q2);
   v.value({"max_steps", "-", "Stop after this many steps.", 1, 1e12}, max_steps);

@@ -345,7 +345,7 @@ class Simulation {
 
 /// The stable step of one element for the damped central-difference scheme:
 /// omega^2 dt^2 + 2 lambda dt <= 4 with omega^2 = 4 M / (rho L^2) (M: P-wave modulus) and
-/// lambda = 4 E_v / (rho L^2) (E_v: viscous modulus); see README "Time step".
+/// lambda = 4 E_v / (rho L^2) (E_v: viscous modulus); see core/README.md "Time step".
 inline double element_stable_dt(double M, double Ev, double rho, double L) {
   const double w2 = 4.0 * M / (rho * L * L);
   const double lam = 4.0 * Ev / (rho * L * L);

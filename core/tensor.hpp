@@ -2,7 +2,7 @@
 /// \file tensor.hpp
 /// Small fixed-size tensors for the element and material kernels.
 ///
-/// Storage conventions (fixed by the project, see README "Conventions"):
+/// Storage conventions (fixed by the project, see README.md "Conventions and glossary"):
 /// - Sym3: symmetric 3x3 tensor, components in the order 11, 22, 33, 12, 13, 23,
 ///   tensor components (no factor 2 on the shear terms).
 /// - Mat3: general 3x3 tensor, row-major, m[i][j] = M_ij. For a velocity gradient

@@ -6,7 +6,7 @@
 /// orthotropic_kernel.hpp) and agree to round-off (test KernelIsa.*).
 ///
 /// Why not the whole program for AVX-512: Debian 12's g++ 12.2 builds wrong vector constants
-/// with AVX-512 enabled (README "Known limitations"), so only the kernels, which the
+/// with AVX-512 enabled (core/README.md "Known limitations"), so only the kernels, which the
 /// verification suite and the ISA comparison test run, are compiled for it, and their object
 /// is checked to define no symbol outside its namespace (test KernelIsa.Avx512ObjectDefinesOnlyItsOwnSymbols).
 ///

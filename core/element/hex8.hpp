@@ -161,7 +161,7 @@ template <class T>
 /// Squared largest face area of the hexahedron, and in `side` the squared largest area of the
 /// four faces that contain the zeta edges (0-4, 1-5, 2-6, 3-7): V / sqrt(side) is the in-plane
 /// characteristic length of a layered (extruded) element, the length of the modes in which each
-/// zeta edge moves rigidly (selective mass scaling, README "Mass scaling").
+/// zeta edge moves rigidly (selective mass scaling, core/README.md "Mass scaling").
 template <class T>
 [[gnu::always_inline]] inline T max_face_area_sq(const T (&x)[8], const T (&y)[8], const T (&z)[8], T& side) {
   T best = T(0);

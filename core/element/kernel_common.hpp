@@ -222,7 +222,7 @@ struct BatchSums {
 };
 
 /// Stable step of the damped central-difference scheme, omega^2 dt^2 + 2 lambda dt <= 4
-/// (README "Time step"): 4 / (lambda + sqrt(lambda^2 + 4 omega^2)).
+/// (core/README.md "Time step"): 4 / (lambda + sqrt(lambda^2 + 4 omega^2)).
 inline Pack damped_stable_dt(Pack w2, Pack lam) { return 4.0 / (lam + sqrt(lam * lam + 4.0 * w2)); }
 
 /// Stable step of the pack's elements: P-wave modulus M and viscous modulus ev at density rho
@@ -230,7 +230,7 @@ inline Pack damped_stable_dt(Pack w2, Pack lam) { return 4.0 / (lam + sqrt(lam *
 /// in which each zeta edge moves rigidly, at the translational density over the in-plane length
 /// V / sqrt(aside) (aside: squared largest side face), lambda raised by hg_v / rho_in (the
 /// viscous hourglass, nu / V; 0 for the elastic layer, whose physical hourglass stiffness is
-/// within 4 M / (rho L^2)). README "Time step" and "Selective mass scaling".
+/// within 4 M / (rho L^2)). core/README.md "Time step" and "Selective mass scaling".
 inline Pack pack_stable_dt(const StepIn& in, std::size_t e, int n, Pack M, Pack ev, Pack rho, Pack lc, Pack vol,
                            Pack aside, Pack hg_v) {
   const Pack lc2 = lc * lc;

@@ -13,7 +13,7 @@
 namespace lamiflow {
 
 /// Engineering constants (MPa, tonne/mm^3). In-plane values: seed Table 2 (200 C). The
-/// out-of-plane defaults are this project's documented choice (README "Materials"):
+/// out-of-plane defaults are this project's documented choice (core/README.md "Materials"):
 /// E3 = E1/4 (resin-dominated direction of a plain weave, softened at process temperature),
 /// nu13 = nu23 = 0.3 (resin-dominated Poisson ratios), G13 = G23 = G12 (woven fabric with a
 /// matrix-dominated transverse shear, as for the in-plane shear).

@@ -295,7 +295,7 @@ inline void suspension_pack(const StepIn& in, const SuspensionParams& mp, const 
   store(s.p_int + l, pw, W);
   store(s.p_visc + l, (ddot(tau, dd) - q * trd) * vol, W);
   store(s.p_hg + l, hg_pow, W);
-  // Stable step (README "Time step"): P-wave modulus kappa, viscous modulus E_v.
+  // Stable step (core/README.md "Time step"): P-wave modulus kappa, viscous modulus E_v.
   // The viscous modulus of the orientation this element carries into the next step.
   const P vmod = k.quadratic ? smaller(viscous_modulus_quadratic(mp, an), P(k.vmod)) : P(k.vmod);
   P ev_el = vmod;

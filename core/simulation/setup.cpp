@@ -248,7 +248,7 @@ void Simulation::setup_elements() {
       hex8::hourglass_c(j0i, hX, c0);
       for (int al = 0; al < 4; ++al)
         for (int k = 0; k < 3; ++k) m_c0[3 * al + k][e] = c0[al][k];
-      // Physical hourglass stiffness (README "Hourglass control"): per mode alpha = xi_i xi_j
+      // Physical hourglass stiffness (core/README.md "Hourglass control"): per mode alpha = xi_i xi_j
       // and element axis k, the energy of the trilinear mode without its parasitic shear:
       // k == i or j: bending, C = 4/3 E_k V / L_k^2; otherwise twist,
       // C = 4/3 V (G_ki / L_i^2 + G_kj / L_j^2); mode xi eta zeta: 4/9 V sum of both kinds.

@@ -1,7 +1,7 @@
 #pragma once
 /// \file accuracy.hpp
 /// Accuracy presets (`time.accuracy`): the mass-scaling target step from a budget on the V10
-/// inertia term (tests/verification/VERIFICATION.md V10; README "Accuracy presets"), used when a case
+/// inertia term (tests/verification/VERIFICATION.md V10; core/README.md "Accuracy presets"), used when a case
 /// turns mass scaling on and leaves time.target_dt at 0.
 #include <string>
 

@@ -1,5 +1,5 @@
 #pragma once
-/// Selective mass scaling per through-thickness node column (README "Mass scaling").
+/// Selective mass scaling per through-thickness node column (core/README.md "Mass scaling").
 ///
 /// A layered charge is thin: its stable step is set by the through-thickness size of its
 /// elements (1 mm LFT layers), while its motion (draping, squeeze flow) lives on the in-plane

@@ -1,4 +1,4 @@
-/// Orientation update interval (time.orientation_interval = k, README "Run time against
+/// Orientation update interval (time.orientation_interval = k, core/README.md "Run time against
 /// error"): the solver's element kernel integrates Eq. (9) once every k steps over the
 /// accumulated time k dt with the velocity gradient of the update step. One element in simple
 /// shear (v1 = gdot x2, every node prescribed: L12 = gdot exactly, constant) is compared

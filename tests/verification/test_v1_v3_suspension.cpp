@@ -180,7 +180,7 @@ TEST(V3SqueezeDisk, AlignedIisoHomogeneousSolutionIsNotWhatTheSolverGives) {
   // equations produce in a run: the IISO stress tau = 2 eta(D) D has a non-symmetric tangent
   // whose symmetric part is not positive for A = e1 e1, perturbations of the homogeneous
   // flow grow, and the flow becomes inhomogeneous, faster across the fibres (a2 > a1, as in
-  // the seed's Fig. A6). The result depends on the time step (README "Known limitations"):
+  // the seed's Fig. A6). The result depends on the time step (core/README.md "Known limitations"):
   // measured a1/a2 = 0.83 (safety 0.9), 0.95 (0.1), 0.96 (0.05) at h = 3 mm and a force
   // 25 %, 10 %, 8 % below the homogeneous closed form. The test pins the qualitative result
   // and that the run stays stable and conservative; it does not claim V3(b).

@@ -72,7 +72,7 @@ TEST(V4Rheometer, ForceHistoryAndApparentViscosity) {
 }
 
 // ---------------------------------------------------------------------------------------------
-// Selective mass scaling (README "Selective mass scaling"): the rheometer with thin layers
+// Selective mass scaling (core/README.md "Selective mass scaling"): the rheometer with thin layers
 // (4 x 2.4 mm against about 6 mm in plane) at a coarse mass-scaling target, lumped and by
 // columns. The V10 inertia term of the squeeze is the radial (in-plane) inertia, which the
 // columns carry with their translational mass only.
@@ -194,7 +194,7 @@ TEST(FigA6DiskFlow, PlanarIsotropicGivesACircleWithBothModels) {
 
 TEST(FigA6DiskFlow, IisoXAlignedIsElongatedAcrossTheFibres) {
   // V3(b) says a homogeneous IISO flow keeps a circle; the solver's flow is inhomogeneous
-  // (README "Known limitations"), elongated across the fibres as in the seed's Fig. A6:
+  // (core/README.md "Known limitations"), elongated across the fibres as in the seed's Fig. A6:
   // measured a1/a2 = 0.80 with the default step.
   const Front f = disk_flow({});
   EXPECT_LT(f.a1 / f.a2, 0.95);
