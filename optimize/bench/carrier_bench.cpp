@@ -410,12 +410,12 @@ int bench_convergence(const ConvergenceOptions& opt, const CaseReader& read_case
              "shape max (mm) |\n|---|---|---|---|---|---|---|---|---|---|---|\n");
   std::string json = "{\"scene\": \"" + o.scene + "\", \"controls\": [";
   bool ok = true;
+  std::size_t n_json = 0;
   const auto order = [](double d12, double d23, double r) {
     return r > 1.0 && d12 > 0.0 && d23 > 0.0 ? std::log(d12 / d23) / std::log(r) : std::numeric_limits<double>::quiet_NaN();
   };
   const auto num = [](double v) { return std::isfinite(v) ? fmt::format("{:.4g}", v) : std::string("null"); };
-  for (std::size_t k = 0; k < plan.size(); ++k) {
-    const Series& sr = plan[k];
+  for (const Series& sr : plan) {
     std::vector<CarrierRun> runs;
     for (std::size_t l = 0; l < 3; ++l) {
       fmt::print(stderr, "bench convergence: {} level {}/3: {}\n", sr.control, l + 1, sr.labels[l]);
@@ -447,7 +447,7 @@ int bench_convergence(const ConvergenceOptions& opt, const CaseReader& read_case
     };
     json += fmt::format("{}{{\"control\": \"{}\", \"levels\": [\"{}\", \"{}\", \"{}\"], \"ratio\": {}, \"d12\": {}, \"d23\": {}, "
                         "\"order_max_force\": {}, \"order_a_rms\": {}, \"order_shape_rms\": {}}}",
-                        k ? ", " : "", sr.control, sr.labels[0], sr.labels[1], sr.labels[2], num(r), errs(d12), errs(d23),
+                        n_json++ ? ", " : "", sr.control, sr.labels[0], sr.labels[1], sr.labels[2], num(r), errs(d12), errs(d23),
                         num(order(d12.f_max, d23.f_max, r)), num(order(d12.a_rms, d23.a_rms, r)), num(order(d12.x_rms, d23.x_rms, r)));
   }
   json += "]}";
