@@ -254,6 +254,8 @@ int bench_kernel(const BenchOptions& o) {
   } else if (o.material == "suspension") {
     SuspensionParams p;
     p.viscosity = o.viscosity == "tensor" ? ViscosityModel::tensor : ViscosityModel::iiso;
+    p.hourglass_model = o.hourglass == "viscous" ? HourglassModel::viscous : HourglassModel::physical;
+    p.hourglass = o.hourglass == "viscous" ? 0.1 : 1.0;  // each model's default coefficient
     p.orientation.closure = orientation::parse_closure(o.closure);
     m.law = p;
   } else {
@@ -327,10 +329,10 @@ int bench_kernel(const BenchOptions& o) {
     fmt::print("{{\"element_cycles_per_s\": {:.6g}, \"ns_per_element_cycle_per_core\": {:.4g}, "
                "\"ns_per_element_cycle_per_core_median_step\": {:.4g}, \"cpu_ns_per_element_cycle\": {:.4g}, "
                "\"threads\": {}, \"elements\": {}, \"nodes\": {}, \"steps\": {}, \"material\": \"{}\", "
-               "\"viscosity\": \"{}\", \"closure\": \"{}\", \"wall_seconds\": {:.4g}, \"cpu_seconds\": {:.4g}, "
+               "\"viscosity\": \"{}\", \"hourglass\": \"{}\", \"closure\": \"{}\", \"wall_seconds\": {:.4g}, \"cpu_seconds\": {:.4g}, "
                "\"bytes_per_element\": {:.0f}, \"isa\": \"{}\", \"pack_width\": {}}}\n",
                per_s, ns, 1e9 * median * threads / ne, 1e9 * cpu[s] / cycles, threads, sim.n_elements(),
-               sim.n_nodes(), o.steps, o.material, o.viscosity, o.closure, wall[s], cpu[s],
+               sim.n_nodes(), o.steps, o.material, o.viscosity, o.hourglass, o.closure, wall[s], cpu[s],
                static_cast<double>(sim.memory_bytes()) / ne, ks.isa, ks.width);
   }
   return 0;

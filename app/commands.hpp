@@ -28,6 +28,7 @@ struct BenchOptions {
   std::vector<int> threads{0};         ///< 0: OpenMP default; several: they take turns step by step
   std::string material = "suspension"; ///< suspension | orthotropic
   std::string viscosity = "iiso";      ///< iiso | tensor
+  std::string hourglass = "physical";  ///< physical | viscous (suspension hourglass model)
   std::vector<std::string> isa{"auto"};  ///< element kernels: auto | avx512 | avx2 (chunk_kernels.hpp); several take turns
   std::string closure = "quadratic";
 };

@@ -179,6 +179,7 @@ int main(int argc, char** argv) {
       ->delimiter(',')->capture_default_str();
   c_kernel->add_option("--material", bo.material, "suspension | orthotropic")->capture_default_str()->check(CLI::IsMember({"suspension", "orthotropic"}));
   c_kernel->add_option("--viscosity", bo.viscosity, "iiso | tensor")->capture_default_str()->check(CLI::IsMember({"iiso", "tensor"}));
+  c_kernel->add_option("--hourglass", bo.hourglass, "Suspension hourglass model: physical | viscous")->capture_default_str()->check(CLI::IsMember({"physical", "viscous"}));
   c_kernel->add_option("--closure", bo.closure, "Closure of the suspension")->capture_default_str();
   c_kernel->add_option("--isa", bo.isa, "Element kernels: auto (the widest this CPU runs), avx512 or avx2; a comma list (avx2,avx512) takes turns step by step and prints a JSON line for each")
       ->delimiter(',')->capture_default_str();

@@ -300,6 +300,7 @@ class Simulation {
   double m_orient_elapsed = 0.0;  ///< s since the last update of A (time.orientation_interval)
   double m_w_ext = 0.0, m_e_visc = 0.0, m_e_hg = 0.0, m_w_int = 0.0;
   double m_mass_phys = 0.0;
+  double m_e_initial = 0.0; ///< kinetic energy of the initial velocities, mJ (booked as supplied)
   double m_e_kappa = 0.0;   ///< stored energy given by raising kappa (kappa_mode limit), mJ
   double m_e_mass = 0.0;    ///< kinetic energy of the mass added by dynamic mass scaling, mJ
   double m_max_volume_error = 0.0;

@@ -39,7 +39,7 @@ struct SuspensionParams {
   orientation::Params orientation;  ///< model, closure, xi, C_I, RSC factor
   orientation::Scheme scheme = orientation::Scheme::euler;
   Sym3<double> A0{0.5, 0.5, 0.0, 0.0, 0.0, 0.0};  ///< initial orientation (Eq. 15: planar isotropic)
-  double hourglass = 0.1;      ///< hourglass coefficient (-): physical: fraction of the physical viscosity; viscous: FB coefficient
+  double hourglass = 1.0;      ///< hourglass coefficient (-): physical: fraction of the physical viscosity (1: the physical value); viscous: FB coefficient (the case's default 0.1)
   HourglassModel hourglass_model = HourglassModel::physical;
 };
 

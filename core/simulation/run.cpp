@@ -75,6 +75,9 @@ void Simulation::prepare_run() {
   m_hist_every = oc.history_every > 0 ? oc.history_every : std::max(1L, est_steps / 1000);
   m_hist_reserve = static_cast<std::size_t>(est_steps / m_hist_every) + static_cast<std::size_t>(std::max(oc.frames, 0)) + 64;
   m_dt_free = m_dt;
+  // Initial velocities (set_node_velocity) carry kinetic energy no force supplied: booked as
+  // supplied energy, so that the balance checks the run, not its initial condition.
+  m_e_initial = kinetic_energy();
   m_prepared = true;
 }
 
