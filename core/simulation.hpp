@@ -239,7 +239,7 @@ class Simulation {
   };
   struct QualityRecord {
     double min_sj = 2.0, time = 0.0, first_poor_time = -1.0;
-    long element = -1, first_poor_element = -1, n_poor_max = 0, n_inverted_max = 0;
+    long element = -1, n_poor_max = 0, n_inverted_max = 0;
   };
   ElementQuality element_quality() const;
 

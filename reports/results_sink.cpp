@@ -143,14 +143,14 @@ void write_summary_json(const std::string& path, const RunSummary& s, const std:
                      "\"min_corner_jacobian\": {:.6g}, \"min_corner_jacobian_element\": {}, \"min_corner_jacobian_time\": {:.6g}, "
                      "\"poor_elements_max\": {}, \"inverted_elements_max\": {}, \"min_corner_jacobian_limit\": {:.6g}, "
                      "\"hourglass_ratio_final\": {:.6g}, \"hourglass_ratio_max\": {:.6g}, \"press_stalled\": {}, "
-                     "\"gap_reached\": {:.6g}, \"max_volume_error_lft\": {:.6g}}}\n",
+                     "\"gap_reached\": {:.6g}, \"max_volume_error_lft\": {:.6g}, \"first_poor_time\": {}}}\n",
                      s.steps, s.time, s.wall_seconds, s.added_mass_ratio, s.energy_balance_error,
                      s.max_volume_error, s.element_cycles_per_second, s.contact_seconds, s.element_seconds,
                      s.node_seconds, s.output_seconds, s.ke_w_max_late, num(s.ke_ie_final), num(s.ke_ie_max_late),
                      num(s.quasi_static_gap), s.selective_mass_ratio, kernel_isa, s.min_corner_jacobian,
                      s.min_corner_jacobian_element, s.min_corner_jacobian_time, s.poor_elements_max, s.inverted_elements_max,
                      min_corner_jacobian_limit, s.hg_ie_final, s.hg_ie_max, s.press_stalled ? "true" : "false", s.gap_reached,
-                     s.max_volume_error_lft);
+                     s.max_volume_error_lft, s.first_poor_time >= 0.0 ? fmt::format("{:.6g}", s.first_poor_time) : "null");
 }
 
 }  // namespace lamiflow::reports

@@ -12,10 +12,7 @@
 #include <fmt/format.h>
 #include <omp.h>
 
-#include "core/element/chunk_kernels.hpp"
 #include "core/element/hex8.hpp"
-#include "core/materials/orthotropic_kernel.hpp"
-#include "core/materials/suspension_kernel.hpp"
 #include "core/mesh/element_nodes.hpp"
 #include "core/simulation/detail.hpp"
 #include "core/simulation.hpp"
@@ -114,10 +111,7 @@ void Simulation::record_history(const StepSums& s) {
     m_quality.element = q.element;
     m_quality.time = m_time;
   }
-  if (q.n_poor > 0 && m_quality.first_poor_time < 0.0) {
-    m_quality.first_poor_time = m_time;
-    m_quality.first_poor_element = q.element;
-  }
+  if (q.n_poor > 0 && m_quality.first_poor_time < 0.0) m_quality.first_poor_time = m_time;
   int n_press = 0;
   if (m_spec.press.enabled) {
     put("gap", m_press.gap());

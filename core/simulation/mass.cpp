@@ -11,9 +11,7 @@
 #include <fmt/format.h>
 #include <omp.h>
 
-#include "core/element/chunk_kernels.hpp"
 #include "core/element/hex8.hpp"
-#include "core/materials/orthotropic_kernel.hpp"
 #include "core/materials/suspension_kernel.hpp"
 #include "core/mesh/element_nodes.hpp"
 #include "core/simulation/detail.hpp"
