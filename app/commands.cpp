@@ -3,6 +3,10 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <atomic>
+#include <signal.h>
+
+#include <csignal>
 #include <ctime>
 #include <filesystem>
 #include <fstream>
@@ -22,6 +26,7 @@
 #include "core/element/hex8.hpp"
 #include "core/time/accuracy.hpp"
 #include "geometry/tray.hpp"
+#include "reports/file_io.hpp"
 #include "reports/html_report.hpp"
 #include "reports/results_file.hpp"
 #include "reports/results_sink.hpp"
@@ -42,6 +47,47 @@ void print_model(const Simulation& sim, const std::string& case_file) {
              r.combined, r.limiting_element, r.used, kernel::chunk_kernels().isa, kernel::chunk_kernels().width);
 }
 
+// SIGINT and SIGTERM while a run is going: the handler only sets an atomic flag, which the
+// run loop reads between steps (Simulation::set_stop_request). SA_RESETHAND: a second signal
+// ends the process at once. The previous handlers come back when the run is over.
+std::atomic<bool> g_stop{false};
+volatile std::sig_atomic_t g_signal = 0;
+static_assert(std::atomic<bool>::is_always_lock_free, "the stop flag is set in a signal handler");
+
+extern "C" void on_stop_signal(int sig) {
+  g_signal = sig;
+  g_stop.store(true, std::memory_order_relaxed);
+}
+
+class StopSignals {
+ public:
+  StopSignals() {
+    g_stop.store(false);
+    g_signal = 0;
+    struct sigaction sa {};
+    sa.sa_handler = on_stop_signal;
+    sigemptyset(&sa.sa_mask);
+    sa.sa_flags = SA_RESETHAND;
+    sigaction(SIGINT, &sa, &m_old_int);
+    sigaction(SIGTERM, &sa, &m_old_term);
+  }
+  ~StopSignals() {
+    sigaction(SIGINT, &m_old_int, nullptr);
+    sigaction(SIGTERM, &m_old_term, nullptr);
+  }
+  StopSignals(const StopSignals&) = delete;
+  StopSignals& operator=(const StopSignals&) = delete;
+  const std::atomic<bool>& flag() const { return g_stop; }
+  int signal() const { return g_signal; }
+
+ private:
+  struct sigaction m_old_int {}, m_old_term {};
+};
+
+const char* verdict_word(const reports::ReportSummary& r) {
+  return r.feasible ? "feasible" : r.determined ? "not feasible" : "not determined";
+}
+
 }  // namespace
 
 int run_case(const RunOptions& o) {
@@ -52,13 +98,26 @@ int run_case(const RunOptions& o) {
     spec = geometry::make_model(c);
   } catch (const std::exception& e) {
     fmt::print(stderr, "error: {}\n", e.what());
-    return 2;
+    return exit_bad_input;
   }
   const std::string dir = o.output_dir.empty() ? (fs::path("results") / fs::path(o.case_file).stem()).string() : o.output_dir;
-  fs::create_directories(dir);
+  if (!o.overwrite && reports::holds_run(dir)) {
+    fmt::print(stderr,
+               "error: {} holds another run's output (results.h5, summary.json, report/, ...): choose another -o, or "
+               "--overwrite to replace it\n",
+               dir);
+    return exit_bad_input;
+  }
   const std::string resolved = resolved_toml(c);
-  {
-    std::ofstream(fs::path(dir) / "resolved.toml") << resolved;
+  try {
+    if (o.overwrite) reports::clear_run(dir);
+    std::error_code ec;
+    fs::create_directories(dir, ec);
+    if (ec) throw reports::IoError("cannot create the output folder '" + dir + "': " + ec.message());
+    reports::write_file_atomic((fs::path(dir) / "resolved.toml").string(), resolved);
+  } catch (const reports::IoError& e) {
+    fmt::print(stderr, "error: {}\n", e.what());
+    return exit_io_failure;
   }
   if (o.quiet) spec.output.progress_seconds = 0.0;
   std::unique_ptr<Simulation> sim;
@@ -66,7 +125,7 @@ int run_case(const RunOptions& o) {
     sim = std::make_unique<Simulation>(std::move(spec));
   } catch (const std::exception& e) {
     fmt::print(stderr, "error: {}: {}\n", o.case_file, e.what());
-    return 2;
+    return exit_bad_input;
   }
   if (!o.quiet) print_model(*sim, o.case_file);
   sim->set_progress([](const Progress& p) {
@@ -74,16 +133,46 @@ int run_case(const RunOptions& o) {
     fmt::print(stderr, "step {:>9}  t {:.5g} s ({:5.1f} %)  dt {:.3g} s{}  KE/IE {:.2e}  ETA {:.0f} s\n", p.step, p.time,
                100.0 * p.fraction, p.dt, press, p.ke_ie, p.eta_seconds);
   });
-  reports::ResultsSink sink((fs::path(dir) / "results.h5").string(), resolved);
-  int rc = 0;
-  RunSummary s;
+  const std::string h5 = (fs::path(dir) / "results.h5").string();
+  std::unique_ptr<reports::ResultsSink> sink;
   try {
-    s = sim->run(&sink);
+    sink = std::make_unique<reports::ResultsSink>(h5, resolved);
+  } catch (const reports::IoError& e) {
+    fmt::print(stderr, "error: {}\n", e.what());
+    return exit_io_failure;
+  }
+  int rc = exit_ok;
+  RunSummary s;
+  int stop_signal = 0;
+  try {
+    const StopSignals stop;  // SIGINT/SIGTERM end the run after the current step
+    sim->set_stop_request(&stop.flag());
+    try {
+      s = sim->run(sink.get());
+    } catch (...) {
+      sim->set_stop_request(nullptr);
+      throw;
+    }
+    sim->set_stop_request(nullptr);
+    stop_signal = stop.signal();
   } catch (const SimulationError& e) {
     fmt::print(stderr, "error: {}\n  results.h5 keeps the frames written before the failure and /failure\n", e.what());
-    rc = 3;
+    rc = exit_simulation_failure;
+  } catch (const reports::IoError& e) {
+    const bool recorded = sink->on_io_failure(*sim, e.what());
+    fmt::print(stderr, "error: {}\n  the run stopped at step {}, t = {:.6g} s; {}\n", e.what(), sim->step(), sim->time(),
+               recorded ? "results.h5 keeps the frames written before, the status \"failed\" and /failure"
+                        : "results.h5 may be damaged (HDF5 failed; its status still says \"running\")");
+    rc = exit_io_failure;
   }
-  if (rc == 0) {
+  if (rc == exit_ok && s.interrupted) {
+    fmt::print(stderr,
+               "interrupted: {} at step {}, t = {:.6g} s; results.h5 keeps the frames to here (the last at this time) "
+               "and the status \"interrupted\"\n",
+               stop_signal == SIGTERM ? "SIGTERM" : "SIGINT", s.steps, s.time);
+    rc = exit_interrupted;
+  }
+  if (rc == exit_ok || rc == exit_interrupted) {
     // Quasi-static check: a mass-scaled run whose kinetic energy is a sizeable share of the work
     // answers for the scaled density, not the material (core/README.md "Stability stress tests").
     const double ke_ratio = s.ke_w_max_late;
@@ -93,8 +182,13 @@ int run_case(const RunOptions& o) {
                  "(> {:g}); forces and flow include inertia of the mass-scaled density (added mass {:.3g}): "
                  "lower time.target_dt or the press speed\n",
                  ke_ratio, optimize::QUASI_STATIC_KE_RATIO, s.added_mass_ratio);
-    reports::write_summary_json((fs::path(dir) / "summary.json").string(), s, kernel::chunk_kernels().isa,
-                                sim->spec().time.min_corner_jacobian);
+    try {
+      reports::write_summary_json((fs::path(dir) / "summary.json").string(), s, kernel::chunk_kernels().isa,
+                                  sim->spec().time.min_corner_jacobian);
+    } catch (const reports::IoError& e) {
+      fmt::print(stderr, "error: {}\n", e.what());
+      rc = exit_io_failure;
+    }
     if (s.press_stalled)
       fmt::print(stderr,
                  "warning: the press stalled at its capacity press.capacity = {:.4g} N at a gap of {:.4g} mm, short of the "
@@ -121,19 +215,23 @@ int run_case(const RunOptions& o) {
                  std::isfinite(s.quasi_static_gap) ? fmt::format(", below 5 % from a {:.4g} mm gap on", s.quasi_static_gap) : std::string());
     }
   }
-  if (o.report) {
+  const bool broken = sink->broken();
+  sink.reset();  // results.h5 closed before the report reads it
+  // After a failed write the disk is full or the file damaged: no report (`lamiflow report`
+  // writes it once there is room again).
+  if (o.report && !broken && rc != exit_io_failure) {
     try {
       const reports::ReportSummary r = reports::write_report(dir);
       if (!o.quiet) {
         if (!r.images_note.empty()) fmt::print(stderr, "note: no images: {}\n", r.images_note);
-        fmt::print(stderr, "report: {} ({}; {} images, {} VTK frames, {:.2f} s)\n", r.index_html,
-                   r.feasible ? "feasible" : "not feasible", r.images, r.vtk_frames, r.seconds);
+        fmt::print(stderr, "report: {} ({}; {} images, {} VTK frames, {:.2f} s)\n", r.index_html, verdict_word(r),
+                   r.images, r.vtk_frames, r.seconds);
       }
     } catch (const std::exception& e) {
       fmt::print(stderr, "warning: report not written: {}\n", e.what());
     }
   }
-  if (!o.quiet) fmt::print(stderr, "results: {}\n", (fs::path(dir) / "results.h5").string());
+  if (!o.quiet) fmt::print(stderr, "results: {}\n", h5);
   return rc;
 }
 
@@ -201,7 +299,7 @@ int report_run(const std::string& run_dir, const reports::ReportOptions& options
     const reports::ReportSummary r = reports::write_report(run_dir, options);
     if (!r.images_note.empty() && options.images) fmt::print(stderr, "warning: no images: {}\n", r.images_note);
     fmt::print(stderr, "report: {} ({}; {} images, {} VTK frames in {:.2f} s: read {:.2f}, metrics {:.2f}, VTK {:.2f}, images {:.2f})\n",
-               r.index_html, r.feasible ? "feasible" : "not feasible", r.images, r.vtk_frames, r.seconds, r.read_seconds,
+               r.index_html, verdict_word(r), r.images, r.vtk_frames, r.seconds, r.read_seconds,
                r.metrics_seconds, r.vtk_seconds, r.image_seconds);
     return 0;
   } catch (const std::exception& e) {

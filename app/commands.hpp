@@ -9,14 +9,26 @@
 
 namespace lamiflow::app {
 
+/// Exit codes of every command (README "Reliability").
+enum ExitCode : int {
+  exit_ok = 0,
+  exit_bad_input = 2,          ///< command line or case: the message names file, key, value and range
+  exit_simulation_failure = 3, ///< the run stopped on an instability (results.h5 has /failure)
+  exit_io_failure = 4,         ///< a write failed (full disk, file size limit, a directory in the way)
+  exit_interrupted = 130,      ///< SIGINT or SIGTERM: the run stopped cleanly, status "interrupted"
+};
+
 struct RunOptions {
   std::string case_file;
   std::string output_dir;              ///< default: results/<case stem>
   std::vector<std::string> sets;       ///< --set key=value
   bool quiet = false;
   bool report = true;
+  bool overwrite = false;              ///< replace another run's files in output_dir (else refused)
 };
-/// `lamiflow run`: exit code 0 (done), 2 (bad input), 3 (unstable or failed run).
+/// `lamiflow run`: exit code 0 (done), 2 (bad input, or output_dir holds another run without
+/// `overwrite`), 3 (unstable run), 4 (a write failed), 130 (SIGINT/SIGTERM: the run ends after
+/// the current step, writes its last frame and the status "interrupted").
 int run_case(const RunOptions& o);
 
 /// `lamiflow check`: validates the case and builds the model without solving.

@@ -18,6 +18,7 @@
 #include "optimize/characterize/tensile_tool.hpp"
 #include "optimize/characterize/track_tool.hpp"
 #include "optimize/study/study.hpp"
+#include "reports/file_io.hpp"
 
 int main(int argc, char** argv) {
   using namespace lamiflow::app;
@@ -37,6 +38,7 @@ int main(int argc, char** argv) {
   c_run->add_flag("-q,--quiet", run.quiet, "No progress output");
   bool no_report = false;
   c_run->add_flag("--no-report", no_report, "Do not write report/");
+  c_run->add_flag("--overwrite", run.overwrite, "Replace the output of another run in the output folder (its files are removed first; without it such a folder is refused)");
 
   std::string check_file;
   std::vector<std::string> check_sets;
@@ -241,7 +243,8 @@ int main(int argc, char** argv) {
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
-    return app.exit(e);
+    // --help and --version exit 0; every other parse error is bad input (README "Reliability").
+    return app.exit(e) == 0 ? exit_ok : exit_bad_input;
   }
   try {
     if (*c_run) {
@@ -278,9 +281,12 @@ int main(int argc, char** argv) {
       return bench_carrier(cb, read_case);
     }
     if (*c_cv) return bench_convergence(cv, read_case);
+  } catch (const lamiflow::reports::IoError& e) {
+    fmt::print(stderr, "error: {}\n", e.what());
+    return exit_io_failure;
   } catch (const std::exception& e) {
     fmt::print(stderr, "error: {}\n", e.what());
-    return 2;
+    return exit_bad_input;
   }
-  return 0;
+  return exit_ok;
 }

@@ -21,6 +21,7 @@
 ///  5. outputs: history sample with the energy and volume checks, frames (OutputSink), at
 ///     their intervals; the progress report goes to the callback set by the app;
 ///  6. advance_clock: time and step count, dynamic mass scaling if enabled.
+#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <cstdint>
@@ -83,6 +84,9 @@ struct RunSummary {
   /// largest over the samples whose IE is at least 1 % of the final IE (before that both are
   /// round-off sized); the common explicit-code guideline is below 0.1.
   double hg_ie_final = 0.0, hg_ie_max = 0.0;
+  /// The run ended early on a stop request (set_stop_request): the last pass evaluated the
+  /// state where it stood, wrote its frame and the run returned normally.
+  bool interrupted = false;
 };
 
 /// The quasi-static figures of RunSummary (ke_ie_final, ke_ie_max_late, quasi_static_gap,
@@ -159,6 +163,11 @@ class Simulation {
 
   /// Progress reports at output.progress_seconds intervals go to fn (the app prints them).
   void set_progress(std::function<void(const Progress&)> fn) { m_progress = std::move(fn); }
+
+  /// A flag the run loop reads between steps (the app's SIGINT/SIGTERM handler sets it): once
+  /// true, the next step is the run's last pass (state evaluated, last frame and history
+  /// written) and run() returns with RunSummary::interrupted. nullptr: no stop requests.
+  void set_stop_request(const std::atomic<bool>* flag) { m_stop = flag; }
 
   const ModelSpec& spec() const { return m_spec; }
   const Mesh& mesh() const { return m_spec.mesh; }
@@ -342,6 +351,7 @@ class Simulation {
   double m_ke_ie_last = 0.0;   ///< KE/IE at the last history sample
   double m_element_seconds = 0.0, m_node_seconds = 0.0, m_output_seconds = 0.0;
   std::function<void(const Progress&)> m_progress;
+  const std::atomic<bool>* m_stop = nullptr;  ///< set_stop_request
 };
 
 /// The stable step of one element for the damped central-difference scheme:

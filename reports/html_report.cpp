@@ -252,11 +252,17 @@ ReportSummary write_report(const std::string& run_dir, const ReportOptions& o) {
   add_history_metrics(m, r, c);
   sum.verdict = judge(m, o.thresholds);
   sum.feasible = sum.verdict.feasible;
+  sum.determined = sum.verdict.determined;
 
   // ---- HTML
   const std::string title = r.attribute("title").empty() ? "lamiflow run" : r.attribute("title");
-  std::string verdict = fmt::format("<p><span class=\"banner {}\">{}</span></p>\n", sum.feasible ? "ok" : "bad",
-                                    sum.feasible ? "FEASIBLE: every applicable check passes" : "NOT FEASIBLE");
+  std::string verdict = fmt::format(
+      "<p><span class=\"banner {}\">{}</span></p>\n", sum.feasible ? "ok" : "bad",
+      sum.feasible ? std::string("FEASIBLE: every applicable check passes")
+                   : (sum.determined ? std::string("NOT FEASIBLE")
+                                     : "NOT DETERMINED: the run is " +
+                                           std::string(m.status == k_status_running ? "incomplete (killed or still running)"
+                                                                                    : m.status == k_status_interrupted ? "interrupted" : "failed")));
   verdict += "<table>\n<tr><th>check</th><th>result</th><th>value</th><th>limit</th><th>reason</th></tr>\n";
   for (const VerdictItem& it : sum.verdict.items)
     verdict += fmt::format("<tr><td>{}</td><td>{}</td><td class=\"num\">{}</td><td>{}</td><td>{}</td></tr>\n", html_escape(it.name),
@@ -277,7 +283,9 @@ ReportSummary write_report(const std::string& run_dir, const ReportOptions& o) {
   const CaseInfo& ci = c.info;
   Table cs;
   cs.row("Title", html_escape(title));
-  cs.row("Status", m.completed ? "completed" : "<span class=\"fail\">stopped: " + html_escape(m.failure) + "</span>");
+  cs.row("Status", m.completed ? "completed"
+                                : "<span class=\"fail\">" + html_escape(m.status == k_status_running ? std::string("incomplete (results.h5 says running)") : m.status) +
+                                      (m.failure.empty() ? std::string() : ": " + html_escape(m.failure)) + "</span>");
   cs.row("Mesh", html_escape(ci.mesh_type.empty() ? "-" : ci.mesh_type) + fmt::format(", {} layers", ci.layers.size()));
   if (m.has_press) {
     cs.row("Mold gap", fmt::format("{} &rarr; {} (target {})", num(m.initial_gap, "mm"), num(m.final_gap, "mm"), num(m.target_gap, "mm")));
@@ -391,7 +399,9 @@ ReportSummary write_report(const std::string& run_dir, const ReportOptions& o) {
   sum.seconds = seconds_since(t_start);
   std::string html = template_text("index.html", o.template_dir);
   html = replace_all(html, "title", html_escape(title));
-  html = replace_all(html, "run_status", m.completed ? std::string("run completed") : "run stopped: " + html_escape(m.failure));
+  html = replace_all(html, "run_status", m.completed ? std::string("run completed")
+                                      : m.status == k_status_running ? std::string("run incomplete (killed or still running)")
+                                      : "run " + html_escape(m.status) + (m.failure.empty() ? std::string() : ": " + html_escape(m.failure)));
   html = replace_all(html, "verdict", verdict);
   html = replace_all(html, "case_summary", cs.done());
   html = replace_all(html, "materials", mats);

@@ -31,6 +31,7 @@ struct ReportOptions {
 struct ReportSummary {
   std::string index_html;    ///< path
   bool feasible = false;
+  bool determined = true;    ///< false: the run did not end on its own terms, the verdict is "not determined"
   int images = 0, vtk_frames = 0;
   std::string images_note;   ///< why there are no images ("" when there are)
   double seconds = 0.0, read_seconds = 0.0, metrics_seconds = 0.0, vtk_seconds = 0.0, image_seconds = 0.0;

@@ -672,8 +672,15 @@ void accumulate(RunMetrics& m, const FrameData& f, const FrameMetrics& fm) {
 }
 
 void add_history_metrics(RunMetrics& m, const ResultsReader& r, const RunContext& c) {
-  m.completed = !r.has_failure();
-  if (!m.completed) m.failure = r.failure().message;
+  m.status = r.status();
+  m.completed = m.status == k_status_completed;
+  if (r.has_failure()) {
+    const FailureInfo f = r.failure();
+    m.failure = f.message;
+    m.failure_kind = f.kind;
+  } else if (!m.completed) {
+    m.failure = r.attribute("status_message");
+  }
   const auto names = r.history_names();
   const auto series = [&](const char* n) {
     return std::find(names.begin(), names.end(), n) == names.end() ? std::vector<double>{} : r.history(n);
@@ -1005,8 +1012,26 @@ Feasibility judge(const RunMetrics& m, const Thresholds& t) {
     out.items.push_back({std::move(name), s, std::move(value), std::move(limit), std::move(reason)});
   };
   const auto pass = [](bool ok) { return ok ? CheckStatus::pass : CheckStatus::fail; };
-  item("Run completed", pass(m.completed), m.completed ? "yes" : "no", "no instability",
-       m.completed ? "the solver reached the end of the schedule" : "the run stopped: " + m.failure);
+  if (m.completed) {
+    item("Run completed", CheckStatus::pass, "yes", "no instability", "the solver reached the end of the schedule");
+  } else if ((m.status == k_status_failed || m.status == k_status_completed) && m.failure_kind != "io") {
+    // A run that stopped on an instability (status "completed" with completed = false: a
+    // RunMetrics filled by hand): the process is not feasible with these settings.
+    item("Run completed", CheckStatus::fail, "no", "no instability", "the run stopped: " + m.failure);
+  } else {
+    // Killed, interrupted or a failed write: what the part would have become is unknown.
+    out.determined = false;
+    const std::string upto = std::isnan(m.final_time) ? std::string() : fmt::format("; the frames reach t = {:.4g} s", m.final_time);
+    if (m.status == k_status_running)
+      item("Run completed", CheckStatus::fail, "incomplete", "the run's end recorded",
+           "results.h5 still says \"running\": the run was killed or is still going" + upto);
+    else if (m.status == k_status_interrupted)
+      item("Run completed", CheckStatus::fail, "interrupted", "the run's end recorded",
+           (m.failure.empty() ? std::string("the run was interrupted") : m.failure) + upto);
+    else
+      item("Run completed", CheckStatus::fail, m.status, "the run's end recorded",
+           (m.failure.empty() ? "status \"" + m.status + "\"" : m.failure) + upto);
+  }
   if (m.has_press && !std::isnan(m.target_gap)) {
     const double tol = t.gap_tolerance + 1e-3 * std::abs(m.initial_gap - m.target_gap);
     const bool ok = m.final_gap <= m.target_gap + tol;
@@ -1064,7 +1089,8 @@ Feasibility judge(const RunMetrics& m, const Thresholds& t) {
     item("Element quality", pass(q), fmt::format("{:.3g}", m.min_quality), fmt::format(">= {:.3g}", t.min_scaled_jacobian),
          fmt::format("smallest scaled Jacobian over all frames (frame {})", m.min_quality_frame));
   }
-  out.feasible = std::none_of(out.items.begin(), out.items.end(), [](const VerdictItem& i) { return i.status == CheckStatus::fail; });
+  out.feasible = out.determined &&
+                 std::none_of(out.items.begin(), out.items.end(), [](const VerdictItem& i) { return i.status == CheckStatus::fail; });
   return out;
 }
 

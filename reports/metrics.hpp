@@ -204,8 +204,10 @@ FillResult frame_fill(const RunContext& c, const FrameData& f, const Thresholds&
 
 /// Scalars of a whole run, the inputs of the verdict.
 struct RunMetrics {
-  bool completed = true;
-  std::string failure;                  ///< /failure message
+  bool completed = true;                ///< the status says "completed"
+  std::string status = "completed";     ///< results.h5 `status`: running, completed, failed, interrupted
+  std::string failure;                  ///< /failure message, else `status_message`
+  std::string failure_kind;             ///< /failure kind: "instability", "io" (empty: none)
   int frames = 0;
   double final_time = NaN;
   bool has_press = false;
@@ -276,6 +278,10 @@ struct VerdictItem {
 };
 struct Feasibility {
   bool feasible = false;                ///< every applicable item passes (and at least the run completed)
+  /// false when the run did not end on its own terms (status running: killed or still going;
+  /// interrupted; a failed write): the verdict is "not determined", never feasible. A run
+  /// stopped by an instability is determined (not feasible).
+  bool determined = true;
   std::vector<VerdictItem> items;
 };
 Feasibility judge(const RunMetrics& m, const Thresholds& t);

@@ -1,12 +1,16 @@
 #include "reports/results_file.hpp"
 
 #include <hdf5.h>
+#include <sys/resource.h>
+#include <sys/statvfs.h>
 
 #include <algorithm>
 #include <array>
 #include <bit>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
+#include <exception>
 #include <filesystem>
 #include <stdexcept>
 #include <utility>
@@ -49,6 +53,8 @@ class Handle {
 
   hid_t get() const { return m_id; }
   bool valid() const { return m_id >= 0; }
+  /// Forgets the identifier without closing it (a broken file: see k_no_close_at_exit).
+  void release() { m_id = H5I_INVALID_HID; }
   void reset() {
     if (m_id >= 0 && m_closer != nullptr) m_closer(m_id);
     m_id = H5I_INVALID_HID;
@@ -81,7 +87,9 @@ class ErrorSilencer {
 
 herr_t innermost_error(unsigned n, const H5E_error2_t* error, void* data) {
   if (n == 0 && error != nullptr && error->desc != nullptr) {
-    *static_cast<std::string*>(data) = error->desc;
+    std::string text = error->desc;
+    std::replace(text.begin(), text.end(), '\n', ' ');  // one line in the message
+    *static_cast<std::string*>(data) = text;
   }
   return 0;
 }
@@ -99,8 +107,39 @@ std::string error_detail() {
   std::string message = "results file '" + path + "': " + object + ": " + what;
   const std::string detail = error_detail();
   if (!detail.empty()) message += " (HDF5: " + detail + ")";
-  throw std::runtime_error(message);
+  throw IoError(message);
 }
+
+// HDF5 closes every open file at exit (H5_term_library, registered with atexit when the
+// library starts). A file whose flush failed (a full disk) crashes it there (HDF5 1.10,
+// H5F__close_cb): the writer keeps such a file open instead (ResultsWriter::broken), and the
+// library is told before its first call not to close files at exit. Every handle is closed by
+// its owner before that anyway.
+const bool k_no_close_at_exit = [] { return H5dont_atexit() >= 0; }();
+
+// The room check (ResultsWriter): bytes kept free for the status and the /failure record.
+constexpr std::uint64_t k_room_reserve_bytes = 64 * 1024;
+
+// The room check found too little space: nothing was written, the file is consistent.
+class NoRoom : public IoError {
+ public:
+  using IoError::IoError;
+};
+
+// From its construction to its end, an exception (a failed HDF5 call) marks the file broken.
+class BrokenOnThrow {
+ public:
+  explicit BrokenOnThrow(bool& broken) : m_broken(broken), m_exceptions(std::uncaught_exceptions()) {}
+  ~BrokenOnThrow() {
+    if (std::uncaught_exceptions() > m_exceptions) m_broken = true;
+  }
+  BrokenOnThrow(const BrokenOnThrow&) = delete;
+  BrokenOnThrow& operator=(const BrokenOnThrow&) = delete;
+
+ private:
+  bool& m_broken;
+  int m_exceptions;
+};
 
 // Context of one operation: the file path and the HDF5 object it concerns, for error messages.
 struct Where {
@@ -314,8 +353,44 @@ struct ResultsWriter::Impl {
   std::size_t m_element_count = 0;
   bool m_deflate = false;
   bool m_shuffle = false;
+  bool m_broken = false;       // an HDF5 write failed: nothing more is written (broken())
+  bool m_room_check = true;    // LAMIFLOW_RESULTS_ROOM_CHECK=off turns it off (tests of the failure path)
+  std::string m_dir;           // the folder of the file, for the free-space query
 
   Where where(std::string object) const { return Where{m_path, std::move(object)}; }
+
+  // Refuses to write after an earlier HDF5 failure.
+  void check_writable(const Where& where) const {
+    if (m_broken) where.fail("not written: an earlier write to this file failed");
+  }
+  // Bytes that can still be added to the file: the free space of its disk and the process's
+  // file size limit (RLIMIT_FSIZE, `ulimit -f`).
+  std::uint64_t room() const {
+    std::uint64_t r = UINT64_MAX;
+    rlimit limit{};
+    if (getrlimit(RLIMIT_FSIZE, &limit) == 0 && limit.rlim_cur != RLIM_INFINITY) {
+      hsize_t size = 0;
+      if (H5Fget_filesize(m_file.get(), &size) < 0) size = 0;
+      r = limit.rlim_cur > size ? limit.rlim_cur - size : 0;
+    }
+    struct statvfs fs {};
+    if (statvfs(m_dir.c_str(), &fs) == 0) r = std::min<std::uint64_t>(r, std::uint64_t(fs.f_bavail) * fs.f_frsize);
+    return r;
+  }
+
+  // Throws NoRoom, before anything is written, when `bytes` (an upper estimate of what the
+  // next write adds) and the reserve do not fit into room().
+  void ensure_room(std::uint64_t bytes, const Where& where) const {
+    if (!m_room_check) return;
+    const std::uint64_t r = room();
+    if (r >= bytes + k_room_reserve_bytes) return;
+    std::string message = "results file '" + m_path + "': " + where.object + ": not written: it needs about " +
+                          std::to_string((bytes + 1023) / 1024) + " KiB and " + std::to_string(r / 1024) +
+                          " KiB remain, of which " + std::to_string(k_room_reserve_bytes / 1024) +
+                          " KiB are kept for the status record (disk full or file size limit); the file keeps "
+                          "what was written before";
+    throw NoRoom(message);
+  }
 
   void flush(const Where& where) const {
     where.check(H5Fflush(m_file.get(), H5F_SCOPE_GLOBAL), "cannot flush file");
@@ -335,6 +410,10 @@ ResultsWriter::ResultsWriter(const std::string& path) : m_impl(std::make_unique<
   ErrorSilencer silencer;
   m_impl->m_path = path;
   const Where root = m_impl->where("/");
+  const std::filesystem::path parent = std::filesystem::path(path).parent_path();
+  m_impl->m_dir = parent.empty() ? "." : parent.string();
+  if (const char* e = std::getenv("LAMIFLOW_RESULTS_ROOM_CHECK"); e != nullptr && std::string(e) == "off")
+    m_impl->m_room_check = false;
   // No compression: gzip + shuffle saved only ~25 % of a frame's size and made a 200,000-element
   // frame take 0.5-0.8 s instead of 0.04 s on this machine.
   m_impl->m_deflate = false;
@@ -347,6 +426,15 @@ ResultsWriter::ResultsWriter(const std::string& path) : m_impl(std::make_unique<
 
 ResultsWriter::~ResultsWriter() {
   ErrorSilencer silencer;
+  if (m_impl->m_broken) {
+    // Closing would flush again and fail again (and HDF5 1.10 crashes later on such a file):
+    // the identifiers are left open; the process's exit closes the descriptor.
+    for (auto& [name, set] : m_impl->m_history_sets) set.dataset.release();
+    m_impl->m_history.release();
+    m_impl->m_frames.release();
+    m_impl->m_file.release();
+    return;
+  }
   m_impl->m_history_sets.clear();
   m_impl->m_history.reset();
   m_impl->m_frames.reset();
@@ -379,6 +467,11 @@ void ResultsWriter::write_mesh(const MeshView& mesh) {
     names += mesh.material_names[i];
   }
 
+  impl.check_writable(where);
+  impl.ensure_room(8 * mesh.nodes.size() + 8 * mesh.hexahedra.size() + 4 * (mesh.material.size() + mesh.layer.size()) +
+                       names.size() + 16384,
+                   where);
+  BrokenOnThrow broken_on_throw(impl.m_broken);
   Handle group = create_group(impl.m_file.get(), k_mesh_group, where);
   const std::array<hsize_t, 2> node_dims{node_count, 3};
   write_dataset(group.get(), "nodes", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, mesh.nodes.data(),
@@ -444,6 +537,11 @@ void ResultsWriter::write_frame(const FrameView& frame) {
     }
   }
 
+  impl.check_writable(where);
+  std::uint64_t bytes = 8192;
+  for (const FieldToWrite& field : fields) bytes += 8 * field.data.size() + 2048;
+  impl.ensure_room(bytes, where);
+  BrokenOnThrow broken_on_throw(impl.m_broken);
   Handle group = create_group(impl.m_frames.get(), name, where);
   try {
     write_scalar_attribute(group.get(), "time", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, &frame.time,
@@ -469,6 +567,20 @@ void ResultsWriter::write_history(const std::map<std::string, std::vector<double
   Impl& impl = *m_impl;
   const Where where = impl.where(std::string("/") + k_history_group);
   for (const auto& entry : history) check_object_name(entry.first, where.child(entry.first));
+  impl.check_writable(where);
+  {
+    // New chunks of the growing datasets (k_history_chunk_elements each) and new datasets.
+    std::uint64_t bytes = 8192;
+    const auto chunks = [](std::size_t n) { return (n + k_history_chunk_elements - 1) / k_history_chunk_elements; };
+    for (const auto& [name, values] : history) {
+      const auto it = impl.m_history_sets.find(name);
+      const std::size_t old = it == impl.m_history_sets.end() ? 0 : it->second.written.size();
+      if (it == impl.m_history_sets.end()) bytes += 1536;
+      if (chunks(values.size()) > chunks(old)) bytes += (chunks(values.size()) - chunks(old)) * (8 * k_history_chunk_elements + 512);
+    }
+    impl.ensure_room(bytes, where);
+  }
+  BrokenOnThrow broken_on_throw(impl.m_broken);
   if (!impl.m_history.valid()) {
     impl.m_history = create_group(impl.m_file.get(), k_history_group, where);
   }
@@ -550,6 +662,9 @@ void ResultsWriter::write_attribute(const std::string& name, const std::string& 
   ErrorSilencer silencer;
   const Where where = m_impl->where("/");
   if (name.empty()) where.fail("attribute name is empty");
+  m_impl->check_writable(where);
+  m_impl->ensure_room(2 * value.size() + 8192, where);
+  BrokenOnThrow broken_on_throw(m_impl->m_broken);
   write_string_attribute(m_impl->m_file.get(), name, value, where);
   m_impl->flush(where);
 }
@@ -558,6 +673,8 @@ void ResultsWriter::write_failure(const FailureInfo& failure) {
   ErrorSilencer silencer;
   Impl& impl = *m_impl;
   const Where where = impl.where(std::string("/") + k_failure_group);
+  impl.check_writable(where);  // no room check: it uses the reserve
+  BrokenOnThrow broken_on_throw(impl.m_broken);
   if (link_exists(impl.m_file.get(), k_failure_group, impl.where("/"))) {
     where.check(H5Ldelete(impl.m_file.get(), k_failure_group, H5P_DEFAULT),
                 "cannot replace the previous failure record");
@@ -570,6 +687,7 @@ void ResultsWriter::write_failure(const FailureInfo& failure) {
                          &failure.element, where);
   write_scalar_attribute(group.get(), "time", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, &failure.time,
                          where);
+  write_string_attribute(group.get(), "kind", failure.kind, where);
   const std::array<hsize_t, 1> dims{3};
   write_dataset(group.get(), "position", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, failure.position, dims,
                 where, impl.m_deflate, impl.m_shuffle);
@@ -584,6 +702,9 @@ void ResultsWriter::write_tool(const std::string& name, std::span<const double> 
   const Where where = impl.where("/tools/" + name);
   check_object_name(name, where);
   if (vertices.size() % 3 != 0 || triangles.size() % 3 != 0) where.fail("vertices and triangles need 3 entries per row");
+  impl.check_writable(where);
+  impl.ensure_room(8 * (vertices.size() + triangles.size()) + 16384, where);
+  BrokenOnThrow broken_on_throw(impl.m_broken);
   if (!link_exists(impl.m_file.get(), "tools", impl.where("/"))) {
     Handle g = create_group(impl.m_file.get(), "tools", impl.where("/tools"));
     write_string_attribute(g.get(), "order", "", impl.where("/tools"));
@@ -605,6 +726,41 @@ void ResultsWriter::write_tool(const std::string& name, std::span<const double> 
 }
 
 int ResultsWriter::frames_written() const { return m_impl->m_frames_written; }
+
+bool ResultsWriter::broken() const { return m_impl->m_broken; }
+
+void ResultsWriter::write_status(const std::string& status, const std::string& message) {
+  ErrorSilencer silencer;
+  Impl& impl = *m_impl;
+  const Where where = impl.where("/");
+  impl.check_writable(where);
+  BrokenOnThrow broken_on_throw(impl.m_broken);
+  // A fixed-size string written in place: no new space in the file once it exists.
+  constexpr std::size_t size = 16;
+  if (status.size() >= size) where.fail("status '" + status + "' is too long");
+  char text[size] = {};
+  std::memcpy(text, status.data(), status.size());
+  Handle type = where.own(H5Tcopy(H5T_C_S1), H5Tclose, "cannot create string type");
+  where.check(H5Tset_size(type.get(), size), "cannot create string type");
+  where.check(H5Tset_strpad(type.get(), H5T_STR_NULLTERM), "cannot create string type");
+  const htri_t exists = H5Aexists(impl.m_file.get(), "status");
+  if (exists < 0) where.fail("cannot check whether attribute 'status' exists");
+  Handle attribute;
+  if (exists > 0) {
+    attribute = where.own(H5Aopen(impl.m_file.get(), "status", H5P_DEFAULT), H5Aclose, "cannot open attribute 'status'");
+  } else {
+    Handle space = where.own(H5Screate(H5S_SCALAR), H5Sclose, "cannot create dataspace");
+    attribute = where.own(H5Acreate2(impl.m_file.get(), "status", type.get(), space.get(), H5P_DEFAULT, H5P_DEFAULT),
+                          H5Aclose, "cannot create attribute 'status'");
+  }
+  where.check(H5Awrite(attribute.get(), type.get(), text), "cannot write attribute 'status'");
+  attribute.reset();
+  impl.flush(where);
+  if (!message.empty()) {
+    write_string_attribute(impl.m_file.get(), "status_message", message, where);
+    impl.flush(where);
+  }
+}
 
 // ---------------------------------------------------------------------------------------------
 // ResultsReader
@@ -794,7 +950,18 @@ FailureInfo ResultsReader::failure() const {
       read_dataset<double>(group.get(), "position", H5T_NATIVE_DOUBLE, nullptr, where);
   if (position.size() != 3) where.child("position").fail("expected 3 values");
   std::copy(position.begin(), position.end(), info.position);
+  const htri_t has_kind = H5Aexists(group.get(), "kind");
+  if (has_kind < 0) where.fail("cannot check whether attribute 'kind' exists");
+  if (has_kind > 0) info.kind = read_string_attribute(group.get(), "kind", where);
   return info;
+}
+
+std::string ResultsReader::status() const {
+  const std::string s = attribute("status");
+  if (!s.empty()) return s;
+  // Files from before the status: their end was recorded as the attribute `steps`.
+  if (attribute("steps").empty()) return k_status_running;
+  return has_failure() ? k_status_failed : k_status_completed;
 }
 
 std::string ResultsReader::attribute(const std::string& name) const {

@@ -10,14 +10,23 @@
 ///                     positions, velocities (N x 3), orientation (M x 6, order 11,22,33,12,13,23),
 ///                     stress (M x 6 Cauchy, MPa), pressure, jacobian, viscosity (M)
 ///   /failure          present only when the run stopped on an error: attributes
-///                     message, step, element, time, and dataset position (3)
+///                     message, step, element, time, kind ("instability" or "io"), and
+///                     dataset position (3)
+///   root `status`     "running" (written first), then "completed", "failed" or
+///                     "interrupted"; `status_message` says why a run did not complete
 /// The file is flushed after every frame so that a run that stops keeps its last good frame.
+/// Every write is checked (IoError). Before each write the writer compares what it is about to
+/// add with the room left (free disk space, the process's file size limit): when it would not
+/// fit it stops with IoError before HDF5 writes anything, so the file stays consistent and
+/// keeps room for the status and the /failure record (reports/README.md "Results file").
 #include <cstdint>
 #include <map>
 #include <memory>
 #include <span>
 #include <string>
 #include <vector>
+
+#include "reports/file_io.hpp"
 
 namespace lamiflow::reports {
 
@@ -49,7 +58,14 @@ struct FailureInfo {
   std::int64_t element = -1;
   double time = 0.0;
   double position[3] = {0, 0, 0};
+  std::string kind = "instability";  ///< "instability" (the solver's checks) or "io" (a failed write)
 };
+
+/// Run status values of the root attribute `status`.
+inline constexpr const char* k_status_running = "running";
+inline constexpr const char* k_status_completed = "completed";
+inline constexpr const char* k_status_failed = "failed";
+inline constexpr const char* k_status_interrupted = "interrupted";
 
 /// Writes results.h5. Creates (truncates) the file in the constructor.
 class ResultsWriter {
@@ -67,6 +83,13 @@ class ResultsWriter {
   /// Root attributes (case title, version, resolved case text, ...).
   void write_attribute(const std::string& name, const std::string& value);
   void write_failure(const FailureInfo& failure);
+  /// The root attribute `status` (a fixed-size string rewritten in place, so that it can be
+  /// updated on a full disk) and, when not empty, `status_message`. Not subject to the room
+  /// check (it uses the room the check keeps).
+  void write_status(const std::string& status, const std::string& message = "");
+  /// True once an HDF5 write itself failed (not the room check): the file may then be damaged
+  /// and nothing more is written to it, not even at close.
+  bool broken() const;
   /// /tools/<name>/vertices (V x 3, tool frame at t = 0, mm), /tools/<name>/triangles (T x 3,
   /// 0-based), attribute `moving` ("true"/"false"). The tool's rigid displacement of each frame
   /// is the frame's extra field `tool_offsets` (n_tools x 3, tools in /tools order of writing,
@@ -103,6 +126,9 @@ class ResultsReader {
   bool has_failure() const;
   FailureInfo failure() const;
   std::string attribute(const std::string& name) const; ///< root string attribute, "" if absent
+  /// The run status: the root attribute `status`; for files written before it existed,
+  /// "completed" or "failed" when the run's end was recorded (attribute `steps`), else "running".
+  std::string status() const;
   std::vector<std::string> tool_names() const;          ///< in the order of `tool_offsets` rows
   std::vector<double> tool_vertices(const std::string& name) const;       ///< V*3
   std::vector<std::int64_t> tool_triangles(const std::string& name) const; ///< T*3

@@ -2,7 +2,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <fstream>
 
 #include <fmt/format.h>
 
@@ -45,6 +44,7 @@ void tool_triangulation(const Simulation& s, std::size_t k, std::vector<double>&
 ResultsSink::ResultsSink(const std::string& path, std::string resolved) : m_w(path), m_resolved(std::move(resolved)) {}
 
 void ResultsSink::on_start(const Simulation& s) {
+  m_w.write_status(k_status_running);
   const Mesh& m = s.mesh();
   std::vector<double> nodes(3 * m.n_nodes());
   for (std::size_t i = 0; i < m.n_nodes(); ++i) {
@@ -123,19 +123,41 @@ void ResultsSink::on_failure(const Simulation& s, const SimulationError& e) {
   m_w.write_failure(fi);
   m_w.write_attribute("steps", std::to_string(s.step()));
   m_w.write_attribute("wall_seconds", "-");
+  m_w.write_status(k_status_failed, fi.message);
+}
+
+bool ResultsSink::on_io_failure(const Simulation& s, const std::string& message) noexcept {
+  if (m_w.broken()) return false;
+  try {
+    FailureInfo fi;
+    fi.message = message;
+    fi.kind = "io";
+    fi.step = s.step();
+    fi.time = s.time();
+    m_w.write_status(k_status_failed, message);
+    m_w.write_failure(fi);
+    return true;
+  } catch (const std::exception&) {
+    return false;
+  }
 }
 
 void ResultsSink::on_finish(const Simulation& s, const RunSummary& r) {
   m_w.write_history(s.history());
   m_w.write_attribute("steps", std::to_string(r.steps));
   m_w.write_attribute("wall_seconds", fmt::format("{:.3f}", r.wall_seconds));
+  if (r.interrupted)
+    m_w.write_status(k_status_interrupted,
+                     fmt::format("stopped on request (SIGINT or SIGTERM) at step {}, t = {:.6g} s", r.steps, r.time));
+  else
+    m_w.write_status(k_status_completed);
 }
 
 void write_summary_json(const std::string& path, const RunSummary& s, const std::string& kernel_isa,
                         double min_corner_jacobian_limit) {
   const auto num = [](double v) { return std::isfinite(v) ? fmt::format("{:.6g}", v) : std::string("null"); };
-  std::ofstream(path)
-      << fmt::format("{{\"steps\": {}, \"time\": {:.9g}, \"wall_seconds\": {:.6g}, \"added_mass_ratio\": {:.6g}, "
+  write_file_atomic(path,
+      fmt::format("{{\"status\": \"{}\", \"steps\": {}, \"time\": {:.9g}, \"wall_seconds\": {:.6g}, \"added_mass_ratio\": {:.6g}, "
                      "\"energy_balance_error\": {:.6g}, \"max_volume_error\": {:.6g}, \"element_cycles_per_s\": {:.6g}, "
                      "\"contact_seconds\": {:.6g}, \"element_seconds\": {:.6g}, \"node_seconds\": {:.6g}, "
                      "\"output_seconds\": {:.6g}, \"kinetic_ratio\": {:.6g}, \"ke_ie_final\": {}, \"ke_ie_max_late\": {}, "
@@ -144,13 +166,13 @@ void write_summary_json(const std::string& path, const RunSummary& s, const std:
                      "\"poor_elements_max\": {}, \"inverted_elements_max\": {}, \"min_corner_jacobian_limit\": {:.6g}, "
                      "\"hourglass_ratio_final\": {:.6g}, \"hourglass_ratio_max\": {:.6g}, \"press_stalled\": {}, "
                      "\"gap_reached\": {:.6g}, \"max_volume_error_lft\": {:.6g}, \"first_poor_time\": {}}}\n",
-                     s.steps, s.time, s.wall_seconds, s.added_mass_ratio, s.energy_balance_error,
+                     s.interrupted ? k_status_interrupted : k_status_completed, s.steps, s.time, s.wall_seconds, s.added_mass_ratio, s.energy_balance_error,
                      s.max_volume_error, s.element_cycles_per_second, s.contact_seconds, s.element_seconds,
                      s.node_seconds, s.output_seconds, s.ke_w_max_late, num(s.ke_ie_final), num(s.ke_ie_max_late),
                      num(s.quasi_static_gap), s.selective_mass_ratio, kernel_isa, s.min_corner_jacobian,
                      s.min_corner_jacobian_element, s.min_corner_jacobian_time, s.poor_elements_max, s.inverted_elements_max,
                      min_corner_jacobian_limit, s.hg_ie_final, s.hg_ie_max, s.press_stalled ? "true" : "false", s.gap_reached,
-                     s.max_volume_error_lft, s.first_poor_time >= 0.0 ? fmt::format("{:.6g}", s.first_poor_time) : "null");
+                     s.max_volume_error_lft, s.first_poor_time >= 0.0 ? fmt::format("{:.6g}", s.first_poor_time) : "null"));
 }
 
 }  // namespace lamiflow::reports

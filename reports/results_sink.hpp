@@ -11,9 +11,10 @@
 
 namespace lamiflow::reports {
 
-/// Writes results.h5 as the run goes: mesh at the start, frames when due, the history with
-/// every frame and every 200 samples, and /failure when the run stops on an error. It only
-/// records: the run is driven by its caller.
+/// Writes results.h5 as the run goes: the status "running" and the mesh at the start, frames
+/// when due, the history with every frame and every 200 samples, /failure when the run stops
+/// on an error, and the final status ("completed", "interrupted" or "failed"). It only
+/// records: the run is driven by its caller. A failed write throws IoError out of the run.
 class ResultsSink final : public OutputSink {
  public:
   /// `resolved`: the resolved case (TOML text), kept as the attribute resolved_case.
@@ -24,6 +25,12 @@ class ResultsSink final : public OutputSink {
   void on_history(const Simulation& s) override;
   void on_failure(const Simulation& s, const SimulationError& e) override;
   void on_finish(const Simulation& s, const RunSummary& r) override;
+  /// After an IoError out of the run: the status "failed" and a /failure record of kind "io"
+  /// with `message`, where the file can still take them (best effort; never throws). Returns
+  /// whether they were written.
+  bool on_io_failure(const Simulation& s, const std::string& message) noexcept;
+  /// An HDF5 write failed (ResultsWriter::broken): the file may be damaged.
+  bool broken() const { return m_w.broken(); }
 
  private:
   ResultsWriter m_w;
@@ -37,8 +44,9 @@ class ResultsSink final : public OutputSink {
 /// v: xyz per vertex (mm), t: three vertex ids per triangle.
 void tool_triangulation(const Simulation& s, std::size_t k, std::vector<double>& v, std::vector<std::int64_t>& t);
 
-/// summary.json of a finished run: the run summary's figures and the element kernels used
-/// (`kernel_isa`); non-finite optional figures are written as null.
+/// summary.json of a finished run: the run's status ("completed" or "interrupted"), the run
+/// summary's figures and the element kernels used (`kernel_isa`); non-finite optional figures
+/// are written as null. Written atomically (write_file_atomic); throws IoError.
 void write_summary_json(const std::string& path, const RunSummary& s, const std::string& kernel_isa,
                         double min_corner_jacobian_limit);
 

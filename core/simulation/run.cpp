@@ -187,7 +187,11 @@ RunSummary Simulation::run(OutputSink* sink) {
   const double el0 = m_element_seconds, no0 = m_node_seconds, ou0 = m_output_seconds;
   try {
     for (;;) {
-      const bool last = (m_press_ends ? m_press.done() : m_time >= t_end * (1.0 - 1e-12)) || m_step >= tc.max_steps;
+      const bool end = (m_press_ends ? m_press.done() : m_time >= t_end * (1.0 - 1e-12)) || m_step >= tc.max_steps;
+      // A stop request (the app's signal handler) makes this step the last pass.
+      const bool stop = !end && m_stop != nullptr && m_stop->load(std::memory_order_relaxed);
+      const bool last = end || stop;
+      if (stop) sum.interrupted = true;
       const bool frame_due = n_frames >= 0 && (m_time >= frame_time(next_frame) * (1.0 - 1e-12) || (last && next_frame <= std::max(n_frames, 1)));
       const bool hist_due = m_step % m_hist_every == 0 || last || frame_due;
       step({frame_due, hist_due, last}, sink);

@@ -513,7 +513,8 @@ struct Running {
 
 pid_t spawn_run(const std::string& exe, const std::string& case_file, const fs::path& dir, const std::vector<std::string>& sets,
                 bool report, int threads) {
-  std::vector<std::string> args = {exe, "run", case_file, "-o", dir.string(), "-q"};
+  // --overwrite: the point's folder is the study's; a point run again replaces its old run.
+  std::vector<std::string> args = {exe, "run", case_file, "-o", dir.string(), "-q", "--overwrite"};
   if (!report) args.push_back("--no-report");
   for (const auto& s : sets) {
     args.push_back("--set");
@@ -591,6 +592,8 @@ std::vector<PointResult> run_points(const StudyPlan& plan, const std::string& st
       p.message = WIFSIGNALED(status) ? fmt::format("killed by signal {}: {}", WTERMSIG(status), why)
                   : p.exit_code == 2  ? "bad input (exit 2): " + why
                   : p.exit_code == 3  ? "unstable run (exit 3): " + why
+                  : p.exit_code == 4  ? "a write failed (exit 4): " + why
+                  : p.exit_code == 130 ? "interrupted (exit 130): " + why
                                       : fmt::format("exit {}: {}", p.exit_code, why);
     }
     std::ofstream(dir / "status.json") << status_json(p, hash).dump(1) << "\n";

@@ -11,6 +11,7 @@
 #include <fstream>
 #include <sstream>
 #include <string>
+#include <vector>
 
 #include "reports/results_file.hpp"
 
@@ -131,4 +132,59 @@ TEST(Cli, OrientationToolWritesCsv) {
   ASSERT_EQ(c.rc, 0) << c.out;
   EXPECT_EQ(c.out.rfind("t,A11,A22,A33,A12,A13,A23\n", 0), 0u);
   EXPECT_EQ(std::count(c.out.begin(), c.out.end(), '\n'), 6);
+}
+
+TEST(Cli, BadCommandLinesExitTwoAndHelpExitsZero) {
+  // CLI11's own codes (105-114) are mapped to 2, bad input (README "Reliability").
+  for (const std::string& args : std::vector<std::string>{"", "run", "nosuchcommand", "run /no/such/case.toml", "run " + scene("single_element.toml") + " --no-such-option",
+                                 "history", "bench kernel --steps x", "report --width 10 /tmp"}) {
+    const Cmd c = run(args);
+    EXPECT_EQ(c.rc, 2) << args << ": " << c.out;
+  }
+  EXPECT_EQ(run("--help").rc, 0);
+  EXPECT_EQ(run("run --help").rc, 0);
+  EXPECT_EQ(run("--version").rc, 0);
+}
+
+TEST(Cli, OutputFolderOfAnotherRunIsRefusedUnlessOverwrite) {
+  const fs::path d = fresh_dir("overwrite");
+  ASSERT_EQ(run("run " + scene("single_element.toml") + " -o " + d.string() + " -q --set time.end_time=0.05").rc, 0);
+  ASSERT_TRUE(fs::exists(d / "report" / "index.html"));
+  ASSERT_TRUE(fs::exists(d / "results.pvd"));
+  ASSERT_TRUE(fs::exists(d / "vtk"));
+  std::ofstream(d / "notes.txt") << "mine\n";
+  const auto stamp = fs::last_write_time(d / "results.h5");
+  const Cmd again = run("run " + scene("single_element.toml") + " -o " + d.string() + " -q --no-report");
+  EXPECT_EQ(again.rc, 2) << again.out;
+  EXPECT_NE(again.out.find("holds another run"), std::string::npos) << again.out;
+  EXPECT_NE(again.out.find("--overwrite"), std::string::npos) << again.out;
+  EXPECT_EQ(fs::last_write_time(d / "results.h5"), stamp);  // untouched
+  // --overwrite clears the old run's files first: no stale report, VTK files or collection.
+  const Cmd over = run("run " + scene("single_element.toml") + " -o " + d.string() + " -q --no-report --overwrite");
+  ASSERT_EQ(over.rc, 0) << over.out;
+  EXPECT_FALSE(fs::exists(d / "report"));
+  EXPECT_FALSE(fs::exists(d / "vtk"));
+  EXPECT_FALSE(fs::exists(d / "results.pvd"));
+  EXPECT_TRUE(fs::exists(d / "summary.json"));
+  EXPECT_TRUE(fs::exists(d / "notes.txt"));  // not a run's file: kept
+  // A folder with other files only is no run: used as it is.
+  const fs::path d2 = fresh_dir("overwrite_other");
+  fs::create_directories(d2);
+  std::ofstream(d2 / "notes.txt") << "mine\n";
+  EXPECT_EQ(run("run " + scene("single_element.toml") + " -o " + d2.string() + " -q --no-report --set time.end_time=0.05").rc, 0);
+}
+
+TEST(Cli, ExitCodesOfTheRunCommand) {
+  // 0 done, 2 bad input, 3 instability; 4 (a failed write) and 130 (SIGINT/SIGTERM) in
+  // tests/regression/test_faults.cpp.
+  EXPECT_EQ(run("run " + scene("single_element.toml") + " -o " + fresh_dir("codes0").string() + " -q --no-report --set time.end_time=0.05").rc, 0);
+  EXPECT_EQ(run("run " + scene("single_element.toml") + " -o " + fresh_dir("codes2").string() + " -q --set time.end_time=-1").rc, 2);
+  const fs::path d = fresh_dir("codes3");
+  const Cmd c = run("run " + scene("block25.toml") + " -o " + d.string() +
+                    " --set time.mass_scaling=off --set time.safety=30 --set time.end_time=2e-6 --set output.frames=1000");
+  EXPECT_EQ(c.rc, 3) << c.out;
+  lamiflow::reports::ResultsReader r((d / "results.h5").string());
+  EXPECT_EQ(r.status(), "failed");
+  EXPECT_EQ(r.failure().kind, "instability");
+  EXPECT_NE(c.out.find("not feasible"), std::string::npos) << c.out;  // an instability is an outcome, not "not determined"
 }

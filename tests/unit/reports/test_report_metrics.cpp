@@ -170,6 +170,37 @@ TEST(ReportMetrics, MoldFillIsTheCoveredShareOfTheMold) {
   EXPECT_NEAR(mold_fill(tb, big.hex, centred, mold, tri, 0.2, {}).fraction, 1.0, 1e-12);
 }
 
+TEST(ReportMetrics, VerdictOfARunThatDidNotEndIsNotDeterminedNeverFeasible) {
+  RunMetrics m;  // every check would pass
+  m.frames = 5;
+  m.final_time = 0.84;
+  m.wrinkling_final = 0.05;
+  m.min_quality = 0.6;
+  Feasibility v = judge(m, {});
+  ASSERT_TRUE(v.feasible);
+  EXPECT_TRUE(v.determined);
+  for (const char* status : {"running", "interrupted", "failed"}) {
+    m.status = status;
+    m.completed = false;
+    m.failure_kind = std::string(status) == "failed" ? "io" : "";
+    v = judge(m, {});
+    EXPECT_FALSE(v.feasible) << status;
+    EXPECT_FALSE(v.determined) << status;
+    EXPECT_EQ(v.items.front().name, "Run completed");
+    EXPECT_EQ(v.items.front().status, CheckStatus::fail) << status;
+    EXPECT_NE(v.items.front().reason.find("0.84"), std::string::npos) << v.items.front().reason;
+  }
+  EXPECT_NE(judge([&] { RunMetrics r = m; r.status = "running"; return r; }(), {}).items.front().reason.find("killed"),
+            std::string::npos);
+  // An instability is an outcome: determined, not feasible.
+  m.status = "failed";
+  m.failure_kind = "instability";
+  m.failure = "non-positive Jacobian";
+  v = judge(m, {});
+  EXPECT_FALSE(v.feasible);
+  EXPECT_TRUE(v.determined);
+}
+
 TEST(ReportMetrics, VerdictUsesTheCaseCapacityAndReportDefaults) {
   RunMetrics m;
   m.frames = 5;

@@ -419,3 +419,47 @@ TEST(ResultsFile, LargeFrameWritesQuickly) {
 }
 
 }  // namespace
+
+namespace {
+
+TEST(ResultsFile, StatusIsWrittenInPlaceAndReadBack) {
+  TempFile file("status");
+  {
+    ResultsWriter w(file.path());
+    w.write_status(lamiflow::reports::k_status_running);
+    EXPECT_EQ(ResultsReader(file.path()).status(), "running");
+    const auto size = std::filesystem::file_size(file.path());
+    w.write_status(lamiflow::reports::k_status_interrupted);
+    // The fixed-size status is rewritten where it is: the file does not grow.
+    EXPECT_EQ(std::filesystem::file_size(file.path()), size);
+    w.write_status(lamiflow::reports::k_status_failed, "disk full");
+    EXPECT_FALSE(w.broken());
+  }
+  ResultsReader r(file.path());
+  EXPECT_EQ(r.status(), "failed");
+  EXPECT_EQ(r.attribute("status_message"), "disk full");
+}
+
+TEST(ResultsFile, FilesWithoutAStatusAreRunningUntilTheirEndIsRecorded) {
+  TempFile file("legacy_status");
+  {
+    ResultsWriter w(file.path());
+    EXPECT_EQ(ResultsReader(file.path()).status(), "running");
+    w.write_attribute("steps", "10");
+  }
+  EXPECT_EQ(ResultsReader(file.path()).status(), "completed");
+}
+
+TEST(ResultsFile, FailureRecordKeepsItsKind) {
+  TempFile file("failure_kind");
+  {
+    ResultsWriter w(file.path());
+    FailureInfo f;
+    f.message = "no room";
+    f.kind = "io";
+    w.write_failure(f);
+  }
+  EXPECT_EQ(ResultsReader(file.path()).failure().kind, "io");
+}
+
+}  // namespace
