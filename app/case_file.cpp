@@ -18,14 +18,15 @@ std::string range_text(const Key& k) {
     for (std::size_t i = 0; i < k.choices.size(); ++i) s += (i ? ", \"" : "\"") + k.choices[i] + "\"";
     return s;
   }
+  // Every number is finite: an infinite bound is open.
   const bool lo = std::isfinite(k.min), hi = std::isfinite(k.max);
-  if (!lo && !hi) return "any";
-  return fmt::format("{}{}, {}{}", k.min_open ? "(" : "[", lo ? fmt::format("{:g}", k.min) : "-inf",
-                     hi ? fmt::format("{:g}", k.max) : "inf", k.max_open ? ")" : "]");
+  if (!lo && !hi) return "any finite number";
+  return fmt::format("{}{}, {}{}", k.min_open || !lo ? "(" : "[", lo ? fmt::format("{:g}", k.min) : "-inf",
+                     hi ? fmt::format("{:g}", k.max) : "inf", k.max_open || !hi ? ")" : "]");
 }
 
 bool in_range(const Key& k, double v) {
-  if (std::isnan(v)) return false;
+  if (!std::isfinite(v)) return false;  // inf and nan: no key takes them
   if (k.min_open ? !(v > k.min) : !(v >= k.min)) return false;
   if (k.max_open ? !(v < k.max) : !(v <= k.max)) return false;
   return true;
@@ -107,6 +108,7 @@ class Reader final : public Visitor {
         for (auto& e : *r) {
           auto x = e.value<double>();
           if (!x) type_error(k, e, "an array of arrays of numbers");
+          check_range(k, *x, e);
           vals.push_back(*x);
         }
         v.push_back(std::move(vals));
@@ -352,6 +354,15 @@ class Help final : public Visitor {
   std::ostringstream m_out;
 };
 
+/// The index of "name[i]" in a --set key: digits only (no sign, no spaces), below 10^9.
+std::size_t parse_index(const std::string& text, const std::string& key, const std::string& name) {
+  const bool digits = !text.empty() && text.size() <= 9 && std::all_of(text.begin(), text.end(), [](char c) { return c >= '0' && c <= '9'; });
+  if (!digits)
+    throw CaseError(fmt::format("--set {}: the index of {}[{}] must be a whole number 0, 1, 2, ... (entries count from 0)", key,
+                                name, text));
+  return static_cast<std::size_t>(std::stoul(text));
+}
+
 /// Applies one "a.b[2].c=value" override to the table.
 void apply_set(toml::table& root, const std::string& set, const std::string& file) {
   const auto eq = set.find('=');
@@ -390,7 +401,7 @@ void apply_set(toml::table& root, const std::string& set, const std::string& fil
       const auto close = name.find(']', br);
       if (close == std::string::npos)
         throw CaseError(fmt::format("--set {}: missing ']' in \"{}\"", key, name));
-      index = std::stoul(name.substr(br + 1, close - br - 1));
+      index = parse_index(name.substr(br + 1, close - br - 1), key, name.substr(0, br));
       name = name.substr(0, br);
     }
     const bool last = i + 1 == parts.size();
@@ -402,7 +413,9 @@ void apply_set(toml::table& root, const std::string& set, const std::string& fil
       toml::node* n = t->get(name);
       toml::array* a = n ? n->as_array() : nullptr;
       if (!a || *index >= a->size())
-        throw CaseError(fmt::format("--set {}: {} has no entry [{}] in {}", key, name, *index, file));
+        throw CaseError(fmt::format("--set {}: {} has no entry [{}] in {} ({})", key, name, *index, file,
+                                    !a || a->empty() ? std::string("it has none")
+                                                     : fmt::format("it has {}: [0] to [{}]", a->size(), a->size() - 1)));
       toml::node* item = a->get(*index);
       if (last) {
         a->replace(a->begin() + static_cast<std::ptrdiff_t>(*index), *val);

@@ -63,10 +63,20 @@ TEST(Cli, BadInputExitsTwoWithFileKeyValueAndRange) {
   EXPECT_EQ(c.rc, 2);
   EXPECT_NE(c.out.find("single_element.toml"), std::string::npos) << c.out;
   EXPECT_NE(c.out.find("materials.lft.eta_S = -2"), std::string::npos) << c.out;
-  EXPECT_NE(c.out.find("(0, inf]"), std::string::npos) << c.out;
+  EXPECT_NE(c.out.find("(0, inf)"), std::string::npos) << c.out;
   const Cmd c2 = run("check " + scene("single_element.toml") + " --set bc[0].nodes=top");
   EXPECT_EQ(c2.rc, 2);
   EXPECT_NE(c2.out.find("node set 'top' does not exist"), std::string::npos) << c2.out;
+  // Infinite values and bad --set indices: bad input, in check and run alike.
+  for (const char* cmd : {"check ", "run "}) {
+    const std::string out = std::string(cmd) == "run " ? " -o " + fresh_dir("inf").string() : "";
+    const Cmd c3 = run(std::string(cmd) + scene("single_element.toml") + out + " --set time.end_time=inf");
+    EXPECT_EQ(c3.rc, 2) << c3.out;
+    EXPECT_NE(c3.out.find("single_element.toml (from --set): time.end_time = inf s is not admissible: range [0, inf)"), std::string::npos) << c3.out;
+  }
+  const Cmd c4 = run("check " + scene("single_element.toml") + " --set bc[x].velocity=-1");
+  EXPECT_EQ(c4.rc, 2);
+  EXPECT_NE(c4.out.find("the index of bc[x] must be a whole number"), std::string::npos) << c4.out;
 }
 
 TEST(Cli, UnstableRunStopsAndKeepsItsLastGoodFrame) {

@@ -53,7 +53,7 @@ TEST(CaseFile, UnknownKeyNamesKeyAndLine) {
 TEST(CaseFile, OutOfRangeValueNamesKeyValueAndRange) {
   std::string t = MINIMAL;
   t.replace(t.find("type = \"suspension\""), 19, "type = \"suspension\"\neta_E = -1.0");
-  expect_contains(error_of(t), {"case.toml:6", "materials.lft.eta_E = -1", "MPa*s", "(0, inf]"});
+  expect_contains(error_of(t), {"case.toml:6", "materials.lft.eta_E = -1", "MPa*s", "(0, inf)"});
 }
 
 TEST(CaseFile, WrongTypeAndBadChoice) {
@@ -133,6 +133,34 @@ TEST(CaseFile, InvertedReferenceElementIsRejected) {
   } catch (const std::invalid_argument& e) {
     expect_contains(e.what(), {"element 0", "non-positive reference Jacobian"});
   }
+}
+
+TEST(CaseFile, InfiniteAndNanNumbersAreRejectedWithFileKeyValueAndRange) {
+  // TOML's inf and nan parse as numbers; no key takes them (issue 17: they passed `check` and
+  // failed later as instabilities or a -nan Jacobian).
+  const std::string block = "[mesh]\ntype = \"block\"\n[mesh.block]\nsize = [1.0, 1.0, 1.0]\n[materials.lft]\ntype = \"suspension\"\n[time]\nend_time = 0.1\n";
+  expect_contains(error_of(block, {"time.end_time=inf"}), {"case.toml (from --set)", "time.end_time = inf", "[0, inf)"});
+  expect_contains(error_of(block, {"time.dt=inf"}), {"time.dt = inf", "[0, inf)"});
+  expect_contains(error_of(block, {"time.end_time=nan"}), {"time.end_time = nan"});
+  expect_contains(error_of(block, {"press.speed=inf"}), {"press.speed = inf", "(0, inf)"});
+  expect_contains(error_of(block, {"mesh.block.size=[1.0, inf, 1.0]"}), {"mesh.block.size = inf", "(0, inf)"});
+  expect_contains(error_of(block, {"mesh.block.origin=[-inf, 0.0, 0.0]"}), {"mesh.block.origin = -inf", "any finite number"});
+  expect_contains(error_of(block, {"mesh.type=cylinder", "mesh.cylinder.radius=inf"}), {"mesh.cylinder.radius = inf"});
+  expect_contains(error_of(block, {"layers=[{material = \"lft\", thickness = inf}]"}), {"layers[0].thickness = inf"});
+  // In a file: the line too; and in rows of numbers (a press schedule).
+  expect_contains(error_of(block + "[press]\nschedule = [[0.0, 1.0], [inf, 2.0]]\n"), {"case.toml:10", "press.schedule = inf"});
+}
+
+TEST(CaseFile, SetIndicesMustBeWholeNumbersWithinTheArray) {
+  const std::string c = std::string(MINIMAL) + "[[bc]]\ntype = \"fixed\"\nnodes = \"zmin\"\ncomponents = [\"z\"]\n";
+  expect_contains(error_of(c, {"bc[x].velocity=-1"}), {"--set bc[x].velocity", "the index of bc[x] must be a whole number"});
+  expect_contains(error_of(c, {"bc[-1].velocity=-1"}), {"the index of bc[-1] must be a whole number"});
+  expect_contains(error_of(c, {"bc[].velocity=-1"}), {"the index of bc[] must be a whole number"});
+  expect_contains(error_of(c, {"bc[99999999999999999999].velocity=-1"}), {"must be a whole number"});
+  expect_contains(error_of(c, {"bc[3].velocity=-1"}), {"bc has no entry [3]", "it has 1: [0] to [0]"});
+  const std::string msg = error_of(c, {"bc[-1].velocity=-1"});
+  EXPECT_EQ(msg.find("18446744073709551615"), std::string::npos) << msg;
+  EXPECT_EQ(msg.find("stoul"), std::string::npos) << msg;
 }
 
 }  // namespace
