@@ -6,7 +6,7 @@ PKGS=(
   build-essential cmake ninja-build pkg-config
   libeigen3-dev libfmt-dev libspdlog-dev libcli11-dev libtomlplusplus-dev nlohmann-json3-dev
   libhdf5-dev libnlopt-cxx-dev libnlopt-dev libgmsh-dev gmsh
-  libvtk9-dev libosmesa6-dev xvfb
+  libvtk9-dev libosmesa6-dev xvfb libpng-dev libjpeg-dev
   libgtest-dev libgmock-dev libbenchmark-dev
   libopenmpi-dev openmpi-bin
   python3-numpy python3-h5py python3-vtk9

@@ -9,15 +9,20 @@
 #include <numbers>
 #include <sstream>
 
+#include <csetjmp>
+#include <cstdio>
+#include <memory>
+
 #include <fmt/format.h>
+#include <fmt/ranges.h>
+#include <jpeglib.h>
+#include <png.h>
 #include <vtkDataArray.h>
 #include <vtkImageData.h>
 #include <vtkImageReader2.h>
 #include <vtkImageWriter.h>
-#include <vtkJPEGReader.h>
 #include <vtkJPEGWriter.h>
 #include <vtkNew.h>
-#include <vtkPNGReader.h>
 #include <vtkPNGWriter.h>
 #include <vtkPointData.h>
 #include <vtkSmartPointer.h>
@@ -42,15 +47,147 @@ std::string extension(const std::string& path) {
   return e;
 }
 
+// Grey level of pixel `p` with `nc` channels (1: grey, 3: RGB), as VTK's readers gave it
+// before: 0.299 R + 0.587 G + 0.114 B.
+template <class T>
+float grey_of(const T* p, int nc, double scale) {
+  const double v = nc >= 3 ? 0.299 * p[0] + 0.587 * p[1] + 0.114 * p[2] : static_cast<double>(p[0]);
+  return static_cast<float>(v * scale);
+}
+
+using File = std::unique_ptr<std::FILE, int (*)(std::FILE*)>;
+File open_image(const std::string& path) {
+  File f(std::fopen(path.c_str(), "rb"), &std::fclose);
+  if (!f) throw DataError(fmt::format("{}: cannot open the image", path));
+  return f;
+}
+
+// libpng reports errors through png_error: the handler keeps the message and jumps back to
+// the setjmp of the reader (libpng's documented error handling), which then throws.
+struct PngError {
+  std::string message;
+};
+void png_on_error(png_structp png, png_const_charp message) {
+  static_cast<PngError*>(png_get_error_ptr(png))->message = message;
+  png_longjmp(png, 1);
+}
+void png_on_warning(png_structp, png_const_charp) {}
+
+// PNG with libpng: palette and low bit depths expanded, alpha dropped, 16 bits kept (scaled
+// to 0..255). Rows bottom-up, as VTK's readers stored them (row 0 = the file's last row).
+GreyImage read_png(const std::string& path) {
+  File f = open_image(path);
+  png_byte sig[8] = {};
+  if (std::fread(sig, 1, 8, f.get()) != 8 || png_sig_cmp(sig, 0, 8) != 0)
+    throw DataError(fmt::format("{}: not a PNG file", path));
+  PngError err;
+  png_structp png = png_create_read_struct(PNG_LIBPNG_VER_STRING, &err, png_on_error, png_on_warning);
+  if (!png) throw DataError(fmt::format("{}: cannot start the PNG decoder", path));
+  png_infop info = png_create_info_struct(png);
+  GreyImage g;
+  std::vector<png_byte> buffer;
+  std::vector<png_bytep> rows;
+  png_uint_32 w = 0, h = 0;
+  int depth = 0, channels = 0;
+  if (setjmp(png_jmpbuf(png))) {
+    png_destroy_read_struct(&png, info ? &info : nullptr, nullptr);
+    throw DataError(fmt::format("{}: PNG decoding error: {}", path, err.message));
+  }
+  if (!info) png_error(png, "out of memory");
+  png_init_io(png, f.get());
+  png_set_sig_bytes(png, 8);
+  png_read_info(png, info);
+  png_set_expand(png);
+  png_set_strip_alpha(png);
+  png_set_swap(png);  // 16-bit samples in the host's byte order
+  png_read_update_info(png, info);
+  w = png_get_image_width(png, info);
+  h = png_get_image_height(png, info);
+  depth = png_get_bit_depth(png, info);
+  channels = png_get_channels(png, info);
+  if (w < 1 || h < 1 || w > 100000 || h > 100000) png_error(png, "image size out of range");
+  const std::size_t row_bytes = png_get_rowbytes(png, info);
+  buffer.resize(row_bytes * h);
+  rows.resize(h);
+  for (png_uint_32 y = 0; y < h; ++y) rows[y] = buffer.data() + row_bytes * y;
+  png_read_image(png, rows.data());
+  png_read_end(png, nullptr);
+  png_destroy_read_struct(&png, &info, nullptr);
+  g.width = static_cast<int>(w);
+  g.height = static_cast<int>(h);
+  g.v.resize(static_cast<std::size_t>(w) * h);
+  for (png_uint_32 y = 0; y < h; ++y) {
+    const png_bytep row = rows[h - 1 - y];
+    for (png_uint_32 x = 0; x < w; ++x) {
+      float& out = g.v[static_cast<std::size_t>(y) * w + x];
+      if (depth == 16) out = grey_of(reinterpret_cast<const std::uint16_t*>(row) + x * channels, channels, 255.0 / 65535.0);
+      else out = grey_of(row + x * channels, channels, 1.0);
+    }
+  }
+  return g;
+}
+
+// libjpeg: errors and warnings alike (a truncated file is only a warning to libjpeg, which
+// then fills the rest of the image with grey) jump back to the reader, which throws.
+struct JpegError {
+  jpeg_error_mgr mgr;
+  std::jmp_buf jump;
+  char message[JMSG_LENGTH_MAX];
+};
+void jpeg_on_error(j_common_ptr c) {
+  JpegError* e = reinterpret_cast<JpegError*>(c->err);
+  (*c->err->format_message)(c, e->message);
+  std::longjmp(e->jump, 1);
+}
+void jpeg_on_message(j_common_ptr c, int level) {
+  if (level < 0) jpeg_on_error(c);  // a warning: corrupt data
+}
+
+GreyImage read_jpeg(const std::string& path) {
+  File f = open_image(path);
+  jpeg_decompress_struct cinfo{};
+  JpegError err{};
+  cinfo.err = jpeg_std_error(&err.mgr);
+  err.mgr.error_exit = jpeg_on_error;
+  err.mgr.emit_message = jpeg_on_message;
+  GreyImage g;
+  std::vector<JSAMPLE> buffer;
+  if (setjmp(err.jump)) {
+    jpeg_destroy_decompress(&cinfo);
+    throw DataError(fmt::format("{}: JPEG decoding error: {}", path, err.message));
+  }
+  jpeg_create_decompress(&cinfo);
+  jpeg_stdio_src(&cinfo, f.get());
+  jpeg_read_header(&cinfo, TRUE);
+  jpeg_start_decompress(&cinfo);
+  const JDIMENSION w = cinfo.output_width, h = cinfo.output_height;
+  const int channels = cinfo.output_components;
+  buffer.resize(static_cast<std::size_t>(w) * h * channels);
+  while (cinfo.output_scanline < h) {
+    JSAMPROW row = buffer.data() + static_cast<std::size_t>(cinfo.output_scanline) * w * channels;
+    jpeg_read_scanlines(&cinfo, &row, 1);
+  }
+  jpeg_finish_decompress(&cinfo);
+  jpeg_destroy_decompress(&cinfo);
+  g.width = static_cast<int>(w);
+  g.height = static_cast<int>(h);
+  g.v.resize(static_cast<std::size_t>(w) * h);
+  for (JDIMENSION y = 0; y < h; ++y)
+    for (JDIMENSION x = 0; x < w; ++x)
+      g.v[static_cast<std::size_t>(y) * w + x] =
+          grey_of(buffer.data() + (static_cast<std::size_t>(h - 1 - y) * w + x) * channels, channels, 1.0);
+  return g;
+}
+
 }  // namespace
 
 GreyImage read_grey_image(const std::string& path) {
   if (!fs::is_regular_file(path)) throw DataError(fmt::format("{}: image file not found", path));
   const std::string e = extension(path);
+  if (e == ".png") return read_png(path);
+  if (e == ".jpg" || e == ".jpeg") return read_jpeg(path);
   vtkSmartPointer<vtkImageReader2> r;
-  if (e == ".png") r = vtkSmartPointer<vtkPNGReader>::New();
-  else if (e == ".jpg" || e == ".jpeg") r = vtkSmartPointer<vtkJPEGReader>::New();
-  else if (e == ".tif" || e == ".tiff") r = vtkSmartPointer<vtkTIFFReader>::New();
+  if (e == ".tif" || e == ".tiff") r = vtkSmartPointer<vtkTIFFReader>::New();
   else throw DataError(fmt::format("{}: unsupported image type '{}' (PNG, JPEG or TIFF)", path, e));
   if (!r->CanReadFile(path.c_str()))
     throw DataError(fmt::format("{}: not a readable {} image", path, e.substr(1)));
@@ -428,9 +565,18 @@ std::vector<TrackRow> track_images(const TrackOptions& o) {
   }
   const double fps = o.fps.value_or(1.0);
   std::vector<TrackRow> rows;
+  std::vector<std::string> decode_errors;
   for (std::size_t i = 0; i < o.images.size(); ++i) {
     const std::string where = fmt::format("frame {} ({})", i, o.images[i]);
-    GreyImage img = read_grey_image(o.images[i]);
+    GreyImage img;
+    try {
+      img = read_grey_image(o.images[i]);
+    } catch (const DataError& e) {
+      // Every file is decoded, so that one run names every bad file.
+      decode_errors.push_back(fmt::format("frame {}: {}", i, e.what()));
+      continue;
+    }
+    if (!decode_errors.empty()) continue;  // no tracking against a frame 0 or sequence with holes
     TrackRow r;
     r.frame = static_cast<int>(i);
     r.time = times.empty() ? static_cast<double>(i) / fps : times[i];
@@ -447,6 +593,9 @@ std::vector<TrackRow> track_images(const TrackOptions& o) {
     r.strain = rows.empty() ? 0.0 : r.distance / rows.front().distance - 1.0;
     rows.push_back(r);
   }
+  if (!decode_errors.empty())
+    throw DataError(fmt::format("{} of {} images cannot be decoded:\n  {}", decode_errors.size(), o.images.size(),
+                                fmt::join(decode_errors, "\n  ")));
   return rows;
 }
 

@@ -19,8 +19,12 @@ struct GreyImage {
   float at(int x, int y) const { return v[static_cast<std::size_t>(y) * width + x]; }
 };
 
-/// Reads a PNG, JPEG or TIFF file (by extension: .png, .jpg/.jpeg, .tif/.tiff) with VTK's
-/// image readers. DataError naming the file when it is missing or unreadable.
+/// Reads a PNG, JPEG or TIFF file (by extension: .png, .jpg/.jpeg, .tif/.tiff): PNG with
+/// libpng, JPEG with libjpeg (each with its error handler, so that a truncated or corrupt file
+/// is a DataError naming the file and the decoder's message, never a crash; libjpeg's
+/// warnings, such as a premature end of the file, count as errors), TIFF with VTK's reader.
+/// Rows bottom-up (v row 0 = the file's last row), as VTK's readers store them. DataError
+/// naming the file when it is missing or cannot be decoded.
 GreyImage read_grey_image(const std::string& path);
 
 /// Writes a PNG or TIFF (8 or 16 bits) or a JPEG (8 bits, quality 95); values clamped to

@@ -90,6 +90,22 @@ TEST(CharacterizationCli, BadDataExitsTwoNamingTheFile) {
   EXPECT_NE(c.out.find("bad.csv: missing column 'force'"), std::string::npos) << c.out;
 }
 
+TEST(CharacterizationCli, TrackOnTruncatedImagesExitsTwoNamingEachFile) {
+  const fs::path d = fresh("track_truncated");
+  std::string imgs;
+  for (int k = 0; k < 3; ++k) {
+    const fs::path src = data(fmt::format("track/frame_{:03d}.png", k)), dst = d / src.filename();
+    fs::copy_file(src, dst);
+    if (k > 0) fs::resize_file(dst, fs::file_size(dst) * 2 / 3);
+    imgs += " " + dst.string();
+  }
+  const Cmd c = run(fmt::format("track{} --fps 1 -o {}", imgs, (d / "strain.csv").string()));
+  EXPECT_EQ(c.rc, 2) << c.out;  // not a crash (139)
+  EXPECT_NE(c.out.find("2 of 3 images cannot be decoded"), std::string::npos) << c.out;
+  EXPECT_NE(c.out.find("frame_001.png: PNG decoding error"), std::string::npos) << c.out;
+  EXPECT_NE(c.out.find("frame_002.png: PNG decoding error"), std::string::npos) << c.out;
+}
+
 // Writes templates/data/ (run explicitly: --gtest_also_run_disabled_tests
 // --gtest_filter=CharacterizationExamples.*). Parameters are documented in
 // templates/data/README.md.

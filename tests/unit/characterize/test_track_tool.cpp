@@ -168,3 +168,42 @@ TEST(Track, ImagesWithoutTwoDotsNameTheFrame) {
   o.images = {(d / "missing.png").string()};
   EXPECT_THROW(characterize::track_images(o), characterize::DataError);
 }
+
+// Truncated and corrupt PNG and JPEG files: a DataError naming the file and the decoder's
+// message (libpng crashed the tool on a truncated PNG; libjpeg read a truncated JPEG as an
+// image with grey below the cut, which the tracker took for a picture of one dot).
+TEST(Track, TruncatedAndCorruptImagesAreDecodingErrorsNamingTheFile) {
+  const fs::path d = temp_dir("truncated");
+  for (const std::string ext : {".png", ".jpg"}) {
+    const auto files = write_sequence(d, ext, 3, 0.001, {});
+    const auto size = fs::file_size(files[1]);
+    fs::resize_file(files[1], size / 2);
+    {
+      std::ofstream(files[2], std::ios::binary | std::ios::in | std::ios::out).seekp(static_cast<std::streamoff>(fs::file_size(files[2]) / 3))
+          << std::string(64, '\x5a');  // corrupt data in the middle
+    }
+    std::string what;
+    try {
+      (void)characterize::read_grey_image(files[1]);
+    } catch (const characterize::DataError& e) {
+      what = e.what();
+    }
+    EXPECT_NE(what.find(files[1]), std::string::npos) << ext << ": " << what;
+    EXPECT_NE(what.find(ext == ".png" ? "PNG decoding error" : "JPEG decoding error"), std::string::npos) << what;
+    // The sequence: every bad file named, frame by frame.
+    characterize::TrackOptions o;
+    o.images = files;
+    o.images.push_back((d / ("empty" + ext)).string());
+    std::ofstream(o.images.back()) << "";
+    std::string all;
+    try {
+      (void)characterize::track_images(o);
+    } catch (const characterize::DataError& e) {
+      all = e.what();
+    }
+    EXPECT_NE(all.find("frame 1: " + files[1]), std::string::npos) << all;
+    EXPECT_NE(all.find("frame 2: " + files[2]), std::string::npos) << all;
+    EXPECT_NE(all.find("frame 3: " + o.images.back()), std::string::npos) << all;
+    EXPECT_EQ(all.find("frame 0:"), std::string::npos) << all;
+  }
+}
