@@ -8,6 +8,7 @@
 #include <sstream>
 
 #include <fmt/format.h>
+#include <fmt/ranges.h>
 
 namespace lamiflow::characterize {
 
@@ -76,6 +77,32 @@ const std::vector<double>& CsvTable::column(const std::string& name) const {
 
 std::string CsvTable::where(std::size_t row) const {
   return row < line.size() ? fmt::format("{}, line {}", path, line[row]) : path;
+}
+
+void check_not_negative(const CsvTable& tb, const std::string& column, const std::string& unit, const std::string& why) {
+  const std::vector<double>& v = tb.column(column);
+  double peak = 0.0;
+  for (double x : v) peak = std::max(peak, std::abs(x));
+  const double tol = 0.02 * peak;
+  std::vector<std::size_t> bad;
+  std::size_t worst = 0;
+  for (std::size_t i = 0; i < v.size(); ++i)
+    if (v[i] < -tol) {
+      if (bad.empty() || v[i] < v[worst]) worst = i;
+      bad.push_back(i);
+    }
+  if (bad.empty()) return;
+  // Lines as ranges of consecutive rows ("5-120, 130"), at most 5 of them.
+  std::vector<std::string> ranges;
+  for (std::size_t k = 0; k < bad.size() && ranges.size() < 5;) {
+    std::size_t j = k;
+    while (j + 1 < bad.size() && bad[j + 1] == bad[j] + 1) ++j;
+    ranges.push_back(j == k ? fmt::format("{}", tb.line[bad[k]]) : fmt::format("{}-{}", tb.line[bad[k]], tb.line[bad[j]]));
+    k = j + 1;
+  }
+  throw DataError(fmt::format("{}: column '{}' is negative in {} of {} rows (lines {}{}; the most negative {:g} {} at line {}): {}",
+                              tb.path, column, bad.size(), v.size(), fmt::join(ranges, ", "),
+                              ranges.size() == 5 ? ", ..." : "", v[worst], unit, tb.line[worst], why));
 }
 
 std::optional<double> CsvTable::meta_number(const std::string& key) const {

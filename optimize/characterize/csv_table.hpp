@@ -37,6 +37,12 @@ struct CsvTable {
   std::optional<double> meta_number(const std::string& key) const;
 };
 
+/// Plausibility of a column that must not be negative (a force in its loading direction):
+/// DataError naming the file, the column, how many rows and which lines (ranges) are below
+/// -2 % of the column's largest magnitude (smaller negatives are noise about zero), the most
+/// negative value and `why` (what the sign means).
+void check_not_negative(const CsvTable& tb, const std::string& column, const std::string& unit, const std::string& why);
+
 /// Reads a CSV file. DataError on a missing file, no header, a row with the wrong number of
 /// fields or a field that is not a number (naming file, line and column), or no rows.
 CsvTable read_csv(const std::string& path);

@@ -35,6 +35,7 @@ RheologySpecimen reduce_rheometer(const CsvTable& tb, double diameter, double h0
   const auto& F = tb.column("force");
   const std::size_t n = tb.rows();
   if (n < 3) throw DataError(fmt::format("{}: {} data rows, at least 3 needed", tb.path, n));
+  check_not_negative(tb, "force", "N", "the force is positive in compression (is its sign flipped?)");
   for (std::size_t i = 1; i < n; ++i) {
     if (!(t[i] > t[i - 1]))
       throw DataError(fmt::format("{}: time {} s does not increase (previous row {} s)", tb.where(i), t[i], t[i - 1]));
@@ -89,6 +90,10 @@ RheologySpecimen reduce_rheometer(const CsvTable& tb, double diameter, double h0
   if (!(s.rate_avg > 0.0))
     throw DataError(fmt::format("{}: mean strain rate {:.3g} 1/s in the window (lines {} to {}) is not positive",
                                 tb.path, s.rate_avg, tb.line[s.window.front()], tb.line[s.window.back()]));
+  if (!(s.sigma_avg > 0.0))
+    throw DataError(fmt::format("{}: mean stress {:.3g} MPa in the window (lines {} to {}) is not positive: column 'force' "
+                                "must be positive in compression",
+                                tb.path, s.sigma_avg, tb.line[s.window.front()], tb.line[s.window.back()]));
   s.eta_E_apparent = s.sigma_avg / s.rate_avg;  // Eq. (2)
   return s;
 }

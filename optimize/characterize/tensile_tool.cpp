@@ -54,6 +54,7 @@ TensileSpecimen reduce_tensile(const CsvTable& tb, double angle, double area, do
                                 "(D3518: gamma12 = eps_x - eps_y)",
                                 tb.path));
   const std::vector<double> ey_all = has_y ? tb.column("strain_y") : std::vector<double>(F.size(), 0.0);
+  check_not_negative(tb, "force", "N", "the force is positive in tension (is its sign flipped?)");
   // The loading branch: up to the peak load (after it the specimen fails or is unloaded).
   const std::size_t peak = static_cast<std::size_t>(std::max_element(F.begin(), F.end()) - F.begin());
   for (std::size_t i = 0; i <= peak; ++i) {

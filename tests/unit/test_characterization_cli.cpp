@@ -106,6 +106,49 @@ TEST(CharacterizationCli, TrackOnTruncatedImagesExitsTwoNamingEachFile) {
   EXPECT_NE(c.out.find("frame_002.png: PNG decoding error"), std::string::npos) << c.out;
 }
 
+// A copy of an example file with column `col` negated (the force of a load cell wired the
+// other way round).
+fs::path flipped(const std::string& src, std::size_t col, const fs::path& dir) {
+  std::ifstream in(src);
+  const fs::path out = dir / fs::path(src).filename();
+  std::ofstream o(out);
+  std::string line;
+  bool header = true;
+  while (std::getline(in, line)) {
+    if (line.empty() || line[0] == '#' || header) {
+      header = header && (line.empty() || line[0] == '#');
+      o << line << "\n";
+      continue;
+    }
+    std::stringstream ss(line);
+    std::string field;
+    for (std::size_t c = 0; std::getline(ss, field, ','); ++c) o << (c ? "," : "") << (c == col ? -std::stod(field) : std::stod(field));
+    o << "\n";
+  }
+  return out;
+}
+
+TEST(CharacterizationCli, FlippedForceSignIsAnErrorNamingColumnAndRows) {
+  const fs::path d = fresh("flipped");
+  const fs::path rh = flipped(data("rheometer/specimen_1.csv"), 2, d);
+  for (const std::string extra : {"", " --calibrate iiso"}) {
+    const Cmd c = run("rheology " + rh.string() + extra);
+    EXPECT_EQ(c.rc, 2) << c.out;
+    EXPECT_NE(c.out.find("specimen_1.csv: column 'force' is negative in"), std::string::npos) << c.out;
+    EXPECT_NE(c.out.find("(lines 6-"), std::string::npos) << c.out;  // line 5 is -1 N: noise about zero
+    EXPECT_NE(c.out.find("positive in compression"), std::string::npos) << c.out;
+    EXPECT_EQ(c.out.find("eta_E"), std::string::npos) << c.out;  // no (negative) viscosity printed
+  }
+  const fs::path te = flipped(data("tensile/wft_0deg_1.csv"), 1, d);
+  const Cmd t = run("tensile " + te.string());
+  EXPECT_EQ(t.rc, 2) << t.out;
+  EXPECT_NE(t.out.find("wft_0deg_1.csv: column 'force' is negative in"), std::string::npos) << t.out;
+  EXPECT_NE(t.out.find("positive in tension"), std::string::npos) << t.out;
+  // The examples as they are pass (their start has noise of either sign).
+  EXPECT_EQ(run("rheology " + data("rheometer/specimen_1.csv")).rc, 0);
+  EXPECT_EQ(run("tensile " + data("tensile/wft_0deg_1.csv")).rc, 0);
+}
+
 // Writes templates/data/ (run explicitly: --gtest_also_run_disabled_tests
 // --gtest_filter=CharacterizationExamples.*). Parameters are documented in
 // templates/data/README.md.
