@@ -260,9 +260,10 @@ ReportSummary write_report(const std::string& run_dir, const ReportOptions& o) {
       "<p><span class=\"banner {}\">{}</span></p>\n", sum.feasible ? "ok" : "bad",
       sum.feasible ? std::string("FEASIBLE: every applicable check passes")
                    : (sum.determined ? std::string("NOT FEASIBLE")
-                                     : "NOT DETERMINED: the run is " +
-                                           std::string(m.status == k_status_running ? "incomplete (killed or still running)"
-                                                                                    : m.status == k_status_interrupted ? "interrupted" : "failed")));
+                                     : "NOT DETERMINED: " +
+                                           std::string(m.status == k_status_running ? "the run is incomplete (killed or still running)"
+                                                       : m.status == k_status_interrupted ? "the run was interrupted"
+                                                                                          : "the run did not complete (a write failed)")));
   verdict += "<table>\n<tr><th>check</th><th>result</th><th>value</th><th>limit</th><th>reason</th></tr>\n";
   for (const VerdictItem& it : sum.verdict.items)
     verdict += fmt::format("<tr><td>{}</td><td>{}</td><td class=\"num\">{}</td><td>{}</td><td>{}</td></tr>\n", html_escape(it.name),

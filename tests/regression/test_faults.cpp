@@ -160,7 +160,7 @@ TEST(Faults, SigintEndsTheRunCleanlyWithTheLastFrameAndStatusInterrupted) {
   EXPECT_LT(r.frame_time(n - 1), 999.0);
   EXPECT_NE(read_text(run.dir / "summary.json").find("\"status\": \"interrupted\""), std::string::npos);
   const std::string html = read_text(run.dir / "report" / "index.html");
-  EXPECT_NE(html.find("NOT DETERMINED"), std::string::npos);
+  EXPECT_NE(html.find("NOT DETERMINED: the run was interrupted"), std::string::npos);
   EXPECT_EQ(html.find("FEASIBLE:"), std::string::npos);
 }
 
