@@ -133,6 +133,10 @@ inline Pack sqrt(Pack a) {
   for (int i = 0; i < W; ++i) a.v[i] = std::sqrt(a.v[i]);
   return a;
 }
+inline Pack log(Pack a) {
+  for (int i = 0; i < W; ++i) a.v[i] = std::log(a.v[i]);
+  return a;
+}
 inline Pack abs(Pack a) {
   for (int i = 0; i < W; ++i) a.v[i] = std::abs(a.v[i]);
   return a;

@@ -45,6 +45,21 @@ inline void orthotropic_pack(const StepIn& in, const std::array<double, 36>& C, 
   const P vol = 8.0 * dete;
   const P v0 = load(d.V0 + e, n);
   const P jac = vol / v0;
+  // Compression-stable volumetric term. St. Venant-Kirchhoff's stress under compression peaks
+  // at a stretch of 1/sqrt(3) and falls to zero as the element is crushed (the woven layer gave
+  // way between a mold edge and the incompressible LFT: core/README.md "WFT orthotropic layer").
+  // Added for J < 1 only: W_c = K/2 [(ln J)^2 - (J - 1)^2], sigma_c = W_c'(J) I =
+  // K (ln J / J - (J - 1)) I, with K the Voigt bulk modulus of C. W_c is O((J - 1)^3), so the
+  // small-strain law (the verification's closed forms) is unchanged to second order, while the
+  // pressure grows like K ln J / J as J -> 0, the volumetric response of the Hencky and
+  // Simo-Pister laws (Holzapfel, "Nonlinear Solid Mechanics", Sec. 6.5).
+  const double kb = (C[0] + C[7] + C[14] + 2.0 * (C[1] + C[2] + C[8])) / 9.0;
+  const Mask crushed = jac < 1.0;
+  const P jl = larger(jac, P(1e-6));
+  const P lnj = log(jl);
+  const P pc = select(crushed, kb * (lnj / jl - (jac - 1.0)), 0.0);
+  // Its tangent bulk modulus J dp/dJ adds to the wave modulus (stable step, bulk viscosity).
+  const P mw = mwave + select(crushed, kb * ((1.0 - lnj) / jl - jl), 0.0);
   Mat3<P> j0i;
 #pragma GCC unroll 3
   for (int i = 0; i < 3; ++i)
@@ -75,7 +90,7 @@ inline void orthotropic_pack(const StepIn& in, const std::array<double, 36>& C, 
     for (int k = 0; k < 3; ++k) trd += gv.m[i][k] * jinv.m[k][i];
   const P lc = vol / amax;
   const P rho = load(d.rho + e, n);
-  const P cw = sqrt(mwave / rho);
+  const P cw = sqrt(mw / rho);
   const P q = select(trd < 0.0, rho * lc * (in.q2 * lc * trd * trd - in.q1 * cw * trd), 0.0);
   // P = V0 F S J0^-T - q V J^-T.
   Mat3<P> fsm;
@@ -89,7 +104,7 @@ inline void orthotropic_pack(const StepIn& in, const std::array<double, 36>& C, 
 #pragma GCC unroll 3
   for (int i = 0; i < 3; ++i)
 #pragma GCC unroll 3
-    for (int j = 0; j < 3; ++j) pm.m[i][j] = v0 * pm.m[i][j] - q * vol * jinv.m[j][i];
+    for (int j = 0; j < 3; ++j) pm.m[i][j] = v0 * pm.m[i][j] + (pc - q) * vol * jinv.m[j][i];
   // Hourglass: total-Lagrangian modes Q^alpha = (h^alpha . x - J c0^alpha) / 8, stiffness per
   // mode and element axis in the co-rotated frame R (objective under rigid rotation).
   P r[4][3];
@@ -129,17 +144,18 @@ inline void orthotropic_pack(const StepIn& in, const std::array<double, 36>& C, 
   store(s.p_int + l, pw, W);
   store(s.p_visc + l, -q * trd * vol, W);
   const P evm = select(trd < 0.0, rho * lc * (in.q1 * cw - 2.0 * in.q2 * lc * trd), 0.0);
-  store(d.dte + e, pack_stable_dt(in, e, n, P(mwave), evm, rho, lc, vol, aside, P(0.0)), n);
+  store(d.dte + e, pack_stable_dt(in, e, n, mw, evm, rho, lc, vol, aside, P(0.0)), n);
   const Mask ok = (dete > 0.0) & isfinite(pw);
   store(b.bad + l, select(ok, 0.0, 1.0), W);
   store(s.vol_err + l, abs(jac - 1.0), W);
-  store(s.e_stored + l, in.energy ? 0.5 * ddot(S, E) * v0 : P(0.0), W);
+  const P w_c = select(crushed, 0.5 * kb * (lnj * lnj - (jac - 1.0) * (jac - 1.0)), 0.0);
+  store(s.e_stored + l, in.energy ? (0.5 * ddot(S, E) + w_c) * v0 : P(0.0), W);
   store(s.p_hg + l, in.energy ? hg_energy : P(0.0), W);  // stored hourglass energy (elastic)
   if (in.store) {
     // Cauchy stress sigma = F S F^T / J - q I.
     const Mat3<P> sg = hex8::matmul_bt(fsm, F);
     const P ij = 1.0 / jac;
-    const P sxx = sg.m[0][0] * ij - q, syy = sg.m[1][1] * ij - q, szz = sg.m[2][2] * ij - q;
+    const P sxx = sg.m[0][0] * ij + pc - q, syy = sg.m[1][1] * ij + pc - q, szz = sg.m[2][2] * ij + pc - q;
     store(d.sig[0] + e, sxx, n);
     store(d.sig[1] + e, syy, n);
     store(d.sig[2] + e, szz, n);
