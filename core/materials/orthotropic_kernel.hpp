@@ -1,6 +1,7 @@
 #pragma once
 /// \file orthotropic_kernel.hpp
-/// Element kernel of the WFT layer: St. Venant-Kirchhoff in material axes, total Lagrangian,
+/// Element kernel of the WFT layer: St. Venant-Kirchhoff in material axes with a compression-
+/// stable volume term for J < 1, total Lagrangian,
 /// with a physically scaled hourglass stiffness in the element's co-rotated parametric frame.
 #include <array>
 #include <cmath>
@@ -92,7 +93,7 @@ inline void orthotropic_pack(const StepIn& in, const std::array<double, 36>& C, 
   const P rho = load(d.rho + e, n);
   const P cw = sqrt(mw / rho);
   const P q = select(trd < 0.0, rho * lc * (in.q2 * lc * trd * trd - in.q1 * cw * trd), 0.0);
-  // P = V0 F S J0^-T - q V J^-T.
+  // P = V0 F S J0^-T + (pc - q) V J^-T.
   Mat3<P> fsm;
 #pragma GCC unroll 3
   for (int i = 0; i < 3; ++i) {
@@ -152,7 +153,7 @@ inline void orthotropic_pack(const StepIn& in, const std::array<double, 36>& C, 
   store(s.e_stored + l, in.energy ? (0.5 * ddot(S, E) + w_c) * v0 : P(0.0), W);
   store(s.p_hg + l, in.energy ? hg_energy : P(0.0), W);  // stored hourglass energy (elastic)
   if (in.store) {
-    // Cauchy stress sigma = F S F^T / J - q I.
+    // Cauchy stress sigma = F S F^T / J + (pc - q) I.
     const Mat3<P> sg = hex8::matmul_bt(fsm, F);
     const P ij = 1.0 / jac;
     const P sxx = sg.m[0][0] * ij + pc - q, syy = sg.m[1][1] * ij + pc - q, szz = sg.m[2][2] * ij + pc - q;
