@@ -89,6 +89,14 @@ struct RunSummary {
   bool interrupted = false;
 };
 
+/// The state of a run between two steps as named arrays (Simulation::state and restore): what a
+/// restart needs to go on bit for bit. Counters, flags and int32 caches are stored as int64.
+/// core/simulation/state.cpp lists every member of Simulation as saved or rebuilt.
+struct SimulationState {
+  std::map<std::string, std::vector<double>> reals;
+  std::map<std::string, std::vector<std::int64_t>> ints;
+};
+
 /// The quasi-static figures of RunSummary (ke_ie_final, ke_ie_max_late, quasi_static_gap,
 /// ke_w_max_late) from a run's history samples; "second half" is by time.
 struct QuasiStatic {
@@ -135,6 +143,9 @@ class OutputSink {
   virtual void on_start(const Simulation&) {}
   virtual void on_frame(const Simulation&) {}
   virtual void on_history(const Simulation&) {}
+  /// Between two steps, where a restart may continue from (Simulation::state): after every
+  /// frame but the run's last one, and before the last pass of a stop request.
+  virtual void on_checkpoint(const Simulation&) {}
   virtual void on_failure(const Simulation&, const SimulationError&) {}
   virtual void on_finish(const Simulation&, const RunSummary&) {}
 };
@@ -160,6 +171,16 @@ class Simulation {
   /// Advance n steps with the production step (history samples and checks at the run's
   /// history interval, no frames; used by the kernel benchmark and tests).
   void advance_steps(long n);
+
+  /// The state between two steps (SimulationState); see core/simulation/state.cpp.
+  SimulationState state() const;
+  /// Continues from a saved state: `this` is built from the same model and not yet stepped;
+  /// `history` holds the run's history samples up to that state. The next run() goes on from
+  /// there (its frames numbered on). Throws std::invalid_argument naming a missing field, a
+  /// field whose size does not fit the model, or a model that is not the state's.
+  void restore(const SimulationState& state, std::map<std::string, std::vector<double>> history);
+  /// Frames the run has stored so far (the index of its next frame).
+  long frames_stored() const { return m_frames; }
 
   /// Progress reports at output.progress_seconds intervals go to fn (the app prints them).
   void set_progress(std::function<void(const Progress&)> fn) { m_progress = std::move(fn); }
@@ -349,6 +370,7 @@ class Simulation {
   long m_hist_every = 1;       ///< steps between history samples
   double m_dt_free = 0.0;      ///< the last step the stability estimate allowed (before any landing)
   double m_ke_ie_last = 0.0;   ///< KE/IE at the last history sample
+  long m_frames = 0;           ///< frames stored so far (run(): frame k at t = k t_end / frames)
   double m_element_seconds = 0.0, m_node_seconds = 0.0, m_output_seconds = 0.0;
   std::function<void(const Progress&)> m_progress;
   const std::atomic<bool>* m_stop = nullptr;  ///< set_stop_request

@@ -27,6 +27,12 @@ struct PressSpec {
 /// stalled once that lasts PressSpec::stall_time: the run ends there, short of the final gap.
 inline constexpr double STALL_FACTOR = 0.01;
 
+/// What a press holds besides its spec: the state a restart restores (Press::state()).
+struct PressState {
+  double gap = 0.0, travel = 0.0, dwell_left = 0.0, factor = 1.0, stall_time = 0.0;
+  bool closed = false, stalled = false;
+};
+
 /// Press state advanced by the solver's loop.
 class Press {
  public:
@@ -53,6 +59,17 @@ class Press {
   /// Stopped at its capacity short of the final gap (see STALL_FACTOR).
   bool stalled() const { return m_stalled; }
   const PressSpec& spec() const { return m_spec; }
+  /// Position, dwell, capacity factor and stall state (the schedule is rebuilt from the spec).
+  PressState state() const { return {m_gap, m_travel, m_dwell_left, m_factor, m_stall_time, m_closed, m_stalled}; }
+  void set_state(const PressState& s) {
+    m_gap = s.gap;
+    m_travel = s.travel;
+    m_dwell_left = s.dwell_left;
+    m_factor = s.factor;
+    m_stall_time = s.stall_time;
+    m_closed = s.closed;
+    m_stalled = s.stalled;
+  }
 
  private:
   PressSpec m_spec;

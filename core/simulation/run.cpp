@@ -178,8 +178,9 @@ RunSummary Simulation::run(OutputSink* sink) {
   const double t_end = m_t_end;
   if (!(t_end > 0.0)) throw std::invalid_argument("time.end_time must be > 0 (or 0 with a [press]: until it has closed)");
   const int n_frames = oc.frames_enabled ? std::max(oc.frames, 0) : -1;
-  int next_frame = 0;  // frame k at t = k t_end / n_frames
-  const auto frame_time = [&](int k) { return n_frames > 0 ? t_end * k / n_frames : (k == 0 ? 0.0 : t_end); };
+  // Frame k at t = k t_end / n_frames; m_frames counts the frames stored (a restored run
+  // goes on with its next frame).
+  const auto frame_time = [&](long k) { return n_frames > 0 ? t_end * static_cast<double>(k) / n_frames : (k == 0 ? 0.0 : t_end); };
   auto last_progress = t0;
   if (sink) sink->on_start(*this);
   RunSummary sum;
@@ -191,11 +192,19 @@ RunSummary Simulation::run(OutputSink* sink) {
       // A stop request (the app's signal handler) makes this step the last pass.
       const bool stop = !end && m_stop != nullptr && m_stop->load(std::memory_order_relaxed);
       const bool last = end || stop;
-      if (stop) sum.interrupted = true;
-      const bool frame_due = n_frames >= 0 && (m_time >= frame_time(next_frame) * (1.0 - 1e-12) || (last && next_frame <= std::max(n_frames, 1)));
+      if (stop) {
+        sum.interrupted = true;
+        // The state where the run stopped, before the last pass changes it (that pass
+        // evaluates the state for its frame: orientation, press observation): a restart goes
+        // on from exactly here.
+        if (sink) sink->on_checkpoint(*this);
+      }
+      const bool frame_due = n_frames >= 0 && (m_time >= frame_time(m_frames) * (1.0 - 1e-12) || (last && m_frames <= std::max(n_frames, 1)));
       const bool hist_due = m_step % m_hist_every == 0 || last || frame_due;
       step({frame_due, hist_due, last}, sink);
-      if (frame_due) ++next_frame;
+      if (frame_due) ++m_frames;
+      // A checkpoint after every frame but the last: the state between this step and the next.
+      if (frame_due && !last && sink) sink->on_checkpoint(*this);
       if (oc.progress_seconds > 0.0 && m_progress) {
         const auto now = clock::now();
         if (std::chrono::duration<double>(now - last_progress).count() >= oc.progress_seconds || last) {
