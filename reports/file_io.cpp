@@ -1,12 +1,15 @@
 #include "reports/file_io.hpp"
 
 #include <fcntl.h>
+#include <signal.h>
 #include <unistd.h>
 
 #include <cerrno>
 #include <cstdio>
 #include <cstring>
+#include <cstdlib>
 #include <filesystem>
+#include <string>
 
 namespace lamiflow::reports {
 
@@ -73,6 +76,33 @@ void clear_run(const std::string& dir) {
     remove(fs::path(dir) / (std::string(f) + ".tmp"), false);
   }
   for (const char* f : k_run_folders) remove(fs::path(dir) / f, true);
+}
+
+void fault_point(const char* name) {
+  // Read once: the point's name and the call that kills (0: none).
+  struct Plan {
+    std::string name;
+    long at = 0;
+    long calls = 0;
+    int signal = SIGKILL;
+  };
+  static Plan plan = [] {
+    Plan p;
+    const char* e = std::getenv("LAMIFLOW_FAULT_KILL");
+    if (e == nullptr) return p;
+    const std::string v = e;
+    const auto colon = v.find(':');
+    if (colon == std::string::npos) return p;
+    p.name = v.substr(0, colon);
+    char* end = nullptr;
+    p.at = std::strtol(v.c_str() + colon + 1, &end, 10);
+    const std::string sig = *end == ':' ? std::string(end + 1) : "";
+    if (sig == "INT") p.signal = SIGINT;
+    if (sig == "TERM") p.signal = SIGTERM;
+    return p;
+  }();
+  if (plan.at <= 0 || plan.name != name) return;
+  if (++plan.calls == plan.at) ::raise(plan.signal);
 }
 
 }  // namespace lamiflow::reports

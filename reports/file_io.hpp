@@ -30,4 +30,13 @@ bool holds_run(const std::string& dir);
 /// files), nothing else; throws IoError when one cannot be removed.
 void clear_run(const std::string& dir);
 
+/// Fault injection for the tests of crash safety (reports/README.md "Restart"): with the
+/// environment variable LAMIFLOW_FAULT_KILL=NAME:N, the N-th call of fault_point(NAME) in the
+/// process (counted from 1) kills the process with SIGKILL (NAME:N:INT, NAME:N:TERM: sends it
+/// SIGINT or SIGTERM instead, which the run handles as ever). The points: `history` (every
+/// history sample of a run), `frame` (a frame's data written, not yet flushed), `history_write`
+/// (the history written, not yet flushed) and `restart` (a restart slot written, its mark not
+/// yet). Without the variable a call only reads a flag.
+void fault_point(const char* name);
+
 }  // namespace lamiflow::reports

@@ -14,6 +14,9 @@
 ///                     dataset position (3)
 ///   root `status`     "running" (written first), then "completed", "failed" or
 ///                     "interrupted"; `status_message` says why a run did not complete
+///   /restart          the state a restart continues from (results_restart.cpp): two slots
+///                     slot0, slot1 written in turn, attribute `complete` names the one last
+///                     written whole (RestartMark)
 /// The file is flushed after every frame so that a run that stops keeps its last good frame.
 /// Every write is checked (IoError). Before each write the writer compares what it is about to
 /// add with the room left (free disk space, the process's file size limit): when it would not
@@ -27,6 +30,10 @@
 #include <vector>
 
 #include "reports/file_io.hpp"
+
+namespace lamiflow {
+struct SimulationState;
+}
 
 namespace lamiflow::reports {
 
@@ -67,10 +74,26 @@ inline constexpr const char* k_status_completed = "completed";
 inline constexpr const char* k_status_failed = "failed";
 inline constexpr const char* k_status_interrupted = "interrupted";
 
+/// The last complete restart state of a run (/restart attribute `complete`, int64[5] in this
+/// order): its slot, and what the run had written when it was saved. A state is complete once
+/// this mark names it: the mark is rewritten in place after the slot's data are flushed.
+struct RestartMark {
+  int slot = -1;                     ///< 0 or 1: /restart/slot0 or slot1
+  std::int64_t frames = 0;           ///< frames written at the state (/frames/000000 .. frames - 1)
+  std::int64_t history_samples = 0;  ///< history samples at the state
+  std::int64_t step = 0;             ///< the step the run goes on with
+  std::int64_t sequence = 0;         ///< restart states written so far, this one included
+};
+
 /// Writes results.h5. Creates (truncates) the file in the constructor.
 class ResultsWriter {
  public:
   explicit ResultsWriter(const std::string& path);
+  /// Opens an existing results.h5 to continue its run from the restart state `from`: removes
+  /// the frames from from.frames on, the history samples past from.history_samples, /failure
+  /// and the attributes of the run's end (status_message, steps, wall_seconds); the next frame
+  /// written is from.frames. IoError when the file cannot be opened or lacks those frames.
+  ResultsWriter(const std::string& path, const RestartMark& from);
   ~ResultsWriter();
   ResultsWriter(const ResultsWriter&) = delete;
   ResultsWriter& operator=(const ResultsWriter&) = delete;
@@ -97,6 +120,11 @@ class ResultsWriter {
   void write_tool(const std::string& name, std::span<const double> vertices, std::span<const std::int64_t> triangles,
                   bool moving);
   int frames_written() const;
+  /// Writes a restart state into the slot not named by the current mark, flushes, then
+  /// rewrites the mark (`at`'s frames, history_samples and step; slot and sequence are set
+  /// here) and flushes again: a process killed anywhere in between leaves the previous state
+  /// complete. Room-checked like every write.
+  void write_restart(const SimulationState& state, const RestartMark& at);
 
  private:
   struct Impl;
@@ -133,6 +161,10 @@ class ResultsReader {
   std::vector<double> tool_vertices(const std::string& name) const;       ///< V*3
   std::vector<std::int64_t> tool_triangles(const std::string& name) const; ///< T*3
   bool tool_moving(const std::string& name) const;
+  /// The mark of the last complete restart state; slot -1 when the file has none.
+  RestartMark restart_mark() const;
+  /// The restart state the mark names; IoError when its slot does not agree with the mark.
+  SimulationState restart_state(const RestartMark& mark) const;
 
  private:
   struct Impl;

@@ -2,6 +2,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <stdexcept>
+#include <string>
 
 #include <fmt/format.h>
 
@@ -43,8 +45,18 @@ void tool_triangulation(const Simulation& s, std::size_t k, std::vector<double>&
 
 ResultsSink::ResultsSink(const std::string& path, std::string resolved) : m_w(path), m_resolved(std::move(resolved)) {}
 
+ResultsSink::ResultsSink(const std::string& path, std::string resolved, const RestartMark& from, std::string restarts)
+    : m_w(path, from), m_resolved(std::move(resolved)), m_from(from), m_restarts(std::move(restarts)) {}
+
 void ResultsSink::on_start(const Simulation& s) {
   m_w.write_status(k_status_running);
+  if (m_from.slot >= 0) {
+    // A continued run: mesh, tools and case are in the file; the restarts are listed.
+    m_restarts += fmt::format("{}step {} (t = {:.9g} s, frame {})", m_restarts.empty() ? "" : "; ", s.step(), s.time(),
+                              m_from.frames);
+    m_w.write_attribute("restarts", m_restarts);
+    return;
+  }
   const Mesh& m = s.mesh();
   std::vector<double> nodes(3 * m.n_nodes());
   for (std::size_t i = 0; i < m.n_nodes(); ++i) {
@@ -110,6 +122,20 @@ void ResultsSink::on_frame(const Simulation& s) {
 
 void ResultsSink::on_history(const Simulation& s) {
   if (++m_samples % 200 == 0) m_w.write_history(s.history());
+  fault_point("history");
+}
+
+void ResultsSink::on_checkpoint(const Simulation& s) {
+  if (s.frames_stored() != m_w.frames_written())
+    throw std::logic_error("restart state: the run stored " + std::to_string(s.frames_stored()) + " frames, " +
+                           std::to_string(m_w.frames_written()) + " are in the file");
+  m_w.write_history(s.history());  // in the file before the mark that counts its samples
+  const auto it = s.history().find("time");
+  RestartMark at;
+  at.frames = s.frames_stored();
+  at.history_samples = it == s.history().end() ? 0 : static_cast<std::int64_t>(it->second.size());
+  at.step = s.step();
+  m_w.write_restart(s.state(), at);
 }
 
 void ResultsSink::on_failure(const Simulation& s, const SimulationError& e) {

@@ -12,17 +12,24 @@
 namespace lamiflow::reports {
 
 /// Writes results.h5 as the run goes: the status "running" and the mesh at the start, frames
-/// when due, the history with every frame and every 200 samples, /failure when the run stops
+/// when due, the history with every frame and every 200 samples, the restart state at every
+/// checkpoint (after each frame), /failure when the run stops
 /// on an error, and the final status ("completed", "interrupted" or "failed"). It only
 /// records: the run is driven by its caller. A failed write throws IoError out of the run.
 class ResultsSink final : public OutputSink {
  public:
   /// `resolved`: the resolved case (TOML text), kept as the attribute resolved_case.
   ResultsSink(const std::string& path, std::string resolved);
+  /// Continues the results.h5 of a run from its restart state `from` (ResultsWriter's
+  /// continuing constructor): on_start then only writes the status "running" and the root
+  /// attribute `restarts` (`restarts`: its value so far, this restart is added).
+  ResultsSink(const std::string& path, std::string resolved, const RestartMark& from, std::string restarts);
 
   void on_start(const Simulation& s) override;
   void on_frame(const Simulation& s) override;
   void on_history(const Simulation& s) override;
+  /// The history up to here, then the restart state (ResultsWriter::write_restart).
+  void on_checkpoint(const Simulation& s) override;
   void on_failure(const Simulation& s, const SimulationError& e) override;
   void on_finish(const Simulation& s, const RunSummary& r) override;
   /// After an IoError out of the run: the status "failed" and a /failure record of kind "io"
@@ -35,6 +42,8 @@ class ResultsSink final : public OutputSink {
  private:
   ResultsWriter m_w;
   std::string m_resolved;
+  RestartMark m_from;      ///< slot -1: a new run
+  std::string m_restarts;  ///< the attribute `restarts`: where each restart went on from
   std::vector<double> m_pos, m_vel, m_ori, m_sig, m_cp, m_offsets;  ///< frame scratch, 3 or 6 per node/element
   long m_samples = 0;
 };
