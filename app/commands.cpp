@@ -17,6 +17,7 @@
 #include <omp.h>
 
 #include "app/case_file.hpp"
+#include "app/run_common.hpp"
 #include "geometry/model_builder.hpp"
 #include "optimize/bench/stability.hpp"
 #include "core/case.hpp"
@@ -35,8 +36,6 @@
 namespace lamiflow::app {
 namespace fs = std::filesystem;
 
-namespace {
-
 void print_model(const Simulation& sim, const std::string& case_file) {
   const StableStepReport& r = sim.stable_step_report();
   fmt::print(stderr,
@@ -46,6 +45,8 @@ void print_model(const Simulation& sim, const std::string& case_file) {
              case_file, sim.n_elements(), sim.n_nodes(), sim.spec().materials.size(), r.wave, r.viscous,
              r.combined, r.limiting_element, r.used, kernel::chunk_kernels().isa, kernel::chunk_kernels().width);
 }
+
+namespace {
 
 // SIGINT and SIGTERM while a run is going: the handler only sets an atomic flag, which the
 // run loop reads between steps (Simulation::set_stop_request). SA_RESETHAND: a second signal
@@ -90,77 +91,33 @@ const char* verdict_word(const reports::ReportSummary& r) {
 
 }  // namespace
 
-int run_case(const RunOptions& o) {
-  Case c;
-  ModelSpec spec;
-  try {
-    c = read_case(o.case_file, o.sets);
-    spec = geometry::make_model(c);
-  } catch (const std::exception& e) {
-    fmt::print(stderr, "error: {}\n", e.what());
-    return exit_bad_input;
-  }
-  const std::string dir = o.output_dir.empty() ? (fs::path("results") / fs::path(o.case_file).stem()).string() : o.output_dir;
-  if (!o.overwrite && reports::holds_run(dir)) {
-    fmt::print(stderr,
-               "error: {} holds another run's output (results.h5, summary.json, report/, ...): choose another -o, or "
-               "--overwrite to replace it\n",
-               dir);
-    return exit_bad_input;
-  }
-  const std::string resolved = resolved_toml(c);
-  try {
-    if (o.overwrite) reports::clear_run(dir);
-    std::error_code ec;
-    fs::create_directories(dir, ec);
-    if (ec) throw reports::IoError("cannot create the output folder '" + dir + "': " + ec.message());
-    reports::write_file_atomic((fs::path(dir) / "resolved.toml").string(), resolved);
-  } catch (const reports::IoError& e) {
-    fmt::print(stderr, "error: {}\n", e.what());
-    return exit_io_failure;
-  }
-  if (o.quiet) spec.output.progress_seconds = 0.0;
-  std::unique_ptr<Simulation> sim;
-  try {
-    sim = std::make_unique<Simulation>(std::move(spec));
-  } catch (const std::exception& e) {
-    fmt::print(stderr, "error: {}: {}\n", o.case_file, e.what());
-    return exit_bad_input;
-  }
-  if (!o.quiet) print_model(*sim, o.case_file);
-  sim->set_progress([](const Progress& p) {
+int drive_run(const RunOptions& o, const std::string& dir, Simulation& sim, std::unique_ptr<reports::ResultsSink>& sink) {
+  sim.set_progress([](const Progress& p) {
     const std::string press = p.has_press ? fmt::format("  gap {:.4g} mm  force {:.4g} N", p.gap, p.force) : "";
     fmt::print(stderr, "step {:>9}  t {:.5g} s ({:5.1f} %)  dt {:.3g} s{}  KE/IE {:.2e}  ETA {:.0f} s\n", p.step, p.time,
                100.0 * p.fraction, p.dt, press, p.ke_ie, p.eta_seconds);
   });
   const std::string h5 = (fs::path(dir) / "results.h5").string();
-  std::unique_ptr<reports::ResultsSink> sink;
-  try {
-    sink = std::make_unique<reports::ResultsSink>(h5, resolved);
-  } catch (const reports::IoError& e) {
-    fmt::print(stderr, "error: {}\n", e.what());
-    return exit_io_failure;
-  }
   int rc = exit_ok;
   RunSummary s;
   int stop_signal = 0;
   try {
     const StopSignals stop;  // SIGINT/SIGTERM end the run after the current step
-    sim->set_stop_request(&stop.flag());
+    sim.set_stop_request(&stop.flag());
     try {
-      s = sim->run(sink.get());
+      s = sim.run(sink.get());
     } catch (...) {
-      sim->set_stop_request(nullptr);
+      sim.set_stop_request(nullptr);
       throw;
     }
-    sim->set_stop_request(nullptr);
+    sim.set_stop_request(nullptr);
     stop_signal = stop.signal();
   } catch (const SimulationError& e) {
     fmt::print(stderr, "error: {}\n  results.h5 keeps the frames written before the failure and /failure\n", e.what());
     rc = exit_simulation_failure;
   } catch (const reports::IoError& e) {
-    const bool recorded = sink->on_io_failure(*sim, e.what());
-    fmt::print(stderr, "error: {}\n  the run stopped at step {}, t = {:.6g} s; {}\n", e.what(), sim->step(), sim->time(),
+    const bool recorded = sink->on_io_failure(sim, e.what());
+    fmt::print(stderr, "error: {}\n  the run stopped at step {}, t = {:.6g} s; {}\n", e.what(), sim.step(), sim.time(),
                recorded ? "results.h5 keeps the frames written before, the status \"failed\" and /failure"
                         : "results.h5 may be damaged (HDF5 failed; its status still says \"running\")");
     rc = exit_io_failure;
@@ -184,7 +141,7 @@ int run_case(const RunOptions& o) {
                  ke_ratio, optimize::QUASI_STATIC_KE_RATIO, s.added_mass_ratio);
     try {
       reports::write_summary_json((fs::path(dir) / "summary.json").string(), s, kernel::chunk_kernels().isa,
-                                  sim->spec().time.min_corner_jacobian);
+                                  sim.spec().time.min_corner_jacobian);
     } catch (const reports::IoError& e) {
       fmt::print(stderr, "error: {}\n", e.what());
       rc = exit_io_failure;
@@ -193,12 +150,12 @@ int run_case(const RunOptions& o) {
       fmt::print(stderr,
                  "warning: the press stalled at its capacity press.capacity = {:.4g} N at a gap of {:.4g} mm, short of the "
                  "final gap {:.4g} mm: the part cannot be closed there with this charge and press\n",
-                 sim->spec().press.capacity, s.gap_reached, sim->spec().press.final_gap);
+                 sim.spec().press.capacity, s.gap_reached, sim.spec().press.final_gap);
     if (s.poor_elements_max > 0)
       fmt::print(stderr,
                  "warning: element quality: up to {} elements had a corner scaled Jacobian below time.min_corner_jacobian = {:g} "
                  "({} with an inverted corner); the worst, {:.3g}, element {} at t = {:.4g} s: the formed part is not sound\n",
-                 s.poor_elements_max, sim->spec().time.min_corner_jacobian, s.inverted_elements_max, s.min_corner_jacobian,
+                 s.poor_elements_max, sim.spec().time.min_corner_jacobian, s.inverted_elements_max, s.min_corner_jacobian,
                  s.min_corner_jacobian_element, s.min_corner_jacobian_time);
     if (!o.quiet) {
       const double w = std::max(s.wall_seconds, 1e-12);
@@ -233,6 +190,56 @@ int run_case(const RunOptions& o) {
   }
   if (!o.quiet) fmt::print(stderr, "results: {}\n", h5);
   return rc;
+}
+
+int run_case(const RunOptions& o) {
+  if (!o.restart_dir.empty()) return restart_case(o);
+  Case c;
+  ModelSpec spec;
+  try {
+    c = read_case(o.case_file, o.sets);
+    spec = geometry::make_model(c);
+  } catch (const std::exception& e) {
+    fmt::print(stderr, "error: {}\n", e.what());
+    return exit_bad_input;
+  }
+  const std::string dir = o.output_dir.empty() ? (fs::path("results") / fs::path(o.case_file).stem()).string() : o.output_dir;
+  if (!o.overwrite && reports::holds_run(dir)) {
+    fmt::print(stderr,
+               "error: {} holds another run's output (results.h5, summary.json, report/, ...): choose another -o, "
+               "--overwrite to replace it, or `lamiflow run --restart {}` to continue it\n",
+               dir, dir);
+    return exit_bad_input;
+  }
+  const std::string resolved = resolved_toml(c);
+  try {
+    if (o.overwrite) reports::clear_run(dir);
+    std::error_code ec;
+    fs::create_directories(dir, ec);
+    if (ec) throw reports::IoError("cannot create the output folder '" + dir + "': " + ec.message());
+    reports::write_file_atomic((fs::path(dir) / "resolved.toml").string(), resolved);
+  } catch (const reports::IoError& e) {
+    fmt::print(stderr, "error: {}\n", e.what());
+    return exit_io_failure;
+  }
+  if (o.quiet) spec.output.progress_seconds = 0.0;
+  std::unique_ptr<Simulation> sim;
+  try {
+    sim = std::make_unique<Simulation>(std::move(spec));
+  } catch (const std::exception& e) {
+    fmt::print(stderr, "error: {}: {}\n", o.case_file, e.what());
+    return exit_bad_input;
+  }
+  if (!o.quiet) print_model(*sim, o.case_file);
+  const std::string h5 = (fs::path(dir) / "results.h5").string();
+  std::unique_ptr<reports::ResultsSink> sink;
+  try {
+    sink = std::make_unique<reports::ResultsSink>(h5, resolved);
+  } catch (const reports::IoError& e) {
+    fmt::print(stderr, "error: {}\n", e.what());
+    return exit_io_failure;
+  }
+  return drive_run(o, dir, *sim, sink);
 }
 
 int check_case(const std::string& case_file, const std::vector<std::string>& sets) {

@@ -25,11 +25,20 @@ struct RunOptions {
   bool quiet = false;
   bool report = true;
   bool overwrite = false;              ///< replace another run's files in output_dir (else refused)
+  std::string restart_dir;             ///< --restart: continue the run in this folder (no case file, no --set)
 };
 /// `lamiflow run`: exit code 0 (done), 2 (bad input, or output_dir holds another run without
 /// `overwrite`), 3 (unstable run), 4 (a write failed), 130 (SIGINT/SIGTERM: the run ends after
 /// the current step, writes its last frame and the status "interrupted").
 int run_case(const RunOptions& o);
+
+/// `lamiflow run --restart RUN_DIR` (run_case with restart_dir): rebuilds the model from
+/// RUN_DIR/resolved.toml, loads the last complete restart state of RUN_DIR/results.h5, drops
+/// the frames and history written after it and finishes the run as run_case does. Refuses
+/// (exit 2, naming the file and why) a folder without a restartable state, a completed run, a
+/// run that failed on an instability, a case that is not the run's, and a case file, --set or
+/// --overwrite given with it.
+int restart_case(const RunOptions& o);
 
 /// `lamiflow check`: validates the case and builds the model without solving.
 int check_case(const std::string& case_file, const std::vector<std::string>& sets);

@@ -32,13 +32,19 @@ int main(int argc, char** argv) {
 
   RunOptions run;
   auto* c_run = app.add_subcommand("run", "Run a case: writes resolved.toml, results.h5, summary.json and report/");
-  c_run->add_option("case", run.case_file, "Case file (TOML)")->required()->check(CLI::ExistingFile);
+  c_run->add_option("case", run.case_file, "Case file (TOML); not with --restart")->check(CLI::ExistingFile);
   c_run->add_option("-o,--output", run.output_dir, "Output folder (default: results/<case name>)");
   c_run->add_option("--set", run.sets, "Override a case key: key.path=value (repeatable)");
   c_run->add_flag("-q,--quiet", run.quiet, "No progress output");
   bool no_report = false;
   c_run->add_flag("--no-report", no_report, "Do not write report/");
   c_run->add_flag("--overwrite", run.overwrite, "Replace the output of another run in the output folder (its files are removed first; without it such a folder is refused)");
+  c_run->add_option("--restart", run.restart_dir,
+                    "Continue the run in RUN_DIR (interrupted, killed, or stopped by a failed write) from its last complete "
+                    "frame: the case comes from RUN_DIR/resolved.toml (no case file, no --set), frames and history after that "
+                    "frame are written again, and the run ends as the uninterrupted one would; a completed run, a run that "
+                    "failed on an instability, a folder without a restart state or a case that does not match are refused (exit 2)")
+      ->option_text("RUN_DIR");
 
   std::string check_file;
   std::vector<std::string> check_sets;
@@ -248,6 +254,10 @@ int main(int argc, char** argv) {
   }
   try {
     if (*c_run) {
+      if (run.case_file.empty() && run.restart_dir.empty()) {
+        fmt::print(stderr, "error: run: a case file is required (or --restart RUN_DIR)\nRun with --help for more information.\n");
+        return exit_bad_input;
+      }
       run.report = !no_report;
       return run_case(run);
     }

@@ -2,6 +2,7 @@
 /// a subprocess), SIGINT, SIGTERM and SIGKILL during a run, output files that cannot be
 /// written. Each run is a single element, so that every test takes a few seconds.
 #include "tests/support/cli.hpp"
+#include "tests/support/subprocess.hpp"
 #include <gtest/gtest.h>
 
 #include <signal.h>
@@ -27,71 +28,18 @@ using lamiflow::test::run_cli;
 
 std::string scene(const std::string& n) { return std::string(LAMIFLOW_SOURCE_DIR) + "/templates/scenes/" + n; }
 
-fs::path fresh_dir(const std::string& name) {
-  const fs::path d = fs::temp_directory_path() / ("lamiflow_faults_" + name + "_" + std::to_string(::getpid()));
-  fs::remove_all(d);
-  return d;
-}
+fs::path fresh_dir(const std::string& name) { return lamiflow::test::fresh_dir("faults", name); }
 
-std::string read_text(const fs::path& p) {
-  std::ifstream in(p);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
-
-// `sh -c CMD` with its output in `log`; the exit code, or 128 + the signal that ended it.
-int shell(const std::string& cmd, const fs::path& log) {
-  const int status = std::system((cmd + " > " + log.string() + " 2>&1").c_str());
-  if (WIFSIGNALED(status)) return 128 + WTERMSIG(status);
-  return WEXITSTATUS(status);
-}
+using lamiflow::test::read_text;
+using lamiflow::test::shell;
 
 // A run of about a minute (10^7 steps of one element, a frame every 10^4 steps) in the
 // background: the tests stop it long before its end.
-struct Background {
-  pid_t pid = -1;
-  fs::path dir, log;
-
-  Background(const std::string& name, const std::string& extra) : dir(fresh_dir(name)), log(dir.string() + ".log") {
-    const std::string cmd = "exec " + std::string(LAMIFLOW_BINARY) + " run " + scene("single_element.toml") + " -o " +
-                            dir.string() + " -q --set bc[3].velocity=-1e-4 --set time.end_time=1000 --set output.frames=1000 " +
-                            extra + " > " + log.string() + " 2>&1";
-    pid = ::fork();
-    if (pid == 0) {
-      ::execl("/bin/sh", "sh", "-c", cmd.c_str(), static_cast<char*>(nullptr));
-      ::_exit(127);
-    }
-  }
-  // Waits until results.h5 holds `frames` frames (read while the run writes it: a read that
-  // fails, of a file caught between two writes, is retried).
-  bool wait_frames(int frames) const {
-    // HDF5 locks a file it writes; this reader does not ask for the lock.
-    ::setenv("HDF5_USE_FILE_LOCKING", "FALSE", 1);
-    const auto t0 = std::chrono::steady_clock::now();
-    while (std::chrono::steady_clock::now() - t0 < std::chrono::seconds(30)) {
-      std::this_thread::sleep_for(std::chrono::milliseconds(50));
-      try {
-        if (fs::exists(dir / "results.h5") && lamiflow::reports::ResultsReader((dir / "results.h5").string()).frame_count() >= frames)
-          return true;
-      } catch (const std::exception&) {
-      }
-    }
-    return false;
-  }
-  // The exit code, or 128 + the signal that ended the process.
-  int wait() {
-    int status = 0;
-    ::waitpid(pid, &status, 0);
-    pid = -1;
-    return WIFSIGNALED(status) ? 128 + WTERMSIG(status) : WEXITSTATUS(status);
-  }
-  ~Background() {
-    if (pid > 0) {
-      ::kill(pid, SIGKILL);
-      ::waitpid(pid, nullptr, 0);
-    }
-  }
+struct Background : lamiflow::test::Background {
+  Background(const std::string& name, const std::string& extra)
+      : lamiflow::test::Background(fresh_dir(name), scene("single_element.toml") +
+                                                        " -q --set bc[3].velocity=-1e-4 --set time.end_time=1000 "
+                                                        "--set output.frames=1000 " + extra) {}
 };
 
 }  // namespace
