@@ -31,7 +31,7 @@ int main(int argc, char** argv) {
   app.set_version_flag("--version", "lamiflow 0.1.0");
 
   RunOptions run;
-  auto* c_run = app.add_subcommand("run", "Run a case: writes resolved.toml, results.h5, summary.json and report/");
+  auto* c_run = app.add_subcommand("run", "Run a case: writes resolved.toml, results.h5, summary.json and report/ (or continue a stopped run: --restart RUN_DIR)");
   c_run->add_option("case", run.case_file, "Case file (TOML); not with --restart")->check(CLI::ExistingFile);
   c_run->add_option("-o,--output", run.output_dir, "Output folder (default: results/<case name>)");
   c_run->add_option("--set", run.sets, "Override a case key: key.path=value (repeatable)");

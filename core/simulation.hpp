@@ -290,6 +290,7 @@ class Simulation {
   double next_step_size(const StepSums& sums, bool last);
   void write_outputs(const StepPlan& plan, StepSums& sums, OutputSink* sink);
   void advance_clock(double dt_new);
+  void checkpoint(OutputSink* sink);  ///< on_checkpoint, timed as output
   void prepare_run();
   void check_energy(const StepSums& sums) const;
   void apply_dynamic_mass_scaling();

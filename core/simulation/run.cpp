@@ -169,6 +169,13 @@ void Simulation::step(const StepPlan& plan, OutputSink* sink) {
   if (!plan.last) advance_clock(dt_new);
 }
 
+void Simulation::checkpoint(OutputSink* sink) {
+  if (!sink) return;
+  const auto t0 = std::chrono::steady_clock::now();
+  sink->on_checkpoint(*this);
+  m_output_seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
 RunSummary Simulation::run(OutputSink* sink) {
   using clock = std::chrono::steady_clock;
   const auto t0 = clock::now();
@@ -197,14 +204,14 @@ RunSummary Simulation::run(OutputSink* sink) {
         // The state where the run stopped, before the last pass changes it (that pass
         // evaluates the state for its frame: orientation, press observation): a restart goes
         // on from exactly here.
-        if (sink) sink->on_checkpoint(*this);
+        checkpoint(sink);
       }
       const bool frame_due = n_frames >= 0 && (m_time >= frame_time(m_frames) * (1.0 - 1e-12) || (last && m_frames <= std::max(n_frames, 1)));
       const bool hist_due = m_step % m_hist_every == 0 || last || frame_due;
       step({frame_due, hist_due, last}, sink);
       if (frame_due) ++m_frames;
       // A checkpoint after every frame but the last: the state between this step and the next.
-      if (frame_due && !last && sink) sink->on_checkpoint(*this);
+      if (frame_due && !last) checkpoint(sink);
       if (oc.progress_seconds > 0.0 && m_progress) {
         const auto now = clock::now();
         if (std::chrono::duration<double>(now - last_progress).count() >= oc.progress_seconds || last) {
