@@ -211,3 +211,25 @@ TEST(Restart, RefusesWhatCannotBeContinued) {
   c = run_cli("run --restart " + killed.string() + " -q --no-report");
   EXPECT_EQ(c.rc, 0) << c.out;
 }
+
+TEST(Restart, RunStoppedByAFullDiskContinuesOnceThereIsRoom) {
+  const std::string args = scene("single_element.toml") + " --set output.frames=100";
+  const fs::path ref = fresh_dir("full_ref"), d = fresh_dir("full");
+  ASSERT_EQ(run_with_fault(args, ref, ""), 0);
+  // A file size limit of 400 KiB stops the run with exit 4 after some 30 frames.
+  const int rc = shell("bash -c 'trap \"\" XFSZ; ulimit -f 400; exec " + std::string(LAMIFLOW_BINARY) + " run " + args +
+                           " -o " + d.string() + " -q --no-report'",
+                       d.string() + ".log");
+  ASSERT_EQ(rc, 4) << read_text(d.string() + ".log");
+  {
+    const lamiflow::reports::ResultsReader r((d / "results.h5").string());
+    EXPECT_EQ(r.status(), "failed");
+    ASSERT_TRUE(r.has_failure());
+    EXPECT_EQ(r.failure().kind, "io");
+  }
+  ASSERT_EQ(restart_with_fault(d, ""), 0) << read_text(d.string() + ".restart.log");
+  const lamiflow::reports::ResultsReader r((d / "results.h5").string());
+  EXPECT_FALSE(r.has_failure());
+  EXPECT_EQ(r.status(), "completed");
+  expect_same(ref, d, "full disk, then restart");
+}
