@@ -454,7 +454,9 @@ Case parse_case(const std::string& text, const std::string& name, const std::vec
     throw CaseError(fmt::format("{}:{}:{}: malformed TOML: {}", name, e.source().begin.line,
                                 e.source().begin.column, e.description()));
   }
-  return from_table(tbl, name, sets);
+  Case c = from_table(tbl, name, sets);
+  c.file = name;
+  return c;
 }
 
 Case read_case(const std::string& path, const std::vector<std::string>& sets) {

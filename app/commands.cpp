@@ -84,6 +84,11 @@ class StopSignals {
   struct sigaction m_old_int {}, m_old_term {};
 };
 
+/// The directions in which nothing holds the model (core/bc_check.cpp), as warnings.
+void print_bc_warnings(const Case& c, const ModelSpec& spec) {
+  for (const std::string& w : bc_support_warnings(c, spec)) fmt::print(stderr, "warning: {}\n", w);
+}
+
 const char* verdict_word(const reports::ReportSummary& r) {
   return r.feasible ? "feasible" : r.determined ? "not feasible" : "not determined";
 }
@@ -96,6 +101,7 @@ int run_case(const RunOptions& o) {
   try {
     c = read_case(o.case_file, o.sets);
     spec = geometry::make_model(c);
+    print_bc_warnings(c, spec);
   } catch (const std::exception& e) {
     fmt::print(stderr, "error: {}\n", e.what());
     return exit_bad_input;
@@ -238,7 +244,9 @@ int run_case(const RunOptions& o) {
 int check_case(const std::string& case_file, const std::vector<std::string>& sets) {
   try {
     Case c = read_case(case_file, sets);
-    Simulation sim(geometry::make_model(c));
+    ModelSpec spec = geometry::make_model(c);
+    print_bc_warnings(c, spec);
+    Simulation sim(std::move(spec));
     print_model(sim, case_file);
     if (sim.spec().time.mass_scaling != MassScaling::off && !(c.time.target_dt > 0.0)) {
       const InertiaTarget t = inertia_target_dt(sim.spec(), accuracy_inertia_budget(c.time.accuracy));

@@ -128,7 +128,7 @@ void MaterialSection::visit(Visitor& v) {
 }
 
 void BcSection::visit(Visitor& v) {
-  v.value({"type", "-", "fixed: zero velocity; velocity: prescribed velocity * history(t); symmetry: zero normal velocity (one component).", -INF, INF, false, false, {"fixed", "velocity", "symmetry"}}, type);
+  v.value({"type", "-", "fixed: zero velocity; velocity: prescribed velocity * history(t); symmetry: zero normal velocity (one component). Conditions on one node component must agree (else an error); a direction no condition, tool or friction holds is warned (core/README.md \"Boundary conditions\").", -INF, INF, false, false, {"fixed", "velocity", "symmetry"}}, type);
   v.value({"nodes", "-", "Node set name (see [mesh]).", -INF, INF, false, false, {}, 0, static_cast<std::size_t>(-1), true}, nodes);
   v.value({"components", "-", "Components the condition applies to: any of \"x\", \"y\", \"z\".", -INF, INF, false, false, {"x", "y", "z"}, 1, 3, true}, components);
   v.value({"velocity", "mm/s", "Prescribed velocity (type = velocity).", -INF, INF}, velocity);
@@ -457,6 +457,7 @@ ModelSpec build_model(const Case& c, Mesh external_mesh, std::vector<ToolSpec> e
   s.output.history_every = c.output.history_every;
   s.output.progress_seconds = c.output.progress_seconds;
   s.output.frames_enabled = c.output.write_frames;
+  check_bc_consistency(c, s);
   return s;
 }
 

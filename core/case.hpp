@@ -201,6 +201,7 @@ struct Case {
   TimeSection time;
   OutputSection output;
   std::string base_dir;  ///< folder of the case file (tool files are relative to it); not a key
+  std::string file;      ///< the case file as given (messages); not a key
   void visit(Visitor& v);
 };
 
@@ -209,5 +210,18 @@ struct Case {
 /// library for mesh.type = "charge" (the app's make_model); core builds the built-in meshes.
 ModelSpec build_model(const Case& c);
 ModelSpec build_model(const Case& c, Mesh mesh, std::vector<ToolSpec> extra_tools);
+
+/// Contradicting boundary conditions (core/bc_check.cpp): two conditions of `s` (the model of
+/// `c`) that prescribe different velocities to one component of one node (fixed and symmetry
+/// hold it at zero; a velocity condition prescribes velocity * history(t)) throw
+/// std::invalid_argument naming the case file, both entries (bc[i] and their keys), the node
+/// and its position. Conditions that agree (two zero ones, or equal velocities) are admitted.
+/// build_model calls it.
+void check_bc_consistency(const Case& c, const ModelSpec& s);
+
+/// Directions in which nothing holds the model (core/bc_check.cpp): no boundary condition acts
+/// on that component of any node, no tool surface faces that direction and no tool has
+/// friction, so the charge can move as a rigid body along it. One warning per direction.
+std::vector<std::string> bc_support_warnings(const Case& c, const ModelSpec& s);
 
 }  // namespace lamiflow

@@ -377,7 +377,8 @@ void Simulation::setup_bcs() {
       for (int k = 0; k < 3; ++k)
         if (bc.components[k]) {
           std::int32_t& slot = m_dof_bc[3 * n + k];
-          // A prescribed velocity wins over a fixed (or symmetry) condition on the same DOF.
+          // A prescribed velocity wins over a fixed (or symmetry) condition on the same DOF (models
+          // built in code; a case with such a conflict is refused by build_model, core/bc_check.cpp).
           if (slot < 0 || (m_spec.bcs[slot].kind == BcKind::fixed && bc.kind == BcKind::velocity))
             slot = static_cast<std::int32_t>(b);
         }
