@@ -7,6 +7,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <csignal>
 #include <chrono>
 #include <cmath>
 #include <filesystem>
@@ -505,6 +506,144 @@ bool load_status(const fs::path& dir, const std::vector<std::string>& sets, cons
   }
 }
 
+/// FNV-1a, 64 bits: a fingerprint that is the same in every build (std::hash is not).
+std::string fnv1a(const std::string& text) {
+  std::uint64_t h = 1469598103934665603ULL;
+  for (const unsigned char c : text) {
+    h ^= c;
+    h *= 1099511628211ULL;
+  }
+  return fmt::format("{:016x}", h);
+}
+
+std::string file_text(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+/// The resolved plan as canonical text: every key that decides which points a study runs and
+/// how (optimize/README.md "Plan fingerprint"), and the base case's text. Left out: where and
+/// how fast it runs (output folder, jobs, timeout, report) and, of an optimization, its budget
+/// (max_evaluations, fine_evaluations, xtol_rel, ftol_rel: raising them continues the same
+/// search); of a DOE, [metrics] too, since its metrics are read again from each results.h5.
+std::string plan_canonical(const StudyPlan& p) {
+  std::string t = fmt::format("kind={}\n", p.kind);
+  for (const auto& s : p.sets) t += "set=" + s + "\n";
+  for (const auto& v : p.variables) {
+    t += fmt::format("variable={} [{:.17g}, {:.17g}] start={:.17g} numeric={}\n", v.key, v.lower, v.upper, v.start, v.numeric);
+    for (const auto& l : v.levels) t += "  level=" + l + "\n";
+    for (std::size_t i = 0; i < v.linked.size(); ++i)
+      t += fmt::format("  linked={} x{:.17g}\n", v.linked[i], i < v.linked_factors.size() ? v.linked_factors[i] : 1.0);
+  }
+  if (p.kind == "doe") {
+    t += fmt::format("design={} points={} skip={} seed={}\n", p.design, p.points, p.skip, p.seed);
+  } else {
+    t += fmt::format("objective={} maximize={} algorithm={} constraints={} seed={} population={} initial_step={:.17g} "
+                     "penalty={:.17g} confirm={} fine_step={:.17g}\n",
+                     p.objective, p.maximize, p.algorithm, p.constraint_method, p.seed, p.population, p.initial_step, p.penalty,
+                     p.confirm, p.fine_step);
+    for (const auto& c : p.constraints) t += fmt::format("constraint={} [{:.17g}, {:.17g}]\n", c.metric, c.min, c.max);
+    for (const auto& s : p.coarse_sets) t += "coarse=" + s + "\n";
+    for (const auto& s : p.fine_sets) t += "fine=" + s + "\n";
+    const reports::Thresholds& h = p.thresholds;
+    t += fmt::format("metrics={:.17g} {:.17g} {:.17g} {:.17g} {:.17g} {:.17g} {:.17g} {:.17g} {:.17g}\n", h.fill_required,
+                     h.fill_tolerance, h.press_capacity, h.press_force_allowance, h.locking_angle, h.wrinkling_limit,
+                     h.min_scaled_jacobian, h.gap_tolerance, h.fill_spacing);
+    for (const double x : h.trim) t += fmt::format("trim={:.17g}\n", x);
+    for (const auto& r : h.regions) {
+      t += "region=" + r.name;
+      for (const double x : r.box) t += fmt::format(" {:.17g}", x);
+      t += "\n";
+    }
+  }
+  return t + "case:\n" + file_text(p.case_file);
+}
+
+/// The study folder remembers the fingerprint of its plan (plan.json); another plan is refused
+/// (PlanError naming both), the same plan resumes. A folder without plan.json takes this plan's.
+void claim_study_folder(const StudyPlan& p, const std::string& dir, bool write) {
+  const std::string fp = fnv1a(plan_canonical(p));
+  const fs::path file = fs::path(dir) / "plan.json";
+  if (fs::exists(file)) {
+    Json j;
+    try {
+      std::ifstream in(file);
+      j = Json::parse(in);
+    } catch (const std::exception& e) {
+      throw PlanError(fmt::format("{}: cannot be read ({}): remove it to run {} into {}", file.string(), e.what(), p.plan_file, dir));
+    }
+    const std::string old = j.value("fingerprint", std::string());
+    if (old == fp) return;
+    throw PlanError(fmt::format(
+        "{} holds the study of another plan: {} (case {}, {} study, fingerprint {}) is not {} (case {}, {} study, fingerprint {}); "
+        "the plan or its base case changed: choose another -o, or remove the folder to start over",
+        dir, j.value("plan", std::string("?")), j.value("case", std::string("?")), j.value("kind", std::string("?")), old, p.plan_file,
+        p.case_file, p.kind, fp));
+  }
+  if (!write) return;
+  Json j;
+  j["fingerprint"] = fp;
+  j["plan"] = p.plan_file;
+  j["case"] = p.case_file;
+  j["kind"] = p.kind;
+  const fs::path tmp = file.string() + ".tmp";
+  std::ofstream(tmp) << j.dump(1) << "\n";
+  std::error_code ec;
+  fs::rename(tmp, file, ec);
+  if (ec) throw PlanError(fmt::format("{}: cannot be written: {}", file.string(), ec.message()));
+}
+
+/// Points of a study folder with a finished status.json.
+int n_evaluations_done(const std::string& dir) {
+  int n = 0;
+  std::error_code ec;
+  for (const auto& e : fs::directory_iterator(dir, ec)) {
+    std::ifstream in(e.path() / "status.json");
+    if (!in) continue;
+    try {
+      const std::string st = Json::parse(in).value("status", std::string());
+      n += st == "done" || st == "failed";
+    } catch (const std::exception&) {
+    }
+  }
+  return n;
+}
+
+// SIGINT and SIGTERM during a study: the handler only records the signal; run_points forwards
+// it once to every running point (each in its own process group, so that a terminal's Ctrl-C
+// reaches the study alone), waits for them, marks them interrupted and starts no other.
+// SA_RESETHAND: a second signal ends the study at once.
+volatile std::sig_atomic_t g_study_signal = 0;
+
+extern "C" void on_study_signal(int sig) { g_study_signal = sig; }
+
+class StudySignals {
+ public:
+  StudySignals() {
+    g_study_signal = 0;
+    struct sigaction sa {};
+    sa.sa_handler = on_study_signal;
+    sigemptyset(&sa.sa_mask);
+    sa.sa_flags = SA_RESETHAND;
+    sigaction(SIGINT, &sa, &m_int);
+    sigaction(SIGTERM, &sa, &m_term);
+  }
+  ~StudySignals() {
+    sigaction(SIGINT, &m_int, nullptr);
+    sigaction(SIGTERM, &m_term, nullptr);
+  }
+  StudySignals(const StudySignals&) = delete;
+  StudySignals& operator=(const StudySignals&) = delete;
+  static int signal() { return g_study_signal; }
+
+ private:
+  struct sigaction m_int {}, m_term {};
+};
+
+const char* signal_name(int sig) { return sig == SIGTERM ? "SIGTERM" : "SIGINT"; }
+
 struct Running {
   pid_t pid;
   std::size_t index;
@@ -537,9 +676,15 @@ pid_t spawn_run(const std::string& exe, const std::string& case_file, const fs::
   const std::string log = (dir / "log.txt").string();
   posix_spawn_file_actions_addopen(&fa, 1, log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
   posix_spawn_file_actions_adddup2(&fa, 1, 2);
+  // Its own process group: a terminal's Ctrl-C goes to the study, which forwards it once.
+  posix_spawnattr_t attr;
+  posix_spawnattr_init(&attr);
+  posix_spawnattr_setflags(&attr, POSIX_SPAWN_SETPGROUP);
+  posix_spawnattr_setpgroup(&attr, 0);
   pid_t pid = -1;
-  const int rc = posix_spawn(&pid, exe.c_str(), &fa, nullptr, argv.data(), envp.data());
+  const int rc = posix_spawn(&pid, exe.c_str(), &fa, &attr, argv.data(), envp.data());
   posix_spawn_file_actions_destroy(&fa);
+  posix_spawnattr_destroy(&attr);
   if (rc != 0) throw std::runtime_error(fmt::format("cannot start {}: {}", exe, std::strerror(rc)));
   return pid;
 }
@@ -581,6 +726,10 @@ std::vector<PointResult> run_points(const StudyPlan& plan, const std::string& st
     if (timed_out) {
       p.status = "failed";
       p.message = fmt::format("timed out after {:g} s (study.timeout)", plan.timeout);
+    } else if (StudySignals::signal() != 0 && p.exit_code != 0) {
+      // Stopped by the study's SIGINT/SIGTERM: not finished, so a rerun of the study runs it again.
+      p.status = "interrupted";
+      p.message = fmt::format("interrupted ({} to the study): rerun the study to run this point again", signal_name(StudySignals::signal()));
     } else if (p.exit_code == 0) {
       std::string err;
       p.metrics = read_metrics(dir, plan.thresholds, err);
@@ -600,8 +749,16 @@ std::vector<PointResult> run_points(const StudyPlan& plan, const std::string& st
     if (!o.quiet)
       fmt::print(stderr, "  {} {} ({:.1f} s){}\n", p.folder, p.status, p.wall_seconds, p.message.empty() ? "" : ": " + p.message);
   };
-  while (next < todo.size() || !running.empty()) {
-    while (next < todo.size() && static_cast<int>(running.size()) < jobs) {
+  bool forwarded = false;
+  while ((next < todo.size() && StudySignals::signal() == 0) || !running.empty()) {
+    if (StudySignals::signal() != 0 && !forwarded) {
+      forwarded = true;
+      if (!o.quiet && !running.empty())
+        fmt::print(stderr, "{}: stopping {} running point{} (each ends after its current step)\n", signal_name(StudySignals::signal()),
+                   running.size(), running.size() == 1 ? "" : "s");
+      for (const Running& r : running) ::kill(r.pid, StudySignals::signal());
+    }
+    while (next < todo.size() && static_cast<int>(running.size()) < jobs && StudySignals::signal() == 0) {
       const std::size_t i = todo[next++];
       const fs::path dir = fs::path(study_dir) / res[i].folder;
       fs::create_directories(dir);
@@ -663,7 +820,19 @@ int optimize_study(const std::string& plan_file, const StudyRunOptions& o, const
     return 2;
   }
   const std::string dir = o.output_dir.empty() ? p.output_dir : o.output_dir;
-  fs::create_directories(dir);
+  try {
+    fs::create_directories(dir);
+    claim_study_folder(p, dir, true);
+  } catch (const std::exception& e) {
+    fmt::print(stderr, "error: {}\n", e.what());
+    return 2;
+  }
+  const StudySignals signals;
+  const auto interrupted = [&] {
+    fmt::print(stderr, "interrupted: {}: the study stopped; rerun the same command to resume it ({} evaluations kept in {})\n",
+               signal_name(StudySignals::signal()), n_evaluations_done(dir), dir);
+    return 130;
+  };
   const auto t0 = std::chrono::steady_clock::now();
   // The cache: every finished point of this study folder by its overrides (a rerun resumes).
   std::map<std::vector<std::string>, std::string> folder_of;
@@ -694,6 +863,7 @@ int optimize_study(const std::string& plan_file, const StudyRunOptions& o, const
       folder_of[sets] = folder;
     }
     PointResult r = run_points(p, dir, {{folder, sets}}, o, 1).front();
+    if (StudySignals::signal() != 0) throw std::runtime_error("interrupted");  // NLopt stops; optimize_study returns 130
     OptimizationRecord rec;
     rec.stage = stage;
     rec.x = x;
@@ -743,9 +913,11 @@ int optimize_study(const std::string& plan_file, const StudyRunOptions& o, const
     res = optimize::minimize([&](const std::vector<double>& x) { return to_eval(eval_point(x, p.coarse_sets, "search")); },
                              lo, hi, x0, p.constraints.size(), mo);
   } catch (const std::exception& e) {
+    if (StudySignals::signal() != 0) return interrupted();
     fmt::print(stderr, "error: {}: {}\n", plan_file, e.what());
     return 2;
   }
+  if (StudySignals::signal() != 0) return interrupted();
   // Multi-fidelity: the best distinct feasible points of the search again on the fine sets.
   std::vector<const OptimizationRecord*> ranked;
   for (const auto& h : history)
@@ -772,11 +944,17 @@ int optimize_study(const std::string& plan_file, const StudyRunOptions& o, const
       res.status += ", fine: " + fine.status;
       res.evaluations += fine.evaluations;
     } catch (const std::exception& e) {
+      if (StudySignals::signal() != 0) return interrupted();
       fmt::print(stderr, "error: {}: {}\n", plan_file, e.what());
       return 2;
     }
   } else if (multi) {
-    for (const auto& x : confirm) eval_point(x, p.fine_sets, "confirm");
+    try {
+      for (const auto& x : confirm) eval_point(x, p.fine_sets, "confirm");
+    } catch (const std::exception&) {
+      if (StudySignals::signal() != 0) return interrupted();
+      throw;
+    }
   }
   OptimizationSummary sum;
   sum.plan = &p;
@@ -865,7 +1043,14 @@ int doe_study(const std::string& plan_file, const StudyRunOptions& o, const Case
   if (started_by_mpirun() && !mpi_available() && !o.quiet)
     fmt::print(stderr, "note: {}; every rank runs every case\n", mpi_note());
   const std::string dir = o.output_dir.empty() ? p.output_dir : o.output_dir;
-  fs::create_directories(dir);
+  try {
+    fs::create_directories(dir);
+    claim_study_folder(p, dir, mpi.rank == 0);  // every rank checks, rank 0 writes
+  } catch (const std::exception& e) {
+    fmt::print(stderr, "error: {}\n", e.what());
+    return 2;
+  }
+  const StudySignals signals;
   StudyRunOptions ro = o;
   ro.rank = mpi.rank;
   const auto t0 = std::chrono::steady_clock::now();
@@ -883,7 +1068,14 @@ int doe_study(const std::string& plan_file, const StudyRunOptions& o, const Case
     fmt::print(stderr, "doe {}: {} design, {} cases, {} at a time{} -> {}\n", plan_file, p.design, all.size(), jobs,
                mpi.size > 1 ? fmt::format(" on each of {} MPI ranks", mpi.size) : "", dir);
   try {
-    run_points(p, dir, mine, ro, jobs);
+    const std::vector<PointResult> ran = run_points(p, dir, mine, ro, jobs);
+    if (StudySignals::signal() != 0) {
+      const auto n = [&](const char* st) { return std::count_if(ran.begin(), ran.end(), [&](const PointResult& r) { return r.status == st; }); };
+      fmt::print(stderr,
+                 "interrupted: {}: {} cases interrupted, {} not started, {} finished; rerun the same command to resume\n",
+                 signal_name(StudySignals::signal()), n("interrupted"), n(""), n("done") + n("failed"));
+      return 130;
+    }
   } catch (const std::exception& e) {
     fmt::print(stderr, "error: {}\n", e.what());
     return 2;
