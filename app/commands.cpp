@@ -84,6 +84,12 @@ class StopSignals {
   struct sigaction m_old_int {}, m_old_term {};
 };
 
+/// An error of reading a case or building its model, naming the case file (the reader's own
+/// messages begin with it already).
+std::string case_error(const std::string& file, const std::string& what) {
+  return what.rfind(file, 0) == 0 ? what : file + ": " + what;
+}
+
 /// The directions in which nothing holds the model (core/bc_check.cpp), as warnings.
 void print_bc_warnings(const Case& c, const ModelSpec& spec) {
   for (const std::string& w : bc_support_warnings(c, spec)) fmt::print(stderr, "warning: {}\n", w);
@@ -103,7 +109,7 @@ int run_case(const RunOptions& o) {
     spec = geometry::make_model(c);
     print_bc_warnings(c, spec);
   } catch (const std::exception& e) {
-    fmt::print(stderr, "error: {}\n", e.what());
+    fmt::print(stderr, "error: {}\n", case_error(o.case_file, e.what()));
     return exit_bad_input;
   }
   const std::string dir = o.output_dir.empty() ? (fs::path("results") / fs::path(o.case_file).stem()).string() : o.output_dir;
@@ -259,7 +265,7 @@ int check_case(const std::string& case_file, const std::vector<std::string>& set
     fmt::print(stderr, "ok: {} is valid\n", case_file);
     return 0;
   } catch (const std::exception& e) {
-    fmt::print(stderr, "error: {}\n", e.what());
+    fmt::print(stderr, "error: {}\n", case_error(case_file, e.what()));
     return 2;
   }
 }
@@ -297,7 +303,7 @@ int geometry_case(const std::string& case_file, const std::string& output_dir, c
                spec.mesh.n_elements(), spec.mesh.n_nodes(), spec.tools.size(), seconds, dir);
     return 0;
   } catch (const std::exception& e) {
-    fmt::print(stderr, "error: {}\n", e.what());
+    fmt::print(stderr, "error: {}\n", case_error(case_file, e.what()));
     return 2;
   }
 }

@@ -153,7 +153,13 @@ ReportSummary write_report(const std::string& run_dir, const ReportOptions& o) {
   remove_previous_outputs(out, dir / "vtk", o.vtk && r.frame_count() > 0);
   std::map<std::string, std::vector<double>> series;
   write_history_csv(r, out / "history.csv", series);
-  const RunContext c = make_run_context(r);
+  const RunContext c = [&] {
+    try {
+      return make_run_context(r);
+    } catch (const std::runtime_error& e) {
+      throw std::runtime_error(fmt::format("results file '{}': {}", (dir / "results.h5").string(), e.what()));
+    }
+  }();
   const int n = r.frame_count();
   std::vector<double> frame_time(static_cast<std::size_t>(n)), frame_gap(static_cast<std::size_t>(n));
   for (int k = 0; k < n; ++k) {

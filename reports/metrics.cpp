@@ -465,9 +465,24 @@ RunContext make_run_context(const ResultsReader& r) {
   c.material = r.mesh_int("material");
   c.layer = r.mesh_int("layer");
   c.material_names = r.material_names();
+  // A damaged file can hold any numbers: the mesh is checked before anything indexes with it.
+  const std::size_t n_nodes = c.reference.size() / 3;
+  if (c.reference.size() % 3 != 0 || c.hexahedra.size() % 8 != 0)
+    throw std::runtime_error(fmt::format("/mesh: {} coordinates and {} element node ids are not N x 3 and M x 8 (a damaged file)",
+                                         c.reference.size(), c.hexahedra.size()));
+  for (std::size_t i = 0; i < c.reference.size(); ++i)
+    if (!std::isfinite(c.reference[i]))
+      throw std::runtime_error(fmt::format("/mesh/nodes: node {} has a non-finite coordinate (a damaged file)", i / 3));
+  for (std::size_t i = 0; i < c.hexahedra.size(); ++i)
+    if (c.hexahedra[i] < 0 || static_cast<std::size_t>(c.hexahedra[i]) >= n_nodes)
+      throw std::runtime_error(fmt::format("/mesh/hexahedra: element {} names node {}, the mesh has {} nodes (a damaged file)", i / 8,
+                                           c.hexahedra[i], n_nodes));
   const std::size_t m = c.n_elements();
   if (c.material.size() != m) c.material.assign(m, 0);
   if (c.layer.size() != m) c.layer.assign(m, 0);
+  for (std::size_t e = 0; e < m; ++e)
+    if (c.material[e] < 0 || c.material[e] > 100000 || c.layer[e] < 0 || c.layer[e] > 100000)
+      throw std::runtime_error(fmt::format("/mesh: element {} has material id {} and layer {} (a damaged file)", e, c.material[e], c.layer[e]));
   std::int32_t n_mat = 0;
   for (auto id : c.material) n_mat = std::max(n_mat, id + 1);
   c.material_names.resize(std::max<std::size_t>(c.material_names.size(), static_cast<std::size_t>(n_mat)));
@@ -503,6 +518,10 @@ RunContext make_run_context(const ResultsReader& r) {
     c.tool_moving.push_back(r.tool_moving(t));
     c.tool_vertices.push_back(r.tool_vertices(t));
     c.tool_triangles.push_back(r.tool_triangles(t));
+    const std::size_t nv = c.tool_vertices.back().size() / 3;
+    for (const auto id : c.tool_triangles.back())
+      if (id < 0 || static_cast<std::size_t>(id) >= nv)
+        throw std::runtime_error(fmt::format("/tools/{}: a triangle names vertex {}, the tool has {} (a damaged file)", t, id, nv));
   }
   for (std::size_t k = 0; k < c.tools.size(); ++k)
     if (!c.tool_moving[k]) {

@@ -32,6 +32,9 @@ foreach(kind unit verification regression)
     gtest_discover_tests(lamiflow_${kind}_tests PROPERTIES LABELS ${kind} DISCOVERY_TIMEOUT 60)
   endif()
 endforeach()
+# The corrupt-input tests (regression/test_corrupt_inputs.cpp) damage a results.h5 with HDF5 itself.
+find_package(HDF5 REQUIRED COMPONENTS C)
+target_link_libraries(lamiflow_regression_tests PRIVATE hdf5::hdf5)
 # The AVX-512 kernel object, whose symbols test_kernel_isa.cpp checks.
 if(TARGET lamiflow_kernels_avx512)
   target_compile_definitions(lamiflow_unit_tests PRIVATE LAMIFLOW_AVX512_OBJECT="$<TARGET_OBJECTS:lamiflow_kernels_avx512>")

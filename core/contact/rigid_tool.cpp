@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cctype>
 #include <cmath>
 #include <cstring>
 #include <fstream>
@@ -291,6 +292,26 @@ TriangleSurface read_stl(const std::string& path) {
     std::memcpy(&n, data.data() + 80, 4);
     return data.size() == 84 + 50 * static_cast<std::size_t>(n);
   }();
+  // ASCII STL starts with "solid"; anything else is binary, whose size the triangle count fixes.
+  std::size_t first = 0;
+  while (first < data.size() && std::isspace(static_cast<unsigned char>(data[first]))) ++first;
+  const bool ascii = data.compare(first, 5, "solid") == 0 && data.find('\0') == std::string::npos;
+  if (!binary && !ascii) {
+    std::uint32_t n = 0;
+    if (data.size() >= 84) std::memcpy(&n, data.data() + 80, 4);
+    throw std::invalid_argument(
+        data.size() >= 84
+            ? fmt::format("{}: not a valid STL file: as binary STL its header announces {} triangles ({} bytes), the file has {} bytes "
+                          "(cut short or damaged), and it does not start with \"solid\" (ASCII STL)",
+                          path, n, 84 + 50 * static_cast<std::uint64_t>(n), data.size())
+            : fmt::format("{}: not a valid STL file: {} bytes, shorter than a binary STL header (84), and it does not start with "
+                          "\"solid\" (ASCII STL)",
+                          path, data.size()));
+  }
+  const auto finite_vertex = [&](const std::array<double, 3>& v, std::size_t tri) {
+    if (!std::isfinite(v[0]) || !std::isfinite(v[1]) || !std::isfinite(v[2]))
+      throw std::invalid_argument(fmt::format("{}: triangle {} has a non-finite vertex ({}, {}, {}) (a damaged file)", path, tri, v[0], v[1], v[2]));
+  };
   if (binary) {
     std::uint32_t n = 0;
     std::memcpy(&n, data.data() + 80, 4);
@@ -300,6 +321,7 @@ TriangleSurface read_stl(const std::string& path) {
       for (int a = 0; a < 3; ++a) {
         float f[3];
         std::memcpy(f, rec + 12 * a, 12);
+        finite_vertex({f[0], f[1], f[2]}, t);
         tri[a] = vertex({f[0], f[1], f[2]});
       }
       s.triangles.push_back(tri);
@@ -311,11 +333,14 @@ TriangleSurface read_stl(const std::string& path) {
   std::array<std::int32_t, 3> tri{};
   int k = 0;
   long line_vertices = 0;
+  bool end = false;
   while (is >> word) {
+    if (word == "endsolid") end = true;
     if (word == "vertex") {
       std::array<double, 3> v{};
       if (!(is >> v[0] >> v[1] >> v[2]))
-        throw std::invalid_argument(fmt::format("{}: malformed vertex after {} vertices", path, line_vertices));
+        throw std::invalid_argument(fmt::format("{}: malformed vertex after {} vertices (not three numbers)", path, line_vertices));
+      finite_vertex(v, s.triangles.size());
       ++line_vertices;
       tri[k++] = vertex(v);
       if (k == 3) {
@@ -325,6 +350,9 @@ TriangleSurface read_stl(const std::string& path) {
     }
   }
   if (s.triangles.empty()) throw std::invalid_argument(fmt::format("{}: no triangles found (neither ASCII nor binary STL)", path));
+  if (k != 0 || !end)
+    throw std::invalid_argument(fmt::format("{}: the ASCII STL ends {} after {} triangles (no \"endsolid\"): it looks cut short", path,
+                                            k != 0 ? "inside a facet" : "without \"endsolid\"", s.triangles.size()));
   return s;
 }
 

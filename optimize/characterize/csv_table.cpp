@@ -59,6 +59,18 @@ bool parse_double(const std::string& s, double& v) {
   return r.ec == std::errc() && r.ptr == e;
 }
 
+/// A binary file (an image, a spreadsheet, a damaged copy) is named as such, not quoted.
+void check_text(const std::string& text, const std::string& name) {
+  for (std::size_t i = 0; i < text.size(); ++i) {
+    const auto c = static_cast<unsigned char>(text[i]);
+    if (c == 0 || (c < 0x20 && c != '\t' && c != '\n' && c != '\r' && c != '\f' && c != '\v') || c == 0x7f) {
+      const long line = 1 + static_cast<long>(std::count(text.begin(), text.begin() + static_cast<std::ptrdiff_t>(i), '\n'));
+      throw DataError(fmt::format("{}, line {}: not a text (CSV) file: control byte 0x{:02x} at byte {} (a binary or damaged file)", name,
+                                  line, c, i));
+    }
+  }
+}
+
 }  // namespace
 
 bool CsvTable::has(const std::string& c) const {
@@ -119,6 +131,7 @@ std::optional<double> CsvTable::meta_number(const std::string& key) const {
 }
 
 CsvTable parse_csv(const std::string& text, const std::string& name) {
+  check_text(text, name);
   CsvTable t;
   t.path = name;
   std::istringstream in(text);
@@ -176,7 +189,20 @@ CsvTable read_csv(const std::string& path) {
   if (!in) throw DataError(fmt::format("{}: cannot open the file", path));
   std::stringstream ss;
   ss << in.rdbuf();
-  return parse_csv(ss.str(), path);
+  const std::string text = ss.str();
+  check_text(text, path);
+  // A file cut short (an interrupted copy or download) most often ends inside a row, whose last
+  // number is then a different number: a file must end with a line break.
+  if (!text.empty() && text.back() != '\n') {
+    const long line = 1 + static_cast<long>(std::count(text.begin(), text.end(), '\n'));
+    const auto start = text.find_last_of('\n');
+    std::string last = text.substr(start == std::string::npos ? 0 : start + 1);
+    if (last.size() > 60) last = last.substr(0, 60) + "...";
+    throw DataError(fmt::format("{}, line {}: the file ends inside a line ('{}', no line break after it): it looks cut short; "
+                                "if it is complete, end its last line with a line break",
+                                path, line, last));
+  }
+  return parse_csv(text, path);
 }
 
 std::vector<double> parse_number_list(const std::string& text, const std::string& what) {
