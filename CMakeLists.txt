@@ -18,6 +18,12 @@ set(LAMIFLOW_ARCH "x86-64-v3" CACHE STRING "Value of -march (empty: compiler def
 option(LAMIFLOW_BUILD_TESTS "Build the GoogleTest suites and benchmarks" ON)
 
 add_compile_options(-Wall -Wextra -Wno-unused-parameter)
+# AddressSanitizer and UndefinedBehaviorSanitizer on every target of this build (.ci/sanitize).
+option(LAMIFLOW_SANITIZE "Build with -fsanitize=address,undefined" OFF)
+if(LAMIFLOW_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=address,undefined)
+endif()
 if(LAMIFLOW_ARCH)
   add_compile_options(-march=${LAMIFLOW_ARCH})
 endif()

@@ -26,3 +26,15 @@ if(LAMIFLOW_AVX512_KERNELS AND LAMIFLOW_CAN_AVX512 AND NOT LAMIFLOW_BUILD_ISA_IS
   target_compile_definitions(lamiflow_core PRIVATE LAMIFLOW_AVX512_KERNELS=1)
   message(STATUS "lamiflow: AVX-512 element kernels added (chosen at run time)")
 endif()
+
+# A sanitizer build (LAMIFLOW_SANITIZE, .ci/sanitize) leaves the two element-kernel units
+# uninstrumented: their SIMD templates take over 8 minutes each to compile with ASan on 2 cores
+# (seconds without), and they only compute on arrays sized by the mesh, which the instrumented
+# code around them allocates and checks.
+if(LAMIFLOW_SANITIZE)
+  set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/element/isa/chunk_kernels_build.cpp PROPERTIES COMPILE_OPTIONS "-fno-sanitize=all")
+  if(TARGET lamiflow_kernels_avx512)
+    set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/element/isa/chunk_kernels_avx512.cpp TARGET_DIRECTORY lamiflow_kernels_avx512
+                                PROPERTIES COMPILE_OPTIONS "-fno-sanitize=all")
+  endif()
+endif()
