@@ -63,6 +63,10 @@ struct TimeControl {
   /// accumulated since its last update, with the velocity gradient of the update step; the
   /// viscosity uses the latest A in between. Frame steps also update A. >= 1.
   long orientation_interval = 1;
+  /// Steps between column remaps of the LFT layers (core/mesh/column_remap.hpp): their nodes
+  /// go back onto the through-thickness columns of the WFT and the material crosses the
+  /// element faces (donor-cell advection of V0, A, kappa). 0: off (fully Lagrangian).
+  long remap_interval = 0;
 };
 
 struct OutputControl {

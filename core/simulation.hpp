@@ -33,6 +33,7 @@
 #include <vector>
 
 #include "core/model.hpp"
+#include "core/mesh/column_remap.hpp"
 #include "core/time/selective_mass.hpp"
 
 namespace lamiflow {
@@ -295,6 +296,8 @@ class Simulation {
   void check_energy(const StepSums& sums) const;
   void apply_dynamic_mass_scaling();
   void adapt_penalty();
+  void setup_remap();
+  void remap_lft();
   double gap_of(std::size_t bc) const;
 
   ModelSpec m_spec;
@@ -334,6 +337,7 @@ class Simulation {
   double m_e_initial = 0.0; ///< kinetic energy of the initial velocities, mJ (booked as supplied)
   double m_e_kappa = 0.0;   ///< stored energy given by raising kappa (kappa_mode limit), mJ
   double m_e_mass = 0.0;    ///< kinetic energy of the mass added by dynamic mass scaling, mJ
+  double m_e_remap = 0.0;   ///< change of kinetic and stored energy made by the column remaps, mJ
   double m_max_volume_error = 0.0;
   double m_max_volume_error_lft = 0.0;
   QualityRecord m_quality;
@@ -355,6 +359,14 @@ class Simulation {
   double m_contact_band = 0.0;                      ///< search band of the mesh tools, mm
   double m_max_penetration = 0.0;                   ///< at the last measured step, mm
   double m_contact_seconds = 0.0;                   ///< wall time in contact passes
+  // Column remap of the LFT layers (remap.cpp): the plan and its scratch (derived from the
+  // mesh), and what the remaps did.
+  ColumnRemapPlan m_remap;
+  std::vector<double> m_remap_dV0, m_remap_dx;      ///< per element / 3 per node scratch
+  std::vector<std::int32_t> m_surface_index;        ///< per node: its index in m_surface_nodes (-1: none)
+  long m_remaps = 0;
+  double m_remap_courant = 0.0, m_remap_tilt = 0.0; ///< largest over the run
+  double m_remap_boundary = 0.0;                    ///< material volume the boundary sweeps added (+) or removed, mm^3
   Press m_press;
   double m_press_speed = 0.0;
   StableStepReport m_dt_report;

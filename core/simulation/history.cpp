@@ -97,7 +97,11 @@ void Simulation::record_history(const StepSums& s) {
   put("added_mass_ratio", mass / m_mass_phys - 1.0);
   put("mass_scaling_energy", m_e_mass);
   if (m_limit_penalty) put("kappa_energy", m_e_kappa);
-  const double bal = m_w_ext + m_e_mass + m_e_kappa + m_e_initial - (s.ke + s.e_stored + m_e_visc + m_e_hg + s.e_hg_stored);
+  if (m_remap.n_columns() > 0) {
+    put("remap_energy", m_e_remap);
+    put("remap_boundary_volume", m_remap_boundary);
+  }
+  const double bal = m_w_ext + m_e_mass + m_e_kappa + m_e_remap + m_e_initial - (s.ke + s.e_stored + m_e_visc + m_e_hg + s.e_hg_stored);
   put("energy_error", bal);
   put("max_volume_error", s.max_vol_err);
   put("max_volume_error_lft", s.max_vol_err_lft);

@@ -129,6 +129,7 @@ void Simulation::advance_clock(double dt_new) {
   if (m_limit_penalty && m_step % PENALTY_INTERVAL == 0) adapt_penalty();
   if (m_spec.time.mass_scaling == MassScaling::dynamic && m_spec.time.target_dt > 0.0 && m_step % 100 == 0)
     apply_dynamic_mass_scaling();
+  if (m_remap.n_columns() > 0 && m_step % m_spec.time.remap_interval == 0) remap_lft();
 }
 
 void Simulation::step(const StepPlan& plan, OutputSink* sink) {

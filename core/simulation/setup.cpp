@@ -181,6 +181,7 @@ Simulation::Simulation(ModelSpec spec) : m_spec(std::move(spec)) {
   setup_bcs();
   setup_mass();
   setup_contact();
+  setup_remap();
 }
 
 void Simulation::setup_elements() {

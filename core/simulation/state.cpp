@@ -12,8 +12,13 @@
 ///   m_mass                                  S  lumped (or translational) masses: dynamic mass
 ///                                           scaling adds to them
 ///   m_inv_mass                              rebuilt: 1 / m_mass, the same division
-///   m_conn m_V0 m_rho_phys m_J0inv m_c0 m_khg m_stiffness m_wave_modulus
+///   m_conn m_rho_phys m_J0inv m_c0 m_khg m_stiffness m_wave_modulus
 ///                                           rebuilt: reference configuration and materials
+///   m_V0                                    rebuilt; S with the column remap on (material moves)
+///   m_e_remap m_remaps m_remap_courant m_remap_tilt m_remap_boundary
+///                                           S  with the column remap on: its energy and figures
+///   m_remap m_remap_dV0 m_remap_dx m_surface_index
+///                                           rebuilt: the remap's plan and scratch
 ///   m_rho                                   S  scaled density (dynamic mass scaling)
 ///   m_rho_in m_mass_full m_mass_trans       S  selective mass scaling (dynamic: they grow)
 ///   m_columns                               rebuilt: the columns from the mesh and BCs; their
@@ -139,6 +144,10 @@ SimulationState Simulation::state() const {
   for (int k = 0; k < 6; ++k) r[fmt::format("A{}", k)] = m_A[k];
   r["kappa"] = m_kappa;
   r["dte"] = m_dte;
+  if (m_remap.n_columns() > 0) {  // the column remap moves material between elements
+    r["V0"] = m_V0;
+    r["remap"] = {m_e_remap, m_remap_courant, m_remap_tilt, static_cast<double>(m_remaps), m_remap_boundary};
+  }
   r["bc_reaction"] = m_bc_reaction;
   r["tool_offset"] = m_tool_offset;
   r["tool_force"] = m_tool_force;
@@ -191,6 +200,14 @@ void Simulation::restore(const SimulationState& st, std::map<std::string, std::v
   for (int k = 0; k < 6; ++k) m_A[k] = real_field(st, fmt::format("A{}", k).c_str(), ne);
   take("kappa", m_kappa);
   take("dte", m_dte);
+  if ((m_remap.n_columns() > 0) != (st.reals.count("V0") > 0))
+    throw std::invalid_argument("restart state: the column remap (time.remap_interval) differs from the model's");
+  if (m_remap.n_columns() > 0) {
+    take("V0", m_V0);
+    const auto& rm = real_field(st, "remap", 5);
+    m_e_remap = rm[0], m_remap_courant = rm[1], m_remap_tilt = rm[2], m_remaps = static_cast<long>(rm[3]);
+    m_remap_boundary = rm[4];
+  }
   take("bc_reaction", m_bc_reaction);
   take("tool_offset", m_tool_offset);
   take("tool_force", m_tool_force);

@@ -2,7 +2,7 @@
 /// the process is counted (global operator new replaced in this test program), and 3,000
 /// production steps of the small battery-carrier tray (contact with both molds, dynamic mass
 /// scaling every 100 steps, the limited penalty every 10, history samples with the element
-/// quality every few steps) after a warm-up must add none. The warm-up covers what is set up
+/// quality every few steps, the column remap every 20) after a warm-up must add none. The warm-up covers what is set up
 /// once: the first history sample names its series and reserves them for the run.
 #include <gtest/gtest.h>
 
@@ -37,6 +37,7 @@ namespace {
 TEST(AllocationFree, StepsOfTheSmallTrayAllocateNothing) {
   std::vector<std::string> sets = SMALL_TRAY;
   sets.push_back("materials.lft.kappa_mode=\"limit\"");
+  sets.push_back("time.remap_interval=20");  // the column remap of the LFT layers, every 20 steps
   const long at_start = g_allocations.load();
   Simulation sim(scene_model("battery_carrier.toml", sets));
   sim.advance_steps(300);

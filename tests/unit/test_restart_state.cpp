@@ -100,6 +100,15 @@ TEST(RestartState, MeshedToolsWithTheirSearchCaches) {
   expect_continued_run_equal("battery_carrier.toml", sets, 2);
 }
 
+TEST(RestartState, ColumnRemapOfTheLftLayers) {
+  // The remap moves material between elements (V0) and books its energy: both are state.
+  std::vector<std::string> sets = test::SMALL_TRAY;
+  sets.push_back("press.final_gap=30");
+  sets.push_back("output.frames=5");
+  sets.push_back("time.remap_interval=20");
+  expect_continued_run_equal("battery_carrier.toml", sets, 2);
+}
+
 TEST(RestartState, RefusesAStateOfAnotherModel) {
   const ModelSpec one = test::scene_model("single_element.toml", {});
   Simulation a(one);

@@ -1,0 +1,115 @@
+#pragma once
+/// \file column_remap.hpp
+/// Column remap of the suspension (LFT) layers: an arbitrary Lagrangian-Eulerian rezone in
+/// the plane of the laminate (core/README.md "Column remap of the LFT layers").
+///
+/// Why: the LFT layers are bonded to a woven layer (WFT) that does not stretch, so the only way
+/// the suspension can be squeezed out of a region (the walls of a tray, pinched first because
+/// of their draft) is to shear relative to the WFT. A Lagrangian hexahedron that follows that
+/// flow tilts: a relative slip s of its outer face over its thickness h gives a corner scaled
+/// Jacobian h / sqrt(h^2 + s^2), below 0.2 at s = 4.9 h, a 5 mm slip of a 1 mm layer. The remap
+/// moves the LFT nodes of each through-thickness column back onto the column's line (the
+/// direction of the WFT's column through the anchor node the LFT shares with it) and lets the
+/// material cross the element faces instead: an Eulerian step of first-order donor-cell
+/// advection of the element fields (material volume, orientation A, penalty modulus kappa).
+///
+/// What moves: the nodes of the LFT columns, except the anchor (the node shared with the WFT,
+/// which stays Lagrangian, so the WFT is untouched) and except columns on a free lateral edge
+/// of the layer (the flow front stays Lagrangian: moving it would push material into elements
+/// that cannot grow). The outermost node (on a mold or a free surface) moves in its surface's
+/// tangent plane to where the plane meets the column line, so it neither enters the mold nor
+/// leaves it; nodes in between go onto the line at their distance along it. Prescribed DOFs
+/// (symmetry planes) keep their coordinates.
+///
+/// What is conserved: across the lateral faces between two LFT elements, the material volume
+/// (sum of V0) exactly (each face's flux leaves one element and enters the other); A stays a
+/// convex combination of admissible orientation tensors (trace 1, positive semidefinite). A
+/// boundary face (mold or free side) that the move sweeps, as an outer node slides over a kink
+/// of the faceted surface, changes the element's domain: its material changes at the element's
+/// own density (J kept), so the penalty is not handed a volume error to push back against each
+/// remap. That sweep is second order in the move and cancels between the elements on either
+/// side of a kink; its sum is reported (ColumnRemapStats::boundary_volume).
+#include <array>
+#include <cstddef>
+#include <cstdint>
+#include <span>
+#include <vector>
+
+namespace lamiflow {
+
+struct ColumnRemapPlan {
+  std::vector<std::int32_t> col_start;  ///< n_columns + 1 offsets into col_nodes
+  std::vector<std::int32_t> col_nodes;  ///< per column: anchor first, then outwards to the outer node
+  std::vector<std::int32_t> col_ref;    ///< per column: the WFT node on the other side of the anchor (its direction)
+  std::vector<double> col_h0;           ///< per column: its length in the reference configuration, mm
+  std::vector<std::int32_t> col_el_start, col_els;  ///< per column: the LFT elements that hold its nodes (CSR)
+  std::vector<std::array<std::int32_t, 4>> faces;  ///< lateral faces shared by two LFT elements
+  std::vector<std::int32_t> face_e1, face_e2;      ///< their elements
+  std::vector<std::array<std::int32_t, 4>> outer_faces;  ///< LFT boundary faces that are not lateral (mold or free side)
+  std::vector<std::int32_t> outer_face_cols;       ///< per outer face node: its column (-1: not a remapped column's outer node)
+  std::vector<std::array<std::int32_t, 4>> bound_faces;  ///< every boundary face of an LFT element (outer, symmetry, edge)
+  std::vector<std::int32_t> bound_face_e;                ///< their elements
+  std::vector<std::int32_t> lft_elements;           ///< elements of the faces
+  // Scratch of apply_column_remap, sized once here: the step loop allocates nothing.
+  std::vector<double> normal;   ///< 3 per column: the outer surface's normal at its outer node
+  std::vector<double> vol;      ///< per element: volume before the move (LFT elements of the faces)
+  std::vector<std::uint8_t> frozen;  ///< per element: crushed or folded, none of its columns moves
+  std::vector<double> dA[6], dK;  ///< per element: A and kappa times the material volume received
+  std::size_t n_columns() const { return col_start.empty() ? 0 : col_start.size() - 1; }
+};
+
+/// Builds the plan. conn: 8 per element (VTK order, zeta edges 0-4, 1-5, 2-6, 3-7 through the
+/// layer); suspension[e]: element e is LFT; dof_bc: 3 per node, >= 0 where prescribed; x, y, z:
+/// the reference coordinates.
+ColumnRemapPlan build_column_remap(std::span<const std::int32_t> conn, std::span<const std::uint8_t> suspension,
+                                   std::size_t n_nodes, std::span<const std::int32_t> dof_bc, std::span<const double> x,
+                                   std::span<const double> y, std::span<const double> z);
+
+/// A column is moved only while no column of the LFT elements around it is crushed to less
+/// than CRUSH_MIN of its reference length, none of those elements has a corner folded over
+/// (corner scaled Jacobian below FOLDED_SJ), and while it tilted by less than TILT_MAX since
+/// the last remap. An element with a column crushed against a convex mold edge, or one that tilted
+/// over within one remap interval, is a distortion that the remap's first-order face fluxes do
+/// not describe (moving the element's other corners drains it of material: measured on the
+/// small tray, J fell 0.02 per remap there); such elements are left to the element checks.
+inline constexpr double CRUSH_MIN = 0.5;
+inline constexpr double TILT_MAX = 0.5;
+/// Not higher: an element that is merely tilted (the flow front's, which stays Lagrangian) would
+/// freeze its neighbours' columns, and the freeze would spread inwards column by column
+/// (measured on tests/data/cases/laminate_strip.toml with 0.5: 12 poor elements instead of 4).
+inline constexpr double FOLDED_SJ = 0.0;
+
+/// What one remap did.
+struct ColumnRemapStats {
+  std::size_t moved = 0;           ///< nodes moved
+  double max_move = 0.0;           ///< largest node displacement, mm
+  double max_courant = 0.0;        ///< largest |flux| / donor volume over the faces
+  double max_tilt_before = 0.0;    ///< largest column tilt |s| / h before the remap
+  std::size_t skipped = 0;         ///< columns left as they are: crushed, tilted over or oblique to their surface
+  double boundary_volume = 0.0;    ///< material volume the boundary faces' sweeps added (+) or removed, mm^3
+};
+
+/// Field pointers the remap updates (element arrays of the whole mesh).
+struct ColumnRemapFields {
+  double* x;
+  double* y;
+  double* z;
+  double* V0;        ///< material (reference) volume per element, mm^3
+  double* A[6];      ///< orientation tensor per element (11, 22, 33, 12, 13, 23)
+  double* kappa;     ///< penalty modulus per element, MPa
+};
+
+/// One remap, first half: moves the column nodes (x, y, z) onto their column lines and records
+/// the element volumes before the move. dx (3 per node, zero where nodes are not column
+/// nodes: the caller zeroes it once) receives each column node's displacement, mm; the caller
+/// may move the nodes further (back onto a mold) and add that to dx before the second half.
+ColumnRemapStats move_column_nodes(ColumnRemapPlan& plan, std::span<const std::int32_t> conn,
+                                   std::span<const std::int32_t> dof_bc, ColumnRemapFields f, std::span<double> dx);
+
+/// Second half: advects V0, A and kappa across the lateral faces (donor cell with the volumes
+/// the faces swept, from dx). dV0 (per element) receives each element's change of V0, for the
+/// caller's masses; st.max_courant is updated.
+void advect_column_fields(ColumnRemapPlan& plan, std::span<const std::int32_t> conn, ColumnRemapFields f,
+                          std::span<double> dV0, std::span<const double> dx, ColumnRemapStats& st);
+
+}  // namespace lamiflow

@@ -1,0 +1,136 @@
+/// Column remap of the LFT layers (core/mesh/column_remap.hpp): which columns it takes, that it
+/// undoes a column tilt, that it conserves the material volume and the material-weighted
+/// orientation exactly, and that it leaves a rigid motion alone.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <numeric>
+
+#include "core/element/hex8.hpp"
+#include "core/mesh/column_remap.hpp"
+#include "core/mesh/element_nodes.hpp"
+#include "core/mesh/mesh.hpp"
+
+namespace lamiflow {
+namespace {
+
+/// Sums of a few hundred O(1) terms: round-off, 1e-12 relative.
+constexpr double TOL_SUM = 1e-12;
+
+/// LFT 1 mm / WFT 2 mm (2 elements) / LFT 1 mm over a 40 x 30 mm patch of 4 x 3 elements.
+struct Laminate {
+  Mesh m;
+  std::vector<std::uint8_t> susp;
+  std::vector<std::int32_t> bc;
+  std::vector<double> V0, A[6], kappa;
+  Laminate() {
+    m = make_block({0.0, 0.0, 0.0}, {40.0, 30.0, 4.0}, {4, 3, 4}, 2, {{1.0, 1}, {2.0, 2}, {1.0, 1}});
+    const std::size_t ne = m.n_elements();
+    susp.resize(ne);
+    for (std::size_t e = 0; e < ne; ++e) susp[e] = m.layer[e] != 1;
+    bc.assign(3 * m.n_nodes(), -1);
+    V0.assign(ne, 0.0);
+    for (std::size_t e = 0; e < ne; ++e) V0[e] = volume(e);
+    for (auto& a : A) a.assign(ne, 0.0);
+    for (std::size_t e = 0; e < ne; ++e) {  // a field that varies element to element
+      const double c = 0.2 + 0.6 * static_cast<double>(e % 7) / 6.0;
+      A[0][e] = c;
+      A[1][e] = 1.0 - c;
+      A[3][e] = 0.1 * (c - 0.5);
+    }
+    kappa.assign(ne, 88.7);
+  }
+  double volume(std::size_t e) const {
+    double x[8], y[8], z[8];
+    gather_hex_nodes(m.hex, m.x, m.y, m.z, e, x, y, z);
+    return 8.0 * det(hex8::parametric_gradient(x, y, z));
+  }
+  ColumnRemapFields fields() {
+    return {m.x.data(), m.y.data(), m.z.data(), V0.data(),
+            {A[0].data(), A[1].data(), A[2].data(), A[3].data(), A[4].data(), A[5].data()}, kappa.data()};
+  }
+};
+
+TEST(ColumnRemap, TakesTheInteriorColumnsOfBothLftLayersAndTheirSharedLateralFaces) {
+  Laminate l;
+  const ColumnRemapPlan p = build_column_remap(l.m.hex, l.susp, l.m.n_nodes(), l.bc, l.m.x, l.m.y, l.m.z);
+  // 5 x 4 node columns per layer, the free edges left out: 3 x 2 interior ones in each layer.
+  EXPECT_EQ(p.n_columns(), 12u);
+  // Lateral faces between two LFT elements in a 4 x 3 layer: 3 x 3 + 4 x 2 = 17 per layer.
+  EXPECT_EQ(p.faces.size(), 34u);
+  for (std::size_t c = 0; c < p.n_columns(); ++c) EXPECT_EQ(p.col_start[c + 1] - p.col_start[c], 2);
+}
+
+TEST(ColumnRemap, SymmetryPlanesAreNotFreeEdges) {
+  Laminate l;
+  for (std::size_t i = 0; i < l.m.n_nodes(); ++i)
+    if (l.m.x[i] == 0.0) l.bc[3 * i] = 0;  // x = 0: a symmetry plane
+  const ColumnRemapPlan p = build_column_remap(l.m.hex, l.susp, l.m.n_nodes(), l.bc, l.m.x, l.m.y, l.m.z);
+  EXPECT_EQ(p.n_columns(), 16u);  // 4 x 2 per layer: the x = 0 row joins
+}
+
+TEST(ColumnRemap, UndoesATiltOfTheOuterNodesAndConservesMaterialAndOrientation) {
+  Laminate l;
+  ColumnRemapPlan p = build_column_remap(l.m.hex, l.susp, l.m.n_nodes(), l.bc, l.m.x, l.m.y, l.m.z);
+  // Tilt the bottom layer's columns: the outer (z = 0) nodes slide 0.3 mm along x, as the
+  // suspension does when it is squeezed out from under the woven layer.
+  for (std::size_t i = 0; i < l.m.n_nodes(); ++i)
+    if (l.m.z[i] == 0.0) l.m.x[i] += 0.3;
+  double v0_sum = 0.0, a_sum[6] = {};
+  for (std::size_t e = 0; e < l.m.n_elements(); ++e) {
+    if (!l.susp[e]) continue;
+    v0_sum += l.V0[e];
+    for (int k = 0; k < 6; ++k) a_sum[k] += l.V0[e] * l.A[k][e];
+  }
+  std::vector<double> dV0(l.m.n_elements(), 0.0), dx(3 * l.m.n_nodes(), 0.0);
+  ColumnRemapStats st = move_column_nodes(p, l.m.hex, l.bc, l.fields(), dx);
+  advect_column_fields(p, l.m.hex, l.fields(), dV0, dx, st);
+  EXPECT_EQ(st.moved, 12u);
+  EXPECT_NEAR(st.max_tilt_before, 0.3, 1e-12);  // 0.3 mm over the 1 mm layer
+  // Interior bottom nodes are back under their anchors; the edge columns stay tilted.
+  for (std::size_t c = 0; c < p.n_columns(); ++c) {
+    const auto a = static_cast<std::size_t>(p.col_nodes[static_cast<std::size_t>(p.col_start[c])]);
+    const auto o = static_cast<std::size_t>(p.col_nodes[static_cast<std::size_t>(p.col_start[c]) + 1]);
+    EXPECT_NEAR(l.m.x[o], l.m.x[a], 1e-12);
+    EXPECT_NEAR(l.m.y[o], l.m.y[a], 1e-12);
+  }
+  double v0_after = 0.0, a_after[6] = {};
+  for (std::size_t e = 0; e < l.m.n_elements(); ++e) {
+    if (!l.susp[e]) continue;
+    v0_after += l.V0[e];
+    for (int k = 0; k < 6; ++k) a_after[k] += l.V0[e] * l.A[k][e];
+    EXPECT_NEAR(l.A[0][e] + l.A[1][e] + l.A[2][e], 1.0, 1e-12) << e;  // still trace 1
+    // The material each element holds matches its new volume to the swept-volume estimate's
+    // second order: (0.3 mm / 10 mm)^2 ~ 1e-3, against the 3e-2 the penalty is asked to hold.
+    EXPECT_NEAR(l.volume(e) / l.V0[e], 1.0, 2e-3) << e;
+  }
+  EXPECT_NEAR(v0_after, v0_sum, TOL_SUM * v0_sum);
+  for (int k = 0; k < 6; ++k) EXPECT_NEAR(a_after[k], a_sum[k], TOL_SUM * v0_sum) << k;
+  // Material moved: the elements next to the edge columns gave or took some.
+  double moved = 0.0;
+  for (double d : dV0) moved += std::abs(d);
+  EXPECT_GT(moved, 1.0);
+}
+
+TEST(ColumnRemap, LeavesARigidRotationAlone) {
+  Laminate l;
+  ColumnRemapPlan p = build_column_remap(l.m.hex, l.susp, l.m.n_nodes(), l.bc, l.m.x, l.m.y, l.m.z);
+  const double c = std::cos(0.7), s = std::sin(0.7);
+  for (std::size_t i = 0; i < l.m.n_nodes(); ++i) {  // about the y axis: the layers tilt too
+    const double x = l.m.x[i], z = l.m.z[i];
+    l.m.x[i] = c * x + s * z + 5.0;
+    l.m.z[i] = -s * x + c * z - 2.0;
+  }
+  const std::vector<double> v0 = l.V0, a0 = l.A[0];
+  std::vector<double> dV0(l.m.n_elements(), 0.0), dx(3 * l.m.n_nodes(), 0.0);
+  ColumnRemapStats st = move_column_nodes(p, l.m.hex, l.bc, l.fields(), dx);
+  advect_column_fields(p, l.m.hex, l.fields(), dV0, dx, st);
+  EXPECT_LT(st.max_move, 1e-12);
+  for (std::size_t e = 0; e < l.m.n_elements(); ++e) {
+    EXPECT_NEAR(l.V0[e], v0[e], 1e-12 * v0[e]);
+    EXPECT_NEAR(l.A[0][e], a0[e], 1e-12);
+  }
+}
+
+}  // namespace
+}  // namespace lamiflow

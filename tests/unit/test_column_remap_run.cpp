@@ -1,0 +1,73 @@
+/// The column remap of the LFT layers in the production loop (time.remap_interval;
+/// core/mesh/column_remap.hpp): a strip of the seed's laminate squeezed between platens
+/// (tests/data/cases/laminate_strip.toml), where the suspension can leave only by shearing
+/// relative to the woven layer. Fully Lagrangian, its columns tilt over near the free edge
+/// (measured: up to 20 elements below a corner scaled Jacobian of 0.2, 6 inverted); with the
+/// remap only the outermost element column, which stays Lagrangian as the flow front, does.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+
+#include "core/element/hex8.hpp"
+#include "core/mesh/element_nodes.hpp"
+#include "tests/support/run_case.hpp"
+
+namespace lamiflow::test {
+namespace {
+
+/// Energy balance of a quasi-static squeeze: the Lagrangian run's error is 1.4e-4 of the work,
+/// the remapped one's 1.7e-4 (its booked remap energy included); 1e-3 leaves a margin.
+constexpr double TOL_ENERGY = 1e-3;
+/// The two discretisations of one squeeze: the final press force differs by 4.4 % (the remap
+/// advects A and the material with a first-order donor cell); 8 % bounds it.
+constexpr double TOL_FORCE = 0.08;
+
+std::unique_ptr<CaseRun> run_strip(long remap_interval) {
+  std::vector<std::string> sets{"output.progress_seconds=0", "time.remap_interval=" + std::to_string(remap_interval)};
+  const std::string file = std::string(LAMIFLOW_SOURCE_DIR) + "/tests/data/cases/laminate_strip.toml";
+  return run_model(geometry::make_model(app::read_case(file, sets)));
+}
+
+/// Elements of the last frame below a corner scaled Jacobian of 0.2, and the largest element
+/// centroid x among them (mm).
+std::pair<int, double> poor_elements(const CaseRun& r) {
+  const Simulation& s = *r.sim;
+  int n = 0;
+  double x_min = 1e300;
+  for (std::size_t e = 0; e < s.n_elements(); ++e) {
+    double x[8], y[8], z[8];
+    gather_hex_nodes(s.mesh().hex, s.x(), s.y(), s.z(), e, x, y, z);
+    if (hex8::corner_scaled_jacobian(x, y, z) < 0.2) {
+      ++n;
+      x_min = std::min(x_min, s.element_centroid(e)[0]);
+    }
+  }
+  return {n, x_min};
+}
+
+TEST(ColumnRemapRun, LaminateStripSqueezedFromUnderTheWovenLayerKeepsItsColumns) {
+  const auto lag = run_strip(0);
+  const auto ale = run_strip(20);
+  const auto [n_lag, x_lag] = poor_elements(*lag);
+  const auto [n_ale, x_ale] = poor_elements(*ale);
+  // Lagrangian: the tilt reaches into the strip (measured 20 elements, from x = 72 mm on).
+  EXPECT_GE(n_lag, 12);
+  // Remapped: only the flow front's element column (x > 95 mm; 2 per LFT layer) is poor.
+  EXPECT_LE(n_ale, 4);
+  if (n_ale > 0) EXPECT_GT(x_ale, 95.0);
+  for (const auto* r : {lag.get(), ale.get()}) {
+    const auto& h = r->sim->history();
+    EXPECT_LT(std::abs(h.at("energy_error").back()), TOL_ENERGY * h.at("external_work").back());
+  }
+  const double f_lag = lag->sim->history().at("press_force").back();
+  const double f_ale = ale->sim->history().at("press_force").back();
+  EXPECT_NEAR(f_ale / f_lag, 1.0, TOL_FORCE);
+  // The material crossed faces (the remap did something) and none was lost: on flat platens the
+  // boundary faces sweep nothing.
+  EXPECT_GT(ale->sim->history().at("remap_energy").size(), 0u);
+  EXPECT_LT(std::abs(ale->sim->history().at("remap_boundary_volume").back()), 1e-6);
+}
+
+}  // namespace
+}  // namespace lamiflow::test
