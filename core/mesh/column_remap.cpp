@@ -32,13 +32,6 @@ void area_vector(const double (&p)[4][3], double (&s)[3]) {
   s[2] = 0.5 * (d1[0] * d2[1] - d1[1] * d2[0]);
 }
 
-double element_volume(std::span<const std::int32_t> conn, const ColumnRemapFields& f, std::size_t e, std::size_t n) {
-  double x[8], y[8], z[8];
-  const std::span<const double> X(f.x, n), Y(f.y, n), Z(f.z, n);
-  gather_hex_nodes(conn, X, Y, Z, e, x, y, z);
-  return 8.0 * det(hex8::parametric_gradient(x, y, z));
-}
-
 }  // namespace
 
 ColumnRemapPlan build_column_remap(std::span<const std::int32_t> conn, std::span<const std::uint8_t> suspension,

@@ -31,7 +31,9 @@ void Simulation::setup_remap() {
     m_surface_index[static_cast<std::size_t>(m_surface_nodes[s])] = static_cast<std::int32_t>(s);
 }
 
-/// Stored penalty energy of the suspension elements the remap changes, mJ.
+/// Stored penalty energy of the suspension elements the remap changes, mJ: 1/2 kappa (J - 1)^2 V0
+/// with the element's kappa, as the kernel stores it (kappa_mode fixed and limit; with the
+/// adaptive kappa of Eq. 19 the kernel's compression value differs and this booking is approximate).
 static double penalty_energy(const ColumnRemapPlan& plan, std::span<const std::int32_t> conn, const double* x,
                              const double* y, const double* z, std::size_t nn, const double* V0, const double* kappa) {
   double e_sum = 0.0;
