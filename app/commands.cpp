@@ -28,6 +28,7 @@
 #include "core/time/accuracy.hpp"
 #include "geometry/tray.hpp"
 #include "reports/file_io.hpp"
+#include "reports/stop_signals.hpp"
 #include "reports/html_report.hpp"
 #include "reports/results_file.hpp"
 #include "reports/results_sink.hpp"
@@ -62,27 +63,18 @@ extern "C" void on_stop_signal(int sig) {
 
 class StopSignals {
  public:
-  StopSignals() {
-    g_stop.store(false);
-    g_signal = 0;
-    struct sigaction sa {};
-    sa.sa_handler = on_stop_signal;
-    sigemptyset(&sa.sa_mask);
-    sa.sa_flags = SA_RESETHAND;
-    sigaction(SIGINT, &sa, &m_old_int);
-    sigaction(SIGTERM, &sa, &m_old_term);
-  }
-  ~StopSignals() {
-    sigaction(SIGINT, &m_old_int, nullptr);
-    sigaction(SIGTERM, &m_old_term, nullptr);
-  }
-  StopSignals(const StopSignals&) = delete;
-  StopSignals& operator=(const StopSignals&) = delete;
+  StopSignals() : m_scope(cleared()) {}
   const std::atomic<bool>& flag() const { return g_stop; }
   int signal() const { return g_signal; }
 
  private:
-  struct sigaction m_old_int {}, m_old_term {};
+  /// The flags are cleared before the handler is installed: a signal in between is not lost.
+  static void (*cleared())(int) {
+    g_stop.store(false);
+    g_signal = 0;
+    return on_stop_signal;
+  }
+  reports::ScopedStopSignals m_scope;
 };
 
 /// An error of reading a case or building its model, naming the case file (the reader's own

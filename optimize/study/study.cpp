@@ -25,6 +25,7 @@
 #include "optimize/designs.hpp"
 #include "optimize/minimize.hpp"
 #include "reports/results_file.hpp"
+#include "reports/stop_signals.hpp"
 
 extern char** environ;
 
@@ -621,25 +622,16 @@ extern "C" void on_study_signal(int sig) { g_study_signal = sig; }
 
 class StudySignals {
  public:
-  StudySignals() {
-    g_study_signal = 0;
-    struct sigaction sa {};
-    sa.sa_handler = on_study_signal;
-    sigemptyset(&sa.sa_mask);
-    sa.sa_flags = SA_RESETHAND;
-    sigaction(SIGINT, &sa, &m_int);
-    sigaction(SIGTERM, &sa, &m_term);
-  }
-  ~StudySignals() {
-    sigaction(SIGINT, &m_int, nullptr);
-    sigaction(SIGTERM, &m_term, nullptr);
-  }
-  StudySignals(const StudySignals&) = delete;
-  StudySignals& operator=(const StudySignals&) = delete;
+  StudySignals() : m_scope(cleared()) {}
   static int signal() { return g_study_signal; }
 
  private:
-  struct sigaction m_int {}, m_term {};
+  /// The record is cleared before the handler is installed: a signal in between is not lost.
+  static void (*cleared())(int) {
+    g_study_signal = 0;
+    return on_study_signal;
+  }
+  reports::ScopedStopSignals m_scope;
 };
 
 const char* signal_name(int sig) { return sig == SIGTERM ? "SIGTERM" : "SIGINT"; }
