@@ -34,13 +34,20 @@ void Simulation::setup_remap() {
 /// Stored penalty energy of the suspension elements the remap changes, mJ: 1/2 kappa (J - 1)^2 V0
 /// with the element's kappa, as the kernel stores it (kappa_mode fixed and limit; with the
 /// adaptive kappa of Eq. 19 the kernel's compression value differs and this booking is approximate).
+/// With `volumes` (per element, those before the move) the volumes are read, else measured.
 static double penalty_energy(const ColumnRemapPlan& plan, std::span<const std::int32_t> conn, const double* x,
-                             const double* y, const double* z, std::size_t nn, const double* V0, const double* kappa) {
+                             const double* y, const double* z, std::size_t nn, const double* V0, const double* kappa,
+                             const double* volumes = nullptr) {
   double e_sum = 0.0;
   for (std::int32_t e : plan.lft_elements) {
-    double px[8], py[8], pz[8];
-    gather_hex_nodes(conn, {x, nn}, {y, nn}, {z, nn}, static_cast<std::size_t>(e), px, py, pz);
-    const double vol = 8.0 * det(hex8::parametric_gradient(px, py, pz));
+    double vol = 0.0;
+    if (volumes) {
+      vol = volumes[e];
+    } else {
+      double px[8], py[8], pz[8];
+      gather_hex_nodes(conn, {x, nn}, {y, nn}, {z, nn}, static_cast<std::size_t>(e), px, py, pz);
+      vol = 8.0 * det(hex8::parametric_gradient(px, py, pz));
+    }
     const double j = vol / V0[e];
     e_sum += 0.5 * kappa[e] * (j - 1.0) * (j - 1.0) * V0[e];
   }
@@ -50,11 +57,13 @@ static double penalty_energy(const ColumnRemapPlan& plan, std::span<const std::i
 void Simulation::remap_lft() {
   const std::size_t nn = n_nodes();
   const double ke0 = kinetic_energy();
-  const double es0 = penalty_energy(m_remap, m_conn, m_x.data(), m_y.data(), m_z.data(), nn, m_V0.data(), m_kappa.data());
   ColumnRemapFields f{m_x.data(), m_y.data(), m_z.data(), m_V0.data(),
                       {m_A[0].data(), m_A[1].data(), m_A[2].data(), m_A[3].data(), m_A[4].data(), m_A[5].data()},
                       m_kappa.data()};
   ColumnRemapStats st = move_column_nodes(m_remap, m_conn, m_dof_bc, f, m_remap_dx);
+  // The penalty energy before: from the volumes the move recorded before it (V0, kappa unchanged).
+  const double es0 = penalty_energy(m_remap, m_conn, m_x.data(), m_y.data(), m_z.data(), nn, m_V0.data(),
+                                    m_kappa.data(), m_remap.vol.data());
   // An outer node does not go into a mold: the tangent-plane move can put it inside a convex
   // (or faceted) mold by about s^2 / 2R, which the kinematic contact would take back as a
   // normal velocity kick of d / dt the next step; such a node is put back onto the surface.
