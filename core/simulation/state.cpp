@@ -108,22 +108,23 @@ std::size_t samples_of(const std::map<std::string, std::vector<double>>& history
   return it == history.end() ? 0 : it->second.size();
 }
 
-const std::vector<double>& real_field(const SimulationState& st, const char* name, std::size_t n) {
-  const auto it = st.reals.find(name);
-  if (it == st.reals.end()) throw std::invalid_argument(fmt::format("restart state: no field '{}'", name));
+/// The field `name` of a state's reals or ints, with the size the model needs.
+template <class T>
+const std::vector<T>& state_field(const std::map<std::string, std::vector<T>>& fields, const char* name, std::size_t n) {
+  const auto it = fields.find(name);
+  if (it == fields.end()) throw std::invalid_argument(fmt::format("restart state: no field '{}'", name));
   if (it->second.size() != n)
     throw std::invalid_argument(
         fmt::format("restart state: field '{}' has {} values, the model needs {}", name, it->second.size(), n));
   return it->second;
 }
 
+const std::vector<double>& real_field(const SimulationState& st, const char* name, std::size_t n) {
+  return state_field(st.reals, name, n);
+}
+
 const std::vector<std::int64_t>& int_field(const SimulationState& st, const char* name, std::size_t n) {
-  const auto it = st.ints.find(name);
-  if (it == st.ints.end()) throw std::invalid_argument(fmt::format("restart state: no field '{}'", name));
-  if (it->second.size() != n)
-    throw std::invalid_argument(
-        fmt::format("restart state: field '{}' has {} values, the model needs {}", name, it->second.size(), n));
-  return it->second;
+  return state_field(st.ints, name, n);
 }
 
 }  // namespace
