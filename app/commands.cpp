@@ -34,6 +34,7 @@
 #include "reports/results_sink.hpp"
 #include "reports/structural_export.hpp"
 #include "reports/structural_map.hpp"
+#include "reports/structural_solve.hpp"
 #include "geometry/target_mesh.hpp"
 #include "reports/vtk_export.hpp"
 
@@ -98,6 +99,96 @@ const char* verdict_word(const reports::ReportSummary& r) {
 }
 
 }  // namespace
+
+namespace {
+
+/// The run's resolved case (results.h5 attribute resolved_case) with `sets` on top.
+Case resolved_case(const fs::path& path, const std::vector<std::string>& sets) {
+  std::string resolved;
+  {
+    const reports::ResultsReader r(path.string());
+    resolved = r.attribute("resolved_case");
+  }
+  if (resolved.empty()) throw std::invalid_argument(fmt::format("{}: no resolved case (attribute resolved_case)", path.string()));
+  return parse_case(resolved, path.string() + " (resolved_case)", sets);
+}
+
+/// The [structure] options of a run's resolved case `c`, shared by export, map and structure:
+/// every suspension (LFT) material needs fibre and matrix properties, else the error names
+/// the keys (`command` names the command in it).
+reports::StructuralExportOptions structure_options(const fs::path& path, const Case& c, const char* command) {
+  const StructureSection& st = c.structure;
+  reports::StructuralExportOptions eo;
+  eo.model = stiffness::parse_model(st.model);
+  eo.max_materials = st.max_materials;
+  eo.wft = st.wft;
+  validate(eo.wft, "structure.wft");
+  for (const auto& [mname, m] : c.materials) {
+    if (m.type != "suspension") continue;
+    std::vector<std::string> missing;
+    if (st.fibre_modulus <= 0) missing.push_back("structure.lft.fibre_modulus (MPa, > 0; E-glass 72000)");
+    if (st.fibre_poisson <= -1) missing.push_back("structure.lft.fibre_poisson (-1 < nu < 0.5; E-glass 0.22)");
+    if (st.matrix_modulus <= 0) missing.push_back("structure.lft.matrix_modulus (MPa, > 0; PP 1500)");
+    if (st.matrix_poisson <= -1) missing.push_back("structure.lft.matrix_poisson (-1 < nu < 0.5; PP 0.35)");
+    if (st.fibre_volume_fraction < 0) missing.push_back("structure.lft.fibre_volume_fraction (0 <= f < 1; seed 0.20)");
+    const double a = st.aspect_ratio > 0 ? st.aspect_ratio : m.aspect_ratio;
+    if (!(a > 0))
+      missing.push_back(fmt::format("structure.lft.aspect_ratio or materials.{}.aspect_ratio (>= 1)", mname));
+    if (!missing.empty())
+      throw std::invalid_argument(fmt::format(
+          "{}: the {} needs the LFT's fibre and matrix properties (material '{}'); not given: {}. "
+          "Set them in [structure.lft] of the case or with --set, e.g. --set structure.lft.fibre_modulus=72000",
+          path.string(), command, mname, fmt::join(missing, "; ")));
+    reports::LftMaterialSpec spec;
+    spec.constituents = {st.fibre_modulus, st.fibre_poisson, st.matrix_modulus, st.matrix_poisson, st.fibre_volume_fraction, a};
+    stiffness::validate(spec.constituents, "structure.lft");
+    spec.closure = orientation::parse_closure(st.closure == "material" ? m.closure : st.closure);
+    eo.lft.emplace(mname, spec);
+  }
+  return eo;
+}
+
+reports::StructuralExportOptions structure_options(const fs::path& path, const std::vector<std::string>& sets, const char* command) {
+  return structure_options(path, resolved_case(path, sets), command);
+}
+
+/// [structure.load] of a case as the solver's load case.
+reports::StructuralLoad structural_load(const StructureSection& st) {
+  reports::StructuralLoad l;
+  l.clamp = st.clamp;
+  l.symmetry = st.symmetry;
+  for (int d = 0; d < 3; ++d) l.force[d] = st.force.at(d);
+  l.force_on = st.force_on;
+  l.pressure = st.pressure;
+  l.pressure_on = st.pressure_on;
+  l.tolerance = st.set_tolerance;
+  return l;
+}
+
+fs::path results_path(const std::string& run) {
+  const fs::path path = fs::is_directory(run) ? fs::path(run) / "results.h5" : fs::path(run);
+  if (!fs::exists(path)) throw std::invalid_argument(fmt::format("{}: no such results file", path.string()));
+  return path;
+}
+
+}  // namespace
+
+/// After a completed run whose case has [structure.load]: the load case solved into
+/// RUN_DIR/structure for the report (`lamiflow structure`). Its failures are warnings: the
+/// molding run stands, and the report says why the structure was not solved.
+void solve_structure_of_run(const std::string& dir, bool quiet) {
+  const fs::path path = fs::path(dir) / "results.h5";
+  try {
+    const Case c = resolved_case(path, {});
+    if (!c.structure.has_load()) return;
+    const reports::StructuralSolution s =
+        reports::solve_structure(path.string(), (fs::path(dir) / "structure").string(), structure_options(path, c, "structure"), structural_load(c.structure));
+    if (!s.solved) fmt::print(stderr, "warning: the structural load case was not solved: {}\n", s.why);
+    else if (!quiet) fmt::print(stderr, "{}", s.text());
+  } catch (const std::exception& e) {
+    fmt::print(stderr, "warning: the structural load case was not solved: {}\n", e.what());
+  }
+}
 
 int drive_run(const RunOptions& o, const std::string& dir, Simulation& sim, std::unique_ptr<reports::ResultsSink>& sink) {
   sim.set_progress([](const Progress& p) {
@@ -189,6 +280,7 @@ int drive_run(const RunOptions& o, const std::string& dir, Simulation& sim, std:
   sink.reset();  // results.h5 closed before the report reads it
   // After a failed write the disk is full or the file damaged: no report (`lamiflow report`
   // writes it once there is room again).
+  if (o.report && !broken && rc == exit_ok) solve_structure_of_run(dir, o.quiet);
   if (o.report && !broken && rc != exit_io_failure) {
     try {
       const reports::ReportSummary r = reports::write_report(dir);
@@ -331,57 +423,6 @@ int report_run(const std::string& run_dir, const reports::ReportOptions& options
   }
 }
 
-namespace {
-
-/// The [structure] options of a run's resolved case with `sets` on top, shared by export and
-/// map: every suspension (LFT) material needs fibre and matrix properties, else the error names
-/// the keys (`command` names the command in it).
-reports::StructuralExportOptions structure_options(const fs::path& path, const std::vector<std::string>& sets, const char* command) {
-  std::string resolved;
-  {
-    const reports::ResultsReader r(path.string());
-    resolved = r.attribute("resolved_case");
-  }
-  if (resolved.empty()) throw std::invalid_argument(fmt::format("{}: no resolved case (attribute resolved_case)", path.string()));
-  const Case c = parse_case(resolved, path.string() + " (resolved_case)", sets);
-  const StructureSection& st = c.structure;
-  reports::StructuralExportOptions eo;
-  eo.model = stiffness::parse_model(st.model);
-  eo.max_materials = st.max_materials;
-  eo.wft = st.wft;
-  validate(eo.wft, "structure.wft");
-  for (const auto& [mname, m] : c.materials) {
-    if (m.type != "suspension") continue;
-    std::vector<std::string> missing;
-    if (st.fibre_modulus <= 0) missing.push_back("structure.lft.fibre_modulus (MPa, > 0; E-glass 72000)");
-    if (st.fibre_poisson <= -1) missing.push_back("structure.lft.fibre_poisson (-1 < nu < 0.5; E-glass 0.22)");
-    if (st.matrix_modulus <= 0) missing.push_back("structure.lft.matrix_modulus (MPa, > 0; PP 1500)");
-    if (st.matrix_poisson <= -1) missing.push_back("structure.lft.matrix_poisson (-1 < nu < 0.5; PP 0.35)");
-    if (st.fibre_volume_fraction < 0) missing.push_back("structure.lft.fibre_volume_fraction (0 <= f < 1; seed 0.20)");
-    const double a = st.aspect_ratio > 0 ? st.aspect_ratio : m.aspect_ratio;
-    if (!(a > 0))
-      missing.push_back(fmt::format("structure.lft.aspect_ratio or materials.{}.aspect_ratio (>= 1)", mname));
-    if (!missing.empty())
-      throw std::invalid_argument(fmt::format(
-          "{}: the {} needs the LFT's fibre and matrix properties (material '{}'); not given: {}. "
-          "Set them in [structure.lft] of the case or with --set, e.g. --set structure.lft.fibre_modulus=72000",
-          path.string(), command, mname, fmt::join(missing, "; ")));
-    reports::LftMaterialSpec spec;
-    spec.constituents = {st.fibre_modulus, st.fibre_poisson, st.matrix_modulus, st.matrix_poisson, st.fibre_volume_fraction, a};
-    stiffness::validate(spec.constituents, "structure.lft");
-    spec.closure = orientation::parse_closure(st.closure == "material" ? m.closure : st.closure);
-    eo.lft.emplace(mname, spec);
-  }
-  return eo;
-}
-
-fs::path results_path(const std::string& run) {
-  const fs::path path = fs::is_directory(run) ? fs::path(run) / "results.h5" : fs::path(run);
-  if (!fs::exists(path)) throw std::invalid_argument(fmt::format("{}: no such results file", path.string()));
-  return path;
-}
-
-}  // namespace
 
 int export_run(const ExportOptions& o) {
   try {
@@ -413,6 +454,12 @@ int map_run(const MapOptions& o) {
     mo.points = o.points;
     const geometry::TargetMesh target = geometry::read_target_mesh(o.target);
     const reports::StructuralMap m = reports::map_run(path.string(), target, o.output, mo);
+    // The run's report lists the maps made from it (report section "Structure").
+    {
+      const fs::path rec = path.parent_path() / "maps" / (fs::path(o.output).stem().string() + ".map.json");
+      fs::create_directories(rec.parent_path());
+      reports::write_file_atomic(rec.string(), m.json());
+    }
     fmt::print("map: {} target {} ({} nodes) from frame {} (t = {:.6g} s), {} material cards\n{}wrote {} and {} in {:.2f} s\n",
                target.n_elements(), target.shells ? "shells" : "solids", target.n_nodes(), m.frame, m.time, m.card_local.size(),
                m.table(), o.output, reports::map_json_path(o.output),
@@ -422,6 +469,30 @@ int map_run(const MapOptions& o) {
     fmt::print(stderr, "error: {}\n", e.what());
     return exit_io_failure;
   } catch (const std::exception& e) {  // bad input: the case keys, the target mesh, no overlap
+    fmt::print(stderr, "error: {}\n", e.what());
+    return exit_bad_input;
+  }
+}
+
+int structure_run(const StructureOptions& o) {
+  try {
+    const fs::path path = results_path(o.run);
+    const Case c = resolved_case(path, o.sets);
+    if (!c.structure.has_load())
+      throw std::invalid_argument(fmt::format(
+          "{}: the case has no [structure.load]: give supports and a load, e.g. --set 'structure.load.clamp=[\"xmin\"]' "
+          "--set 'structure.load.force=[0, 0, -100]' (templates/README.md [structure.load])",
+          path.string()));
+    reports::StructuralExportOptions eo = structure_options(path, c, "structure");
+    eo.frame = o.frame;
+    const std::string dir = o.output.empty() ? (path.parent_path() / "structure").string() : o.output;
+    const reports::StructuralSolution s = reports::solve_structure(path.string(), dir, eo, structural_load(c.structure));
+    fmt::print("{}wrote {} (part.inp, structure.vtu, structure.json) in {:.2f} s\n", s.text(), dir, s.seconds);
+    return s.solved ? exit_ok : exit_simulation_failure;
+  } catch (const reports::IoError& e) {
+    fmt::print(stderr, "error: {}\n", e.what());
+    return exit_io_failure;
+  } catch (const std::exception& e) {
     fmt::print(stderr, "error: {}\n", e.what());
     return exit_bad_input;
   }

@@ -93,6 +93,18 @@ struct MapOptions {
 /// positions), 4 when the output cannot be written.
 int map_run(const MapOptions& o);
 
+struct StructureOptions {
+  std::string run;                     ///< RUN_DIR or its results.h5
+  std::string output;                  ///< -o DIR; empty: RUN_DIR/structure (the report's)
+  int frame = -1;                      ///< -1: the last frame
+  std::vector<std::string> sets;       ///< --set on the run's resolved case ([structure] keys)
+};
+/// `lamiflow structure RUN_DIR`: the case's [structure.load] solved by CalculiX on the formed
+/// part (reports/structural_solve.hpp). Exit 2 on bad input (no load, a set, missing fibre or
+/// matrix properties naming the keys), 3 when CalculiX refuses the part or fails (its message
+/// printed), 4 when an output cannot be written.
+int structure_run(const StructureOptions& o);
+
 /// `lamiflow report RUN_DIR`: regenerates report/ (and results.pvd, vtk/) from results.h5.
 int report_run(const std::string& run_dir, const reports::ReportOptions& options = {});
 

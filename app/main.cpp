@@ -100,6 +100,17 @@ int main(int argc, char** argv) {
                                             "collapsed, shells n^2 lines through the laminate)")->capture_default_str()->check(CLI::Range(2, 12));
   c_map->add_option("--set", mpo.sets, "Override a key of the run's resolved case, e.g. structure.lft.fibre_modulus=72000 (repeatable)");
 
+  StructureOptions sto;
+  auto* c_structure = app.add_subcommand("structure", "Solve the case's [structure.load] (clamped and symmetry sets, a force, a pressure) "
+                                                      "on the formed part with CalculiX: the export's deck of one frame, one linear static "
+                                                      "step; writes OUT_DIR/part.inp, structure.vtu (displacement, von Mises) and "
+                                                      "structure.json, which the report draws. `lamiflow run` does it by itself when the case has "
+                                                      "a load. Exit 3 when CalculiX refuses the part (e.g. an inverted element)");
+  c_structure->add_option("run", sto.run, "Run output folder or results.h5")->required()->check(CLI::ExistingPath);
+  c_structure->add_option("-o,--output", sto.output, "Output folder (default: RUN_DIR/structure, where the report looks)");
+  c_structure->add_option("--frame", sto.frame, "Frame index (default: the last)")->check(CLI::Range(0, 100000000));
+  c_structure->add_option("--set", sto.sets, "Override a key of the run's resolved case, e.g. 'structure.load.clamp=[\"xmin\"]' (repeatable)");
+
   auto* c_report = app.add_subcommand("report", "Regenerate report/ of a finished run from its results.h5, or the page of a "
                                                 "study (a `lamiflow doe` or `lamiflow optimize` folder: plan.json) from its files, running nothing");
   c_report->add_option("dir", report_dir, "Run output folder (results.h5) or study folder (plan.json); the other options are for runs")
@@ -316,6 +327,7 @@ int main(int argc, char** argv) {
     if (*c_hist) return history_csv(hist_run, hist_cols, hist_every);
     if (*c_export) return export_run(exo);
     if (*c_map) return map_run(mpo);
+    if (*c_structure) return structure_run(sto);
     if (*c_report) {
       ro.images = !ro_no_images;
       ro.vtk = !ro_no_vtk;

@@ -198,6 +198,16 @@ void StructureSection::visit(Visitor& v) {
   v.value({"G13", "MPa", "Transverse shear modulus 13.", 0.0, INF, true}, wft.G13);
   v.value({"G23", "MPa", "Transverse shear modulus 23.", 0.0, INF, true}, wft.G23);
   v.end_section();
+  v.begin_section("load", "A linear static load case on the formed part, solved by CalculiX (`lamiflow structure`; `lamiflow run` solves it before the report, which shows its displacement and von Mises maps; reports/README.md \"Structural load case\"). Node sets are the faces of the formed part's bounding box: \"xmin\", \"xmax\", \"ymin\", \"ymax\", \"zmin\", \"zmax\" (the nodes within set_tolerance of that face). A quarter or half model needs its symmetry planes here.");
+  static const std::vector<std::string> faces{"xmin", "xmax", "ymin", "ymax", "zmin", "zmax"};
+  v.value({"clamp", "-", "Node sets held in all three directions; empty with no symmetry: no load case.", -INF, INF, false, false, faces, 0, 6}, clamp);
+  v.value({"symmetry", "-", "Node sets held normal to their face only (symmetry planes of a half or quarter model: \"xmin\", \"ymin\").", -INF, INF, false, false, faces, 0, 6}, symmetry);
+  v.value({"force", "N", "Total force [Fx, Fy, Fz], spread evenly over the nodes of force_on.", -INF, INF, false, false, {}, 3, 3}, force);
+  v.value({"force_on", "-", "Node set carrying the force.", -INF, INF, false, false, faces}, force_on);
+  v.value({"pressure", "MPa", "Pressure on every face of the skin pressure_on (positive: pushing onto the part), e.g. a battery's weight over the tray.", -INF, INF}, pressure);
+  v.value({"pressure_on", "-", "Skin of the laminate carrying the pressure: top or bottom (as molded).", -INF, INF, false, false, {"top", "bottom"}}, pressure_on);
+  v.value({"set_tolerance", "mm", "Distance from the bounding-box face within which a node belongs to its set.", 0.0, INF}, set_tolerance);
+  v.end_section();
   v.end_section();
 }
 

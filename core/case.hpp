@@ -204,6 +204,15 @@ struct StructureSection {
   double aspect_ratio = 0.0;           ///< 0: the LFT material's aspect_ratio
   // [structure.wft]: the woven layer at the structure's temperature (seed Table 1, 25 C)
   OrthotropicParams wft{20000.0, 20000.0, 5000.0, 0.067, 0.3, 0.3, 3950.0, 3950.0, 3950.0};
+  // [structure.load]: a load case on the formed part (`lamiflow structure`, CalculiX); sets are
+  // faces of the formed part's bounding box: xmin, xmax, ymin, ymax, zmin, zmax
+  std::vector<std::string> clamp, symmetry;
+  std::vector<double> force{0.0, 0.0, 0.0};  ///< N, in all, over the nodes of force_on
+  std::string force_on = "xmax";
+  double pressure = 0.0;                     ///< MPa on the skin pressure_on
+  std::string pressure_on = "top";
+  double set_tolerance = 0.2;                ///< mm
+  bool has_load() const { return !clamp.empty() || !symmetry.empty() || pressure != 0.0 || force[0] != 0.0 || force[1] != 0.0 || force[2] != 0.0; }
   void visit(Visitor& v);
 };
 

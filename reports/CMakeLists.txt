@@ -2,6 +2,13 @@
 # images (VTK through OSMesa) and the HTML report. HDF5, VTK, OSMesa and toml++ are PRIVATE.
 find_package(HDF5 REQUIRED COMPONENTS C)
 find_package(tomlplusplus REQUIRED)
+find_package(nlohmann_json REQUIRED)
+# CalculiX for `lamiflow structure` (reports/structural_solve.hpp): the ccx found here is the
+# default, $LAMIFLOW_CCX overrides it at run time (Debian package calculix-ccx).
+find_program(LAMIFLOW_CCX_EXECUTABLE ccx)
+if(NOT LAMIFLOW_CCX_EXECUTABLE)
+  set(LAMIFLOW_CCX_EXECUTABLE "")
+endif()
 find_package(VTK 9.1 REQUIRED COMPONENTS CommonCore CommonDataModel CommonColor FiltersCore FiltersSources
              FiltersGeneral FiltersGeometry IOXML IOImage RenderingCore RenderingOpenGL2 RenderingAnnotation
              RenderingFreeType InteractionStyle)
@@ -11,11 +18,13 @@ find_path(LAMIFLOW_OSMESA_INCLUDE_DIR GL/osmesa.h REQUIRED)
 file(GLOB_RECURSE LAMIFLOW_REPORTS_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
 add_library(lamiflow_reports STATIC ${LAMIFLOW_REPORTS_SOURCES})
 target_link_libraries(lamiflow_reports PUBLIC lamiflow_core
-  PRIVATE hdf5::hdf5 tomlplusplus::tomlplusplus
+  PRIVATE hdf5::hdf5 tomlplusplus::tomlplusplus nlohmann_json::nlohmann_json
           VTK::CommonCore VTK::CommonDataModel VTK::CommonColor VTK::FiltersCore VTK::FiltersSources
           VTK::FiltersGeneral VTK::FiltersGeometry VTK::IOXML VTK::IOImage VTK::RenderingCore
           VTK::RenderingOpenGL2 VTK::RenderingAnnotation VTK::RenderingFreeType VTK::InteractionStyle)
 target_include_directories(lamiflow_reports PRIVATE ${LAMIFLOW_OSMESA_INCLUDE_DIR})
+set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/structural_solve.cpp PROPERTIES
+  COMPILE_DEFINITIONS "LAMIFLOW_CCX_DEFAULT=\"${LAMIFLOW_CCX_EXECUTABLE}\"")
 # VTK's object factories (OpenGL2 mappers, FreeType text) register through autoinit; without
 # it rendering crashes (the Debian packages measured; see reports/README.md).
 vtk_module_autoinit(TARGETS lamiflow_reports MODULES VTK::RenderingOpenGL2 VTK::RenderingFreeType

@@ -1,4 +1,5 @@
 #include "reports/html_report.hpp"
+#include "reports/structural_solve.hpp"
 
 #include <algorithm>
 #include <chrono>
@@ -10,6 +11,8 @@
 #include <stdexcept>
 
 #include <fmt/format.h>
+#include <fmt/ranges.h>
+#include <nlohmann/json.hpp>
 
 #include "reports/report_templates.hpp"
 #include "reports/results_file.hpp"
@@ -40,6 +43,37 @@ struct Table {
 std::string figure(const std::string& png, const std::string& caption) {
   return fmt::format("<figure><img src=\"{}\" alt=\"{}\" loading=\"eager\"><figcaption>{}</figcaption></figure>\n", html_escape(png),
                      html_escape(caption), html_escape(caption));
+}
+
+/// The quality table of one `lamiflow map` (its OUT.map.json, structural_map.hpp), as HTML.
+std::string map_quality_html(const std::string& path) {
+  nlohmann::json j;
+  try {
+    std::ifstream in(path);
+    j = nlohmann::json::parse(in);
+  } catch (const std::exception& e) {
+    return "<p class=\"fail\">" + html_escape(path) + ": unreadable (" + html_escape(e.what()) + ")</p>\n";
+  }
+  const auto g = [&](const nlohmann::json& o, const char* k) { return o.contains(k) && o[k].is_number() ? o[k].get<double>() : NaN; };
+  const auto v = [](double x) { return std::isfinite(x) ? fmt::format("{:.4g}", x) : std::string("-"); };
+  std::string h = fmt::format(
+      "<h3>Map onto {} ({} {} elements, frame {}, t = {} s)</h3>\n<p>Covered {} % of the target's volume; {} elements partly "
+      "outside the part, {} spanning several molding materials ({} % of the volume); {} material cards, grouping error max {} %, "
+      "RMS {} %; {} sample points per direction.</p>\n",
+      html_escape(j.value("target", std::string("?"))), j.value("elements", 0), html_escape(j.value("kind", std::string())), j.value("frame", 0),
+      v(g(j, "time")), v(100 * g(j, "covered_fraction")), j.value("partial_elements", 0), j.value("mixed_elements", 0),
+      v(100 * g(j, "mixed_fraction")), j.value("cards", 0), v(100 * g(j, "grouping_error_max")), v(100 * g(j, "grouping_error_rms")),
+      j.value("points_per_direction", 0));
+  h += "<table><tr><th>field</th><th>unit</th><th>samples</th><th>source mean</th><th>mapped mean</th><th>source RMS</th>"
+       "<th>mapped RMS</th><th>difference RMS</th><th>difference max</th></tr>\n";
+  if (j.contains("fields") && j["fields"].is_array())
+    for (const auto& f : j["fields"])
+      h += fmt::format("<tr><td>{}</td><td>{}</td><td class=\"num\">{}</td><td class=\"num\">{}</td><td class=\"num\">{}</td>"
+                       "<td class=\"num\">{}</td><td class=\"num\">{}</td><td class=\"num\">{}</td><td class=\"num\">{}</td></tr>\n",
+                       html_escape(f.value("field", std::string())), html_escape(f.value("unit", std::string())), f.value("samples", 0),
+                       v(g(f, "source_mean")), v(g(f, "mapped_mean")), v(g(f, "source_rms")), v(g(f, "mapped_rms")), v(g(f, "diff_rms")),
+                       v(g(f, "diff_max")));
+  return h + "</table>\n";
 }
 
 std::string replace_all(std::string s, const std::string& key, const std::string& value) {
@@ -197,6 +231,11 @@ ReportSummary write_report(const std::string& run_dir, const ReportOptions& o) {
     view3d = std::make_unique<View3dWriter>(c, out, n, snaps, o.view3d_budget);
     sum.view3d_seconds += seconds_since(t0);
   }
+  // The structural load case (`lamiflow structure`, structural_solve.hpp), if one was solved.
+  bool structure_found = false;
+  const StructuralSolution structure = read_structural_solution((dir / "structure").string(), img != nullptr, structure_found);
+  const bool structure_stale = structure_found && structure.results_stamp != structural_results_stamp((dir / "results.h5").string());
+  std::vector<std::string> structure_html;
   RunMetrics& m = sum.metrics;
   FillResult fill;
   std::vector<std::string> snapshot_html, fibre_html, map_html;
@@ -238,6 +277,24 @@ ReportSummary write_report(const std::string& run_dir, const ReportOptions& o) {
         ++sum.images;
       }
     };
+    if (structure.solved && !structure_stale && k == structure.frame && !structure.displacement.empty()) {
+      const std::string cap = caption(f);
+      std::vector<double> umag(c.n_nodes()), vm(c.n_elements(), NaN);
+      for (std::size_t i = 0; i < umag.size(); ++i)
+        umag[i] = std::hypot(structure.displacement[3 * i], structure.displacement[3 * i + 1], structure.displacement[3 * i + 2]);
+      for (std::size_t st = 0; st < c.topo.n_stacks(); ++st) {  // the largest through the laminate, shown on its top
+        double hi = NaN;
+        for (auto i = c.topo.stack_offsets[st]; i < c.topo.stack_offsets[st + 1]; ++i) {
+          const double v = structure.von_mises[static_cast<std::size_t>(c.topo.stack_elements[i])];
+          if (std::isfinite(v) && !(v <= hi)) hi = v;
+        }
+        for (auto i = c.topo.stack_offsets[st]; i < c.topo.stack_offsets[st + 1]; ++i) vm[static_cast<std::size_t>(c.topo.stack_elements[i])] = hi;
+      }
+      draw("structure_displacement.png", "Structural load case: displacement magnitude (CalculiX), on the part of " + cap, structure_html,
+           [&](const std::string& p) { img->skin_map(f, umag, false, "mm", "|u| of the load case, formed part of " + cap, p); });
+      draw("structure_von_mises.png", "Structural load case: von Mises stress, the largest through the laminate (CalculiX), on the part of " + cap,
+           structure_html, [&](const std::string& p) { img->skin_map(f, vm, true, "MPa", "von Mises (max through the laminate), " + cap, p); });
+    }
     if (is_snap) {
       const std::string cap = caption(f);
       draw(fmt::format("deformation_{:06d}.png", k), "Deformation, " + cap, snapshot_html,
@@ -430,6 +487,54 @@ ReportSummary write_report(const std::string& run_dir, const ReportOptions& o) {
   const std::string maps = gallery(map_html, "Final frame. Stress maps of the fibre layer with its fibre directions in black (seed Fig. 12); "
                                              "colour limits at the 99th percentile.");
 
+  std::string structure_section;
+  if (!structure_found) {
+    structure_section = "<p class=\"note\">No structural load case: the case has no <code>[structure.load]</code> (supports and a force "
+                        "or pressure, solved by CalculiX on the formed part; templates/README.md), or <code>lamiflow structure</code> "
+                        "has not been run.</p>\n";
+  } else {
+    Table t;
+    t.row("Load case", html_escape(structure.load_text.empty() ? "-" : structure.load_text));
+    t.row("Part", fmt::format("frame {} (t = {:.6g} s): {} nodes, {} hexahedra as C3D8I{}", structure.frame, structure.time, structure.nodes,
+                              structure.elements,
+                              structure.inverted ? fmt::format(", <span class=\"fail\">{} with an inverted corner</span>", structure.inverted) : std::string()));
+    if (structure_stale)
+      t.row("Status", "<span class=\"fail\">from an earlier results.h5 than this one: run <code>lamiflow structure</code> again</span>");
+    else if (!structure.solved)
+      t.row("Status", "<span class=\"fail\">not solved: " + html_escape(structure.why) + "</span>");
+    else {
+      t.row("Status", fmt::format("solved by CalculiX in {:.3g} s", structure.ccx_seconds));
+      t.row("Max displacement |u|", num(structure.max_displacement, "mm") + fmt::format(" (node {})", structure.max_displacement_node + 1));
+      if (std::isfinite(structure.load_point_displacement))
+        t.row("Load point: mean u along the force", num(structure.load_point_displacement, "mm"));
+      t.row("Max von Mises stress", num(structure.max_von_mises, "MPa") + fmt::format(" (element {})", structure.max_von_mises_element + 1));
+      std::string per;
+      for (std::size_t l = 0; l < structure.layer_max_von_mises.size(); ++l)
+        per += fmt::format("{}layer {}: {}", per.empty() ? "" : ", ", l, num(structure.layer_max_von_mises[l], "MPa"));
+      t.row("Max von Mises per layer", per);
+    }
+    t.row("Files", "<code>structure/part.inp</code> (the deck: <code>model.inp</code> and the step), <code>structure/structure.vtu</code> "
+                   "(displacement, von Mises; ParaView), <code>structure/part.dat</code>, <code>structure/ccx.log</code>");
+    structure_section = t.done();
+    if (!structure_html.empty())
+      structure_section += "<p class=\"note\">Top skin of the formed part seen from above; stresses are the von Mises stress of each "
+                           "element's mean stress, the largest of its stack through the laminate, colour limit at the 99th percentile.</p>\n"
+                           "<div class=\"gallery\">\n" + fmt::format("{}", fmt::join(structure_html, "")) + "</div>\n";
+  }
+  // Maps onto structural meshes (`lamiflow map` records each in RUN_DIR/maps/).
+  std::string maps_section;
+  {
+    std::error_code ec;
+    std::vector<fs::path> jsons;
+    for (const auto& de : fs::directory_iterator(dir / "maps", ec))
+      if (de.path().extension() == ".json") jsons.push_back(de.path());
+    std::sort(jsons.begin(), jsons.end());
+    for (const fs::path& p : jsons) maps_section += map_quality_html(p.string());
+    if (jsons.empty())
+      maps_section = "<p class=\"note\">No map onto a structural mesh: <code>lamiflow map RUN_DIR TARGET -o OUT.inp</code> records its "
+                     "quality here.</p>\n";
+  }
+
   std::string files = "<ul>\n<li><code>results.h5</code>: every field (reports/README.md &ldquo;Results file&rdquo;)</li>\n";
   if (sum.vtk_frames > 0)
     files += fmt::format("<li><code>results.pvd</code> with <code>vtk/</code>: {} frames of the charge (.vtu) and its tools (.vtp), for ParaView</li>\n", sum.vtk_frames);
@@ -449,6 +554,8 @@ ReportSummary write_report(const std::string& run_dir, const ReportOptions& o) {
   html = replace_all(html, "snapshots", snapshots);
   html = replace_all(html, "fibres", fibres);
   html = replace_all(html, "maps", maps);
+  html = replace_all(html, "structure", structure_section);
+  html = replace_all(html, "structure_maps", maps_section);
   html = replace_all(html, "files", files);
   html = replace_all(html, "view3d_frames", std::to_string(sum.view3d_frames));
   // The index and the first frame load while the page parses (async): a large view opens sooner.

@@ -794,6 +794,37 @@ void ImageRenderer::element_map(const FrameData& f, const FrameMetrics& fm, cons
   m.save(ren, png);
 }
 
+void ImageRenderer::skin_map(const FrameData& f, const std::vector<double>& values, bool clip99, const std::string& unit,
+                             const std::string& title, const std::string& png) {
+  Impl& m = *m_impl;
+  const RunContext& c = m.c;
+  const bool per_node = values.size() == c.n_nodes();
+  if (!m.win || (!per_node && values.size() != c.n_elements())) return;
+  auto ren = m.renderer();
+  const auto top = m.skin(1);
+  auto surf = m.faces(f.positions, top);
+  double lo = 0.0, hi = 0.0;
+  for (double v : values)
+    if (std::isfinite(v)) lo = std::min(lo, v), hi = std::max(hi, v);
+  if (clip99) hi = std::max(1e-300, percentile_abs(values, 0.99));
+  if (!(hi > lo)) hi = lo + 1e-12;
+  if (per_node) {
+    auto a = vtkSmartPointer<vtkDoubleArray>::New();
+    a->SetName("value");
+    a->SetNumberOfValues(static_cast<vtkIdType>(values.size()));
+    for (std::size_t i = 0; i < values.size(); ++i) a->SetValue(static_cast<vtkIdType>(i), values[i]);
+    surf->GetPointData()->SetScalars(a);
+  } else {
+    surf->GetCellData()->SetScalars(Impl::cell_values("value", top, [&](std::int64_t e) { return values[static_cast<std::size_t>(e)]; }));
+  }
+  auto lut = ramp(VIRIDIS, lo, hi);
+  ren->AddActor(m.actor(surf, lut, !per_node));
+  ren->AddActor2D(scalar_bar(lut, unit, m.font));
+  ren->AddActor2D(text(title, m.font + 2, 0.02, 0.97));
+  m.plan_view(ren, m.faces_box(f.positions, top), true);
+  m.save(ren, png);
+}
+
 void ImageRenderer::thickness(const FrameData& f, const FrameMetrics& fm, const std::string& title, const std::string& png) {
   Impl& m = *m_impl;
   if (!m.win) return;

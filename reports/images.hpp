@@ -54,6 +54,12 @@ class ImageRenderer {
   /// fibre glyphs, colour from its minimum to its maximum (the local stiffness maps).
   void element_map(const FrameData& f, const FrameMetrics& m, const std::vector<double>& values, const std::string& unit,
                    const std::string& title, const std::string& png);
+  /// A value on the top skin of the formed part, seen from above: per node (N values) or per
+  /// element (M values, each skin face showing its element's), colour from 0 (or the
+  /// minimum, if negative) to the maximum, or to the 99th percentile of |value| when
+  /// `clip99` (stress concentrations at supports). The structural load case's maps.
+  void skin_map(const FrameData& f, const std::vector<double>& values, bool clip99, const std::string& unit,
+                const std::string& title, const std::string& png);
   /// WFT in-plane shear angle on the top of the woven layer; above the locking angle in magenta.
   void shear(const FrameData& f, const FrameMetrics& m, double locking_angle, const std::string& title,
              const std::string& png);

@@ -53,7 +53,8 @@ std::string xml_escape(const std::string& s) {
 }  // namespace
 
 void write_mesh_vtu(const std::string& path, std::span<const double> points, std::span<const std::int64_t> cells,
-                    int nodes_per_cell, const std::vector<std::pair<std::string, std::vector<std::int32_t>>>& cell_arrays) {
+                    int nodes_per_cell, const std::vector<std::pair<std::string, std::vector<std::int32_t>>>& cell_arrays,
+                    const std::vector<VtuRealArray>& real_arrays) {
   if (nodes_per_cell != 8 && nodes_per_cell != 3)
     throw std::invalid_argument(fmt::format("write_mesh_vtu({}): {} nodes per cell (8 or 3)", path, nodes_per_cell));
   auto pts = vtkSmartPointer<vtkPoints>::New();
@@ -76,6 +77,19 @@ void write_mesh_vtu(const std::string& path, std::span<const double> points, std
     a->SetNumberOfTuples(static_cast<vtkIdType>(nc));
     std::copy(values.begin(), values.end(), a->GetPointer(0));
     grid->GetCellData()->AddArray(a);
+  }
+  for (const VtuRealArray& r : real_arrays) {
+    const std::size_t count = r.point ? points.size() / 3 : nc;
+    if (r.components < 1 || r.values.size() != count * static_cast<std::size_t>(r.components))
+      throw std::invalid_argument(fmt::format("write_mesh_vtu({}): array {} has {} values for {} {} of {} components", path, r.name,
+                                              r.values.size(), count, r.point ? "points" : "cells", r.components));
+    auto a = vtkSmartPointer<vtkDoubleArray>::New();
+    a->SetName(r.name.c_str());
+    a->SetNumberOfComponents(r.components);
+    a->SetNumberOfTuples(static_cast<vtkIdType>(count));
+    std::copy(r.values.begin(), r.values.end(), a->GetPointer(0));
+    if (r.point) grid->GetPointData()->AddArray(a);
+    else grid->GetCellData()->AddArray(a);
   }
   auto w = vtkSmartPointer<vtkXMLUnstructuredGridWriter>::New();
   configure(w.Get());

@@ -14,12 +14,21 @@
 
 namespace lamiflow::reports {
 
+/// A real array of write_mesh_vtu: `components` values per point (point = true) or per cell.
+struct VtuRealArray {
+  std::string name;
+  int components = 1;
+  bool point = false;
+  std::vector<double> values;
+};
+
 /// One mesh as a VTK XML unstructured grid (.vtu, appended raw binary, LZ4) for ParaView:
-/// points (N*3, mm), cells of `nodes_per_cell` ids each (8: VTK hexahedra, 3: triangles) and
-/// integer cell arrays (name, one value per cell). `lamiflow geometry` writes the charge and
-/// the molds with it.
+/// points (N*3, mm), cells of `nodes_per_cell` ids each (8: VTK hexahedra, 3: triangles),
+/// integer cell arrays (name, one value per cell) and real point or cell arrays. `lamiflow
+/// geometry` writes the charge and the molds with it, `lamiflow structure` its solution.
 void write_mesh_vtu(const std::string& path, std::span<const double> points, std::span<const std::int64_t> cells,
-                    int nodes_per_cell, const std::vector<std::pair<std::string, std::vector<std::int32_t>>>& cell_arrays = {});
+                    int nodes_per_cell, const std::vector<std::pair<std::string, std::vector<std::int32_t>>>& cell_arrays = {},
+                    const std::vector<VtuRealArray>& real_arrays = {});
 
 class VtkSeriesWriter {
  public:

@@ -20,6 +20,10 @@
 #include "core/materials/fibre_stiffness.hpp"
 #include "core/materials/orthotropic.hpp"
 #include "reports/structural_export.hpp"
+#include "reports/structural_solve.hpp"
+#include "reports/metrics.hpp"
+#include "reports/results_file.hpp"
+#include "tests/support/browser.hpp"
 #include "tests/support/cli.hpp"
 #include "tests/support/orientation_moments.hpp"
 #include "tests/support/run_case.hpp"
@@ -47,32 +51,7 @@ int run_ccx(const fs::path& dir, const std::string& job) {
   return WEXITSTATUS(st);
 }
 
-/// The numeric rows of the block of the .dat file whose header contains `what`
-/// (e.g. "displacements", "stresses"): each row's numbers.
-std::vector<std::vector<double>> dat_block(const fs::path& dat, const std::string& what) {
-  std::ifstream in(dat);
-  std::string line;
-  std::vector<std::vector<double>> rows;
-  bool on = false;
-  while (std::getline(in, line)) {
-    if (line.find(what) != std::string::npos) {
-      on = true;
-      rows.clear();
-      continue;
-    }
-    if (!on) continue;
-    std::istringstream ss(line);
-    std::vector<double> v;
-    double x;
-    while (ss >> x) v.push_back(x);
-    if (v.empty()) {
-      if (!rows.empty()) on = false;
-      continue;
-    }
-    rows.push_back(v);
-  }
-  return rows;
-}
+std::vector<std::vector<double>> dat_block(const fs::path& dat, const std::string& what) { return reports::ccx_dat_block(dat.string(), what); }
 
 /// A fully anisotropic stiffness: the GF/PP cell rotated into a random frame.
 Matrix6 anisotropic_sample(double R[3][3]) {
@@ -158,15 +137,16 @@ constexpr double L = 100.0, B = 5.0, H = 5.0, P = 10.0;  // mm, mm, mm, N
 
 /// A lamiflow run of a 100 x 5 x 5 mm LFT bar (40 x 2 x 4 elements) that does not move: one
 /// frame, orientation A0; `material` replaces the LFT material table when given.
-fs::path plate_run(const std::string& name, const std::string& A0, const std::string& material = "") {
+fs::path plate_run(const std::string& name, const std::string& A0, const std::string& material = "", const std::string& run_args = " --no-report",
+                   double width = B) {
   const fs::path d = work_dir(name);
   std::ofstream(d / "plate.toml") << "[case]\ntitle = \"cantilever plate\"\n"
-                                     "[mesh]\ntype = \"block\"\n[mesh.block]\nsize = [100.0, 5.0, 5.0]\ndivisions = [40, 2, 4]\nstack_axis = \"z\"\n"
+                                     "[mesh]\ntype = \"block\"\n[mesh.block]\nsize = [100.0, " << width << ", 5.0]\ndivisions = [40, 2, 4]\nstack_axis = \"z\"\n"
                                      << (material.empty() ? "[materials.lft]\ntype = \"suspension\"\nclosure = \"quadratic\"\naspect_ratio = 50\nA0 = " + A0 + "\n" : material)
                                      << 
                                      "[[bc]]\ntype = \"fixed\"\nnodes = \"all\"\ncomponents = [\"x\", \"y\", \"z\"]\n"
                                      "[time]\nend_time = 1e-6\ntarget_dt = 1e-7\nmass_scaling = \"fixed\"\n[output]\nframes = 1\n";
-  const auto r = test::run_cli("run " + (d / "plate.toml").string() + " -o " + (d / "run").string() + " -q --no-report");
+  const auto r = test::run_cli("run " + (d / "plate.toml").string() + " -o " + (d / "run").string() + " -q" + run_args);
   EXPECT_EQ(r.rc, 0) << r.out;
   return d;
 }
@@ -206,10 +186,10 @@ double cantilever_tip(const fs::path& d, const std::string& sets = "") {
 
 /// Timoshenko cantilever: P L^3/(3 E I) + P L/(k G A), k = 5/6 (rectangle), with E = 1/S11
 /// and G = 1/S55 (the x-z shear) of the stiffness in the beam's axes.
-double timoshenko(const Matrix6& C) {
+double timoshenko(const Matrix6& C, double width = B) {
   const Matrix6 S = stiffness::inverse(C);
   const double E = 1.0 / S[0], G = 1.0 / S[28];
-  const double I = B * H * H * H / 12.0, A = B * H;
+  const double I = width * H * H * H / 12.0, A = width * H;
   return P * L * L * L / (3.0 * E * I) + P * L / (5.0 / 6.0 * G * A);
 }
 
@@ -372,6 +352,155 @@ TEST(StructuralCcx, FormedSmallTrayWithInvertedElementsIsFlaggedAndRefused) {
   EXPECT_NE(out.find("elements have an inverted corner"), std::string::npos) << out;
   EXPECT_NE(rc, 0);
   EXPECT_NE(log.find("nonpositive jacobian"), std::string::npos) << log;
+}
+
+
+// ---- The load case of [structure.load] (`lamiflow structure`, reports/structural_solve.hpp)
+
+/// The cantilever bar of plate_run formed (one frame, unmoved) with the load case given by
+/// `load` (--set arguments) and the LFT's properties, solved by `lamiflow run` before its report.
+/// The bar is 6 mm wide: the laminate's thickness direction (its top and bottom skins, the
+/// report's plan view) is the thinnest extent (reports/metrics.hpp build_topology), which a
+/// 5 x 5 section leaves open.
+constexpr double W = 6.0;
+
+fs::path loaded_bar(const std::string& name, const std::string& load, double width = W) {
+  return plate_run(name, "[0.5, 0.5, 0.0, 0.0, 0.0, 0.0]", "", LFT_SETS + load, width);
+}
+
+reports::StructuralSolution solution_of(const fs::path& d) {
+  bool found = false;
+  const reports::StructuralSolution s = reports::read_structural_solution((d / "run" / "structure").string(), true, found);
+  EXPECT_TRUE(found) << "no " << (d / "run" / "structure" / "structure.json");
+  EXPECT_TRUE(s.solved) << s.why;
+  return s;
+}
+
+/// The planar-random bar's stiffness in its axes (Mori-Tanaka, exact planar A4), as the other
+/// beam tests.
+Matrix6 planar_bar_stiffness() {
+  double A4[3][3][3][3];
+  test::planar_random_a4(A4);
+  return stiffness::orientation_average(stiffness::unit_cell(gf_pp(), stiffness::Model::mori_tanaka), {0.5, 0.5, 0, 0, 0, 0}, A4);
+}
+
+// Issue 18, item 6: the case's [structure.load] solved by `lamiflow run` (clamp at x = 0, 10 N
+// along -z over the nodes of x = L) against the Timoshenko cantilever, and the bending stress at
+// mid-span against M c / I (tolerance TOL_BEAM, as the export's beam tests); the report shows
+// the load case and its two maps and loads in Chromium without an error.
+TEST(StructuralLoadCase, CantileverOfTheCaseMatchesTheBeamFormulaAndIsInTheReport) {
+  const fs::path d = loaded_bar("load_tip", " --set 'structure.load.clamp=[\"xmin\"]' --set 'structure.load.force=[0, 0, -10]'"
+                                            " --set structure.load.force_on=xmax");
+  const reports::StructuralSolution s = solution_of(d);
+  EXPECT_EQ(s.clamped_nodes, 15u);
+  EXPECT_EQ(s.loaded_nodes, 15u);
+  EXPECT_NEAR(s.force_applied[2], -P, 1e-9);
+  EXPECT_EQ(s.inverted, 0u);
+  EXPECT_NE(s.load_text.find("force [0, 0, -10] N on xmax (15 nodes)"), std::string::npos) << s.load_text;
+  const Matrix6 C = planar_bar_stiffness();
+  const double w0 = timoshenko(C, W);
+  std::printf("load case tip: %.6f mm, Timoshenko %.6f mm (%.3f %%)\n", s.load_point_displacement, w0, 100 * (s.load_point_displacement / w0 - 1));
+  EXPECT_NEAR(s.load_point_displacement / w0, 1.0, TOL_BEAM);
+  // Mid-span bending stress: the top row of elements (centroid 1.875 mm above the neutral axis)
+  // of the element column at x = 51.25 mm: sigma = P (L - x) c / I; the shear there adds
+  // 3 tau^2 with tau = 3P/(2A) (1 - (2c/H)^2) under the root.
+  const double I = W * H * H * H / 12.0, c = 1.875, x = 51.25;
+  const double sigma = P * (L - x) * c / I, tau = 1.5 * P / (W * H) * (1 - std::pow(2 * c / H, 2));
+  const double vm0 = std::sqrt(sigma * sigma + 3 * tau * tau);
+  // The element whose centroid is at (x, W/4, H/2 + c) from the bar's lower corner.
+  std::size_t e = 0;
+  {
+    const reports::ResultsReader rr((d / "run" / "results.h5").string());
+    const reports::RunContext rc = reports::make_run_context(rr);
+    double lo[3] = {1e300, 1e300, 1e300}, best = 1e300;
+    for (std::size_t i = 0; i < rc.reference.size(); ++i) lo[i % 3] = std::min(lo[i % 3], rc.reference[i]);
+    const double want[3] = {lo[0] + x, lo[1] + W / 4, lo[2] + H / 2 + c};
+    for (std::size_t k = 0; k < rc.n_elements(); ++k) {
+      double dist = 0;
+      for (int a = 0; a < 3; ++a) {
+        double m = 0;
+        for (int v = 0; v < 8; ++v) m += rc.reference[3 * static_cast<std::size_t>(rc.hexahedra[8 * k + v]) + a] / 8;
+        dist += (m - want[a]) * (m - want[a]);
+      }
+      if (dist < best) best = dist, e = k;
+    }
+    ASSERT_LT(best, 1e-12) << "no element centred at the mid-span's top row";
+  }
+  ASSERT_LT(e, s.von_mises.size());
+  std::printf("load case mid-span von Mises %.4f MPa, beam %.4f MPa (%.3f %%)\n", s.von_mises[e], vm0, 100 * (s.von_mises[e] / vm0 - 1));
+  EXPECT_NEAR(s.von_mises[e] / vm0, 1.0, TOL_BEAM);
+  EXPECT_GE(s.max_von_mises, s.von_mises[e]);
+  // The report
+  const std::string html = read_text(d / "run" / "report" / "index.html");
+  EXPECT_NE(html.find("solved by CalculiX"), std::string::npos);
+  EXPECT_NE(html.find("structure_displacement.png"), std::string::npos);
+  EXPECT_NE(html.find("structure_von_mises.png"), std::string::npos);
+  EXPECT_TRUE(fs::exists(d / "run" / "report" / "structure_displacement.png"));
+  EXPECT_TRUE(fs::exists(d / "run" / "report" / "structure_von_mises.png"));
+  EXPECT_TRUE(fs::exists(d / "run" / "structure" / "structure.vtu"));
+  const auto load = test::load_page(d / "run" / "report" / "index.html");
+  if (!load.available) GTEST_SKIP() << "chromium is not installed (scripts/setup.sh installs it)";
+  EXPECT_NE(load.body_tag.find("data-report-status=\"ok\""), std::string::npos) << load.body_tag << "\n" << load.console;
+  EXPECT_NE(load.body_tag.find("data-broken-images=\"0\""), std::string::npos) << load.body_tag;
+}
+
+// A pressure on the top skin: the faces and their area (the bar's 100 x 6 mm top), its sign
+// (onto the part: the tip goes down) and the cantilever under a uniform load q = p W:
+// q L^4 / (8 E I) + q L^2 / (2 k G A) (tolerance TOL_BEAM).
+TEST(StructuralLoadCase, PressureOnTheTopSkinMatchesTheUniformlyLoadedCantilever) {
+  const double p = 0.02;  // MPa
+  const fs::path d = loaded_bar("load_pressure", " --set 'structure.load.clamp=[\"xmin\"]' --set structure.load.pressure=0.02");
+  const reports::StructuralSolution s = solution_of(d);
+  EXPECT_EQ(s.pressure_faces, 80u);  // 40 x 2 top faces
+  EXPECT_NEAR(s.pressure_area, L * W, 1e-9 * L * W);
+  const Matrix6 S = stiffness::inverse(planar_bar_stiffness());
+  const double E = 1.0 / S[0], G = 1.0 / S[28], I = W * H * H * H / 12.0, q = p * W;
+  const double w0 = q * std::pow(L, 4) / (8 * E * I) + q * L * L / (2 * 5.0 / 6.0 * G * W * H);
+  // the tip: the largest displacement, along -z
+  const double w = s.max_displacement;
+  const double uz = s.displacement[3 * s.max_displacement_node + 2];
+  std::printf("pressure cantilever: tip %.6f mm, closed form %.6f mm (%.3f %%)\n", w, w0, 100 * (w / w0 - 1));
+  EXPECT_LT(uz, 0.0) << "a positive pressure on the top pushes the part down";
+  EXPECT_NEAR(w / w0, 1.0, TOL_BEAM);
+}
+
+// Bad input of `lamiflow structure`: no load case, supports without a load, a set name outside
+// the six (the case's own check of the key), an empty set; each exits 2 naming the key.
+TEST(StructuralLoadCase, BadLoadCasesNameTheKey) {
+  const fs::path d = plate_run("load_bad", "[0.5, 0.5, 0.0, 0.0, 0.0, 0.0]");
+  const std::string run = (d / "run").string();
+  auto r = test::run_cli("structure " + run + LFT_SETS);
+  EXPECT_EQ(r.rc, 2) << r.out;
+  EXPECT_NE(r.out.find("[structure.load]"), std::string::npos) << r.out;
+  r = test::run_cli("structure " + run + LFT_SETS + " --set 'structure.load.clamp=[\"xmin\"]'");
+  EXPECT_EQ(r.rc, 2) << r.out;
+  EXPECT_NE(r.out.find("structure.load.force"), std::string::npos) << r.out;
+  r = test::run_cli("structure " + run + LFT_SETS + " --set 'structure.load.clamp=[\"left\"]' --set 'structure.load.force=[0, 0, -1]'");
+  EXPECT_EQ(r.rc, 2) << r.out;
+  EXPECT_NE(r.out.find("structure.load.clamp"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("left"), std::string::npos) << r.out;
+  r = test::run_cli("structure " + run + " --set 'structure.load.clamp=[\"xmin\"]' --set 'structure.load.force=[0, 0, -1]'");
+  EXPECT_EQ(r.rc, 2) << r.out;  // the LFT's properties are missing
+  EXPECT_NE(r.out.find("structure.lft.fibre_modulus"), std::string::npos) << r.out;
+}
+
+// The formed small tray cannot be solved (its inverted elements, FormedSmallTrayWith...):
+// `lamiflow structure` exits 3 with CalculiX's message, and the report says so in its
+// structure section instead of showing maps.
+TEST(StructuralLoadCase, RefusedFormedPartIsReportedNotDrawn) {
+  const fs::path& d = small_tray_run();
+  const std::string run = (d / "run").string();
+  const auto r = test::run_cli("structure " + run + LFT_SETS + " --set structure.lft.aspect_ratio=50" +
+                               " --set 'structure.load.clamp=[\"xmax\"]' --set 'structure.load.symmetry=[\"xmin\", \"ymin\"]'"
+                               " --set structure.load.pressure=0.01");
+  EXPECT_EQ(r.rc, 3) << r.out;
+  EXPECT_NE(r.out.find("not solved: CalculiX refused the deck"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("nonpositive jacobian"), std::string::npos) << r.out;
+  const auto rep = test::run_cli("report " + run + " --no-vtk --no-view3d");
+  EXPECT_EQ(rep.rc, 0) << rep.out;
+  const std::string html = read_text(d / "run" / "report" / "index.html");
+  EXPECT_NE(html.find("not solved: CalculiX refused the deck"), std::string::npos);
+  EXPECT_EQ(html.find("structure_von_mises.png"), std::string::npos);
 }
 
 }  // namespace

@@ -530,6 +530,15 @@ TEST(StructuralMapCcx, MappedPlateSolvesAndDeflectsAsTheDirectExport) {
               w_direct, w_mapped, 100 * (w_mapped / w_direct - 1), w_same, 100 * (w_same / w_direct - 1), seconds);
   EXPECT_NEAR(w_mapped / w_direct, 1.0, 0.005);
   EXPECT_NEAR(w_same / w_direct, 1.0, 1e-6);  // ccx prints 7 digits
+  // Each map is recorded in RUN_DIR/maps/ and the run's report shows its quality table.
+  EXPECT_TRUE(fs::exists(d / "run" / "maps" / "mapped.map.json"));
+  r = test::run_cli("report " + (d / "run").string() + " --no-vtk --no-view3d --no-images");
+  ASSERT_EQ(r.rc, 0) << r.out;
+  const std::string html = read_text(d / "run" / "report" / "index.html");
+  EXPECT_NE(html.find("<h3>Map onto target.inp (160 solid elements"), std::string::npos);
+  EXPECT_NE(html.find("<h3>Map onto same.inp (320 solid elements"), std::string::npos);
+  EXPECT_NE(html.find("Covered 100 % of the target"), std::string::npos);
+  EXPECT_NE(html.find("<td>A11</td>"), std::string::npos);
 }
 
 TEST(StructuralMapCcx, CompositeShellOfTheLaminateDeflectsAsTheSolidExport) {
