@@ -59,26 +59,32 @@ std::string shell_quote(const std::string& s) {
   return q + "'";
 }
 
-/// ccx's error lines (*ERROR and the line after it), at most 6, or the log's last lines.
+/// ccx's error lines (*ERROR and the line after it, blanks collapsed), each distinct one once
+/// up to 4 with the count of the others, or the log's last lines.
 std::string ccx_errors(const std::string& log) {
   std::istringstream in(log);
   std::vector<std::string> lines;
   for (std::string l; std::getline(in, l);) lines.push_back(l);
   std::vector<std::string> err;
-  for (std::size_t i = 0; i < lines.size() && err.size() < 6; ++i)
+  std::size_t more = 0;
+  std::set<std::string> seen;
+  for (std::size_t i = 0; i < lines.size(); ++i)
     if (lines[i].find("ERROR") != std::string::npos) {
       std::string e = lines[i];
-      if (i + 1 < lines.size() && !lines[i + 1].empty()) e += " " + lines[i + 1];
-      // collapse the runs of blanks ccx pads with
+      if (i + 1 < lines.size() && !lines[i + 1].empty() && lines[i + 1].find("ERROR") == std::string::npos) e += " " + lines[i + 1];
       std::string c;
       for (char ch : e)
-        if (!(ch == ' ' && !c.empty() && c.back() == ' ')) c += ch;
-      err.push_back(c);
+        if (!(ch == ' ' && (c.empty() || c.back() == ' '))) c += ch;
+      while (!c.empty() && c.back() == ' ') c.pop_back();
+      if (!seen.insert(c).second) continue;
+      if (err.size() < 4) err.push_back(c);
+      else ++more;
     }
   if (err.empty())
     for (std::size_t i = lines.size() > 3 ? lines.size() - 3 : 0; i < lines.size(); ++i) err.push_back(lines[i]);
   std::string s;
   for (const auto& e : err) s += (s.empty() ? "" : "; ") + e;
+  if (more) s += fmt::format("; and {} more distinct error lines (ccx.log)", more);
   return s;
 }
 
