@@ -293,7 +293,7 @@ int bench_carrier(const CarrierBenchOptions& opt, const CaseReader& read_case) {
   CarrierBenchOptions o = opt;
   if (o.quick) {
     // Seconds: a coarse reference and one variant per control.
-    o.reference = {2e-4, 30.0, 1, 1, "quadratic"};
+    o.reference = {2e-4, 30.0, 1, 1, "quadratic", ""};
     o.target_dt = {4e-4};
     o.mesh_size = {40.0};
     o.layer_divisions = {};
@@ -376,7 +376,7 @@ int bench_carrier(const CarrierBenchOptions& opt, const CaseReader& read_case) {
 int bench_convergence(const ConvergenceOptions& opt, const CaseReader& read_case) {
   ConvergenceOptions o = opt;
   if (o.quick) {
-    o.base = {4e-4, 40.0, 1, 1, "quadratic"};
+    o.base = {4e-4, 40.0, 1, 1, "quadratic", ""};
     o.mesh_size = {80.0, 40.0, 20.0};
     o.layer_divisions = {};
     o.target_dt = {8e-4, 4e-4, 2e-4};

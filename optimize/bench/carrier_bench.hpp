@@ -109,7 +109,7 @@ int bench_carrier(const CarrierBenchOptions& o, const CaseReader& read_case);
 /// level_1 for the elements per layer) where it is the same for both steps.
 struct ConvergenceOptions {
   std::string scene = "templates/scenes/battery_carrier.toml";
-  CarrierControls base{5e-5, 10.0, 2, 1, "quadratic"};
+  CarrierControls base{5e-5, 10.0, 2, 1, "quadratic", ""};
   std::vector<double> mesh_size{20.0, 10.0, 5.0};          ///< charges[0].mesh_size, coarse to fine (mm)
   std::vector<long> layer_divisions{1, 2, 4};              ///< elements through each layer
   std::vector<double> target_dt{2e-4, 1e-4, 5e-5};         ///< time.target_dt, coarse to fine (s)

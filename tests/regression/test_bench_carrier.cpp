@@ -53,8 +53,8 @@ TEST(BenchCarrier, SameStateOnAnotherMeshComparesToZero) {
   // Material points of the 10 mm, 2-per-layer charge located in the 30 mm, 1-per-layer one:
   // the identity map is trilinear, so the interpolated initial positions are exact, and A
   // constant per layer is the same at every point of the layer.
-  const optimize::CarrierRun fine = unrun({2.5e-5, 10.0, 2, 1, "quadratic"}, 1.0);
-  const optimize::CarrierRun coarse = unrun({2.5e-5, 30.0, 1, 1, "quadratic"}, 1.0);
+  const optimize::CarrierRun fine = unrun({2.5e-5, 10.0, 2, 1, "quadratic", ""}, 1.0);
+  const optimize::CarrierRun coarse = unrun({2.5e-5, 30.0, 1, 1, "quadratic", ""}, 1.0);
   ASSERT_GT(fine.n_elements, 4 * coarse.n_elements);
   const optimize::CarrierErrors e = optimize::compare_carrier_runs(fine, coarse);
   EXPECT_EQ(e.x_points, fine.mesh.n_nodes());  // every node found

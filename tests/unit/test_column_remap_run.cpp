@@ -55,7 +55,9 @@ TEST(ColumnRemapRun, LaminateStripSqueezedFromUnderTheWovenLayerKeepsItsColumns)
   EXPECT_GE(n_lag, 12);
   // Remapped: only the flow front's element column (x > 95 mm; 2 per LFT layer) is poor.
   EXPECT_LE(n_ale, 4);
-  if (n_ale > 0) EXPECT_GT(x_ale, 95.0);
+  if (n_ale > 0) {
+    EXPECT_GT(x_ale, 95.0);
+  }
   for (const auto* r : {lag.get(), ale.get()}) {
     const auto& h = r->sim->history();
     EXPECT_LT(std::abs(h.at("energy_error").back()), TOL_ENERGY * h.at("external_work").back());
