@@ -171,8 +171,6 @@ fs::path results_path(const std::string& run) {
   return path;
 }
 
-}  // namespace
-
 /// After a completed run whose case has [structure.load]: the load case solved into
 /// RUN_DIR/structure for the report (`lamiflow structure`). Its failures are warnings: the
 /// molding run stands, and the report says why the structure was not solved.
@@ -187,8 +185,14 @@ void solve_structure_of_run(const std::string& dir, bool quiet) {
     else if (!quiet) fmt::print(stderr, "{}", s.text());
   } catch (const std::exception& e) {
     fmt::print(stderr, "warning: the structural load case was not solved: {}\n", e.what());
+    try {
+      reports::record_structural_failure((fs::path(dir) / "structure").string(), path.string(), e.what());
+    } catch (const std::exception&) {  // the report then says there is no load case
+    }
   }
 }
+
+}  // namespace
 
 int drive_run(const RunOptions& o, const std::string& dir, Simulation& sim, std::unique_ptr<reports::ResultsSink>& sink) {
   sim.set_progress([](const Progress& p) {
@@ -305,6 +309,9 @@ int run_case(const RunOptions& o) {
     c = read_case(o.case_file, o.sets);
     spec = geometry::make_model(c);
     print_input_warnings(c, spec);
+    // The structural load case after the run needs the LFT's fibre and matrix properties:
+    // missing ones are named now, not after the run.
+    if (c.structure.has_load()) (void)structure_options(o.case_file, c, "structural load case ([structure.load])");
   } catch (const std::exception& e) {
     fmt::print(stderr, "error: {}\n", case_error(o.case_file, e.what()));
     return exit_bad_input;
@@ -353,6 +360,7 @@ int check_case(const std::string& case_file, const std::vector<std::string>& set
     Case c = read_case(case_file, sets);
     ModelSpec spec = geometry::make_model(c);
     print_input_warnings(c, spec);
+    if (c.structure.has_load()) (void)structure_options(case_file, c, "structural load case ([structure.load])");
     Simulation sim(std::move(spec));
     print_model(sim, case_file);
     if (sim.spec().time.mass_scaling != MassScaling::off && !(c.time.target_dt > 0.0)) {

@@ -447,4 +447,12 @@ StructuralSolution read_structural_solution(const std::string& dir_name, bool ar
 
 std::string structural_results_stamp(const std::string& results) { return stamp_of(results); }
 
+void record_structural_failure(const std::string& dir, const std::string& results, const std::string& why) {
+  fs::create_directories(dir);
+  StructuralSolution s;
+  s.why = why;
+  s.results_stamp = stamp_of(results);
+  write_file_atomic((fs::path(dir) / "structure.json").string(), nlohmann::json::parse(s.json()).dump(1) + "\n");
+}
+
 }  // namespace lamiflow::reports

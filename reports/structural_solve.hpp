@@ -82,6 +82,10 @@ std::vector<std::vector<double>> ccx_dat_block(const std::string& dat, const std
 StructuralSolution solve_structure(const std::string& results, const std::string& dir, const StructuralExportOptions& eo,
                                    const StructuralLoad& load);
 
+/// Records in DIR/structure.json a load case that could not be set up (solved = false, `why`),
+/// so that the report says so instead of "no load case".
+void record_structural_failure(const std::string& dir, const std::string& results, const std::string& why);
+
 /// The results file's size and modification time, as solve_structure records them: the
 /// report tells a solve of an earlier run by it.
 std::string structural_results_stamp(const std::string& results);

@@ -134,6 +134,18 @@ TEST(CaseFile, BendingRatioNeedsOneElementThroughTheLayerAndARatioInItsRange) {
                   {"bending_ratio", "1.5"});
 }
 
+// [structure.load] is checked with the case, before the run it follows: supports without a
+// load, a load without supports, a set name outside the six (the key's own choices).
+TEST(CaseFile, StructuralLoadCaseNeedsSupportsAndALoad) {
+  expect_contains(error_of(MINIMAL, {"structure.load.clamp=[\"xmin\"]"}), {"structure.load.force = [0, 0, 0]", "no load"});
+  expect_contains(error_of(MINIMAL, {"structure.load.pressure=0.01"}), {"structure.load.clamp", "supports"});
+  expect_contains(error_of(MINIMAL, {"structure.load.clamp=[\"top\"]", "structure.load.pressure=0.01"}), {"structure.load.clamp", "top"});
+  EXPECT_EQ(error_of(MINIMAL, {"structure.load.symmetry=[\"xmin\", \"ymin\"]", "structure.load.clamp=[\"xmax\"]",
+                               "structure.load.pressure=0.01"}),
+            "");
+  EXPECT_EQ(error_of(MINIMAL), "");  // no load case at all
+}
+
 TEST(CaseFile, SetReachesNestedAndArrayKeys) {
   const std::string t = std::string(MINIMAL) + "[[bc]]\nnodes = \"ymin\"\ncomponents = [\"y\"]\n";
   const Case c = parse_case(t, "case.toml", {"materials.lft.eta_E=9.5", "bc[0].type=velocity", "bc[0].velocity=-0.25",

@@ -311,8 +311,11 @@ int solve_small_tray(int frame, std::string& out, std::string& log) {
     std::istringstream in(read_text(d / (name + ".inp")));
     std::string line;
     std::set<std::string> seen;
-    while (std::getline(in, line))
-      if (line.rfind("*MATERIAL, NAME=", 0) == 0) EXPECT_TRUE(seen.insert(line).second) << "defined twice: " << line;
+    while (std::getline(in, line)) {
+      if (line.rfind("*MATERIAL, NAME=", 0) == 0) {
+        EXPECT_TRUE(seen.insert(line).second) << "defined twice: " << line;
+      }
+    }
     EXPECT_GE(seen.size(), 2u);
   }
   std::ofstream f(d / (name + "_job.inp"));
@@ -482,6 +485,12 @@ TEST(StructuralLoadCase, BadLoadCasesNameTheKey) {
   r = test::run_cli("structure " + run + " --set 'structure.load.clamp=[\"xmin\"]' --set 'structure.load.force=[0, 0, -1]'");
   EXPECT_EQ(r.rc, 2) << r.out;  // the LFT's properties are missing
   EXPECT_NE(r.out.find("structure.lft.fibre_modulus"), std::string::npos) << r.out;
+  // `lamiflow run` of a case with a load case that cannot be solved refuses it before the run.
+  r = test::run_cli("run " + (d / "plate.toml").string() + " -o " + (d / "never").string() +
+                    " -q --set 'structure.load.clamp=[\"xmin\"]' --set 'structure.load.force=[0, 0, -1]'");
+  EXPECT_EQ(r.rc, 2) << r.out;
+  EXPECT_NE(r.out.find("structural load case ([structure.load]) needs the LFT's fibre and matrix properties"), std::string::npos) << r.out;
+  EXPECT_FALSE(fs::exists(d / "never" / "results.h5"));
 }
 
 // The formed small tray cannot be solved (its inverted elements, FormedSmallTrayWith...):
