@@ -447,6 +447,38 @@ TEST(StructuralLoadCase, CantileverOfTheCaseMatchesTheBeamFormulaAndIsInTheRepor
   EXPECT_NE(load.body_tag.find("data-broken-images=\"0\""), std::string::npos) << load.body_tag;
 }
 
+// A symmetry set holds only the displacement normal to its face: the bar cut in half at its
+// mid-width (100 x 3 x 5 mm, 40 x 1 x 4: the full bar's elements on one side of its mid-plane),
+// `symmetry = ["ymin"]` and half the force, deflects as the whole bar. Tolerance 0.5 %: the two
+// decks spread the tip load over their nodes evenly, which puts a different share on the
+// mid-plane nodes (St. Venant: it changes the tip zone only; measured -0.001 %).
+TEST(StructuralLoadCase, SymmetryPlaneHalfBarDeflectsAsTheWholeBar) {
+  const std::string tip = " --set 'structure.load.clamp=[\"xmin\"]' --set structure.load.force_on=xmax";
+  const fs::path whole = loaded_bar("load_whole", tip + " --set 'structure.load.force=[0, 0, -10]'");
+  const fs::path half = loaded_bar("load_half", tip + " --set 'structure.load.force=[0, 0, -5]' --set 'structure.load.symmetry=[\"ymin\"]'"
+                                                      " --set 'mesh.block.divisions=[40, 1, 4]'",
+                                   W / 2);
+  const reports::StructuralSolution sw = solution_of(whole), sh = solution_of(half);
+  EXPECT_EQ(sh.symmetry_nodes, 41u * 5u);  // the nodes of y = 0
+  EXPECT_EQ(sh.clamped_nodes, 2u * 5u);
+  std::printf("symmetry: half bar %.6f mm, whole bar %.6f mm (%.3f %%)\n", sh.load_point_displacement, sw.load_point_displacement,
+              100 * (sh.load_point_displacement / sw.load_point_displacement - 1));
+  EXPECT_NEAR(sh.load_point_displacement / sw.load_point_displacement, 1.0, 0.005);
+  // The mid-plane's nodes keep y (held) and move in x and z (free); the free side moves in y.
+  const reports::ResultsReader rr((half / "run" / "results.h5").string());
+  const reports::RunContext rc = reports::make_run_context(rr);
+  double y0 = 1e300, plane_uy = 0, plane_uz = 0, free_uy = 0;
+  for (std::size_t i = 0; i < rc.reference.size() / 3; ++i) y0 = std::min(y0, rc.reference[3 * i + 1]);
+  for (std::size_t i = 0; i < sh.nodes; ++i) {
+    const bool on_plane = std::abs(rc.reference[3 * i + 1] - y0) < 1e-9;
+    (on_plane ? plane_uy : free_uy) = std::max(on_plane ? plane_uy : free_uy, std::abs(sh.displacement[3 * i + 1]));
+    if (on_plane) plane_uz = std::max(plane_uz, std::abs(sh.displacement[3 * i + 2]));
+  }
+  EXPECT_EQ(plane_uy, 0.0);
+  EXPECT_GT(plane_uz, 8.0);   // the tip of the mid-plane deflects with the bar
+  EXPECT_GT(free_uy, 1e-4);   // the Poisson contraction of the free side
+}
+
 // A pressure on the top skin: the faces and their area (the bar's 100 x 6 mm top), its sign
 // (onto the part: the tip goes down) and the cantilever under a uniform load q = p W:
 // q L^4 / (8 E I) + q L^2 / (2 k G A) (tolerance TOL_BEAM).
