@@ -416,7 +416,9 @@ TEST(StructuralMap, ShellTargetGetsOnePlyPerLayerWithItsThickness) {
         if (!tapered) worst_offset = std::max(worst_offset, std::abs(m.offset[e] - (c.reversed ? -1 : 1) * -(2.0 - c.z) / 4.0));
         // the woven ply's warp: the material angle 30 deg (flat: F = I)
         const std::int64_t w = m.ply_offsets[e] + 1;
-        if (!tapered) EXPECT_NEAR(std::abs(m.ply_axes[9 * w] * std::cos(M_PI / 6) + m.ply_axes[9 * w + 1] * std::sin(M_PI / 6)), 1.0, 1e-9) << c.name;
+        if (!tapered) {
+          EXPECT_NEAR(std::abs(m.ply_axes[9 * w] * std::cos(M_PI / 6) + m.ply_axes[9 * w + 1] * std::sin(M_PI / 6)), 1.0, 1e-9) << c.name;
+        }
       }
       std::printf("shell %s%s: max |ply thickness - layer thickness| %.3e mm, max |offset - expected| %.3e\n", tapered ? "tapered " : "",
                   c.name.c_str(), worst, worst_offset);
