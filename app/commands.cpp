@@ -491,6 +491,7 @@ int structure_run(const StructureOptions& o) {
           "{}: the case has no [structure.load]: give supports and a load, e.g. --set 'structure.load.clamp=[\"xmin\"]' "
           "--set 'structure.load.force=[0, 0, -100]' (templates/README.md [structure.load])",
           path.string()));
+    check_structure_load(c.structure);
     reports::StructuralExportOptions eo = structure_options(path, c, "structure");
     eo.frame = o.frame;
     const std::string dir = o.output.empty() ? (path.parent_path() / "structure").string() : o.output;

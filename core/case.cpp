@@ -322,6 +322,16 @@ void Case::visit(Visitor& v) {
 
 // ---------------------------------------------------------------------------------------------
 
+void check_structure_load(const StructureSection& st) {
+  if (!st.has_load()) return;
+  if (st.clamp.empty() && st.symmetry.empty())
+    throw std::invalid_argument("structure.load.clamp and structure.load.symmetry are both empty while structure.load has a load: "
+                                "the structural load case needs supports (e.g. clamp = [\"xmin\"])");
+  if (st.pressure == 0.0 && st.force[0] == 0.0 && st.force[1] == 0.0 && st.force[2] == 0.0)
+    throw std::invalid_argument("structure.load.force = [0, 0, 0] and structure.load.pressure = 0 while structure.load has supports: "
+                                "the structural load case has no load (e.g. force = [0, 0, -100] or pressure = 0.01)");
+}
+
 ModelSpec build_model(const Case& c) {
   if (c.mesh.type == "charge")
     throw std::invalid_argument("mesh.type = \"charge\" needs the geometry library: build the model with the lamiflow app");
@@ -334,14 +344,7 @@ ModelSpec build_model(const Case& c, Mesh external_mesh, std::vector<ToolSpec> e
   if (c.materials.empty()) throw std::invalid_argument("[materials]: at least one material is needed");
   // [structure.load] is solved after the run (`lamiflow structure`): an incomplete load case is
   // refused before a long run is spent on it.
-  if (const StructureSection& st = c.structure; st.has_load()) {
-    if (st.clamp.empty() && st.symmetry.empty())
-      throw std::invalid_argument("structure.load.clamp and structure.load.symmetry are both empty while structure.load has a load: "
-                                  "the structural load case needs supports (e.g. clamp = [\"xmin\"])");
-    if (st.pressure == 0.0 && st.force[0] == 0.0 && st.force[1] == 0.0 && st.force[2] == 0.0)
-      throw std::invalid_argument("structure.load.force = [0, 0, 0] and structure.load.pressure = 0 while structure.load has supports: "
-                                  "the structural load case has no load (e.g. force = [0, 0, -100] or pressure = 0.01)");
-  }
+  check_structure_load(c.structure);
   std::vector<LayerSection> layers = c.layers;
   if (layers.empty()) {
     if (c.materials.size() != 1)

@@ -235,6 +235,11 @@ struct Case {
   void visit(Visitor& v);
 };
 
+/// [structure.load] with a load has supports and a load, else std::invalid_argument naming the
+/// keys. build_model applies it (a case is refused before its run), `lamiflow structure` on the
+/// case with its --set.
+void check_structure_load(const StructureSection& st);
+
 /// Builds the model (mesh, materials per element, BCs, controls). Throws std::invalid_argument
 /// naming the case key on inconsistent input. `mesh` and `extra_tools` come from the geometry
 /// library for mesh.type = "charge" (the app's make_model); core builds the built-in meshes.

@@ -33,6 +33,11 @@ namespace {
 
 constexpr double DEG = 180.0 / M_PI;
 
+void check_format(const std::string& format) {
+  if (format != "abaqus" && format != "vtk" && format != "lsdyna")
+    throw std::invalid_argument(fmt::format("export: --format {} is not one of abaqus, vtk, lsdyna", format));
+}
+
 using Part = FormedPart;
 
 double frob(const stiffness::Matrix6& a) {
@@ -71,8 +76,7 @@ stiffness::Matrix6 global_stiffness(const Part& p, std::size_t e) {
   return stiffness::rotate_to_axes(p.card_local[p.card[e]], RT);
 }
 
-Part build_part(const ResultsReader& r, const StructuralExportOptions& o, int frame) {
-  const RunContext c = make_run_context(r);
+Part build_part(const ResultsReader& r, const RunContext& c, const StructuralExportOptions& o, int frame) {
   const FrameData f = read_frame(r, c, frame, false);
   Part p;
   p.x = f.positions;
@@ -478,26 +482,33 @@ std::string StructuralExportSummary::text() const {
                : std::string());
 }
 
-FormedPart read_formed_part(const std::string& run, const StructuralExportOptions& o) {
-  const fs::path file = fs::is_directory(run) ? fs::path(run) / "results.h5" : fs::path(run);
-  if (!fs::exists(file)) throw std::invalid_argument(fmt::format("{} does not exist", file.string()));
-  ResultsReader r(file.string());
+FormedPart read_formed_part(const ResultsReader& r, const RunContext& c, const std::string& file, const StructuralExportOptions& o) {
+  if (o.max_materials < 1) throw std::invalid_argument(fmt::format("structure.max_materials = {} (admissible >= 1)", o.max_materials));
   const int nf = r.frame_count();
-  if (nf == 0) throw std::invalid_argument(fmt::format("{} has no frames", file.string()));
+  if (nf == 0) throw std::invalid_argument(fmt::format("{} has no frames", file));
   const int k = o.frame < 0 ? nf - 1 : o.frame;
-  if (k >= nf) throw std::invalid_argument(fmt::format("--frame {} is out of range: {} has frames 0..{}", o.frame, file.string(), nf - 1));
-  Part p = build_part(r, o, k);
+  if (k >= nf) throw std::invalid_argument(fmt::format("--frame {} is out of range: {} has frames 0..{}", o.frame, file, nf - 1));
+  Part p = build_part(r, c, o, k);
   p.frame = k;
   p.time = r.frame_time(k);
   p.title = r.attribute("title");
   return p;
 }
 
+FormedPart read_formed_part(const std::string& run, const StructuralExportOptions& o) {
+  const fs::path file = fs::is_directory(run) ? fs::path(run) / "results.h5" : fs::path(run);
+  if (!fs::exists(file)) throw std::invalid_argument(fmt::format("{} does not exist", file.string()));
+  const ResultsReader r(file.string());
+  return read_formed_part(r, make_run_context(r), file.string(), o);
+}
+
 StructuralExportSummary export_structure(const std::string& run, const std::string& output, const StructuralExportOptions& o) {
-  if (o.format != "abaqus" && o.format != "vtk" && o.format != "lsdyna")
-    throw std::invalid_argument(fmt::format("export: --format {} is not one of abaqus, vtk, lsdyna", o.format));
-  if (o.max_materials < 1) throw std::invalid_argument(fmt::format("export: structure.max_materials = {} (admissible >= 1)", o.max_materials));
-  const Part p = read_formed_part(run, o);
+  check_format(o.format);  // before the part is read
+  return write_formed_part(read_formed_part(run, o), output, o.format);
+}
+
+StructuralExportSummary write_formed_part(const FormedPart& p, const std::string& output, const std::string& format) {
+  check_format(format);
   StructuralExportSummary s;
   s.frame = p.frame;
   s.time = p.time;
@@ -521,8 +532,8 @@ StructuralExportSummary export_structure(const std::string& run, const std::stri
     s.inverted += q <= 0.0;
   }
   const std::string heading = fmt::format("{} (lamiflow export, frame {}, t = {:.6g} s)", p.title, p.frame, s.time);
-  if (o.format == "abaqus") write_abaqus(p, output, heading);
-  else if (o.format == "lsdyna") write_lsdyna(p, output, heading);
+  if (format == "abaqus") write_abaqus(p, output, heading);
+  else if (format == "lsdyna") write_lsdyna(p, output, heading);
   else write_vtu(p, output);
   return s;
 }

@@ -84,6 +84,12 @@ struct FormedPart {
 /// Reads frame o.frame (-1: the last) of RUN_DIR/results.h5 (or the results file given) with
 /// its axes and cards. Throws std::invalid_argument on bad input as export_structure.
 FormedPart read_formed_part(const std::string& run, const StructuralExportOptions& o);
+/// The same from the open results file `r` (named `file` in messages) and its context, for a
+/// caller that needs the context too (structural_solve.cpp: the skins of the laminate).
+FormedPart read_formed_part(const ResultsReader& r, const RunContext& c, const std::string& file, const StructuralExportOptions& o);
+
+/// Writes `p` as format (abaqus | lsdyna | vtk) to `output`; the summary of export_structure.
+StructuralExportSummary write_formed_part(const FormedPart& p, const std::string& output, const std::string& format);
 
 /// Abaqus node sets NXMIN ... NZMAX: the nodes on each face of the bounding box of x (N*3),
 /// within 1e-6 of the extent; ids[i] is node i's id (empty: i + 1).

@@ -158,13 +158,7 @@ StructuralSolution solve_structure(const std::string& results, const std::string
   using Clock = std::chrono::steady_clock;
   const auto t_start = Clock::now();
   const auto since = [](Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); };
-  if (load.clamp.empty() && load.symmetry.empty())
-    throw std::invalid_argument("structure.load.clamp and structure.load.symmetry are both empty: a structural load case needs supports "
-                                "(e.g. --set 'structure.load.clamp=[\"xmin\"]')");
   const bool has_force = load.force[0] != 0.0 || load.force[1] != 0.0 || load.force[2] != 0.0;
-  if (!has_force && load.pressure == 0.0)
-    throw std::invalid_argument("structure.load.force = [0, 0, 0] and structure.load.pressure = 0: the load case has no load "
-                                "(e.g. --set 'structure.load.force=[0, 0, -100]' or --set structure.load.pressure=0.01)");
   if (!(load.tolerance >= 0.0 && std::isfinite(load.tolerance)))
     throw std::invalid_argument(fmt::format("structure.load.tolerance = {} (admissible: [0, inf) mm)", load.tolerance));
   if (load.pressure_on != "top" && load.pressure_on != "bottom")
@@ -178,17 +172,17 @@ StructuralSolution solve_structure(const std::string& results, const std::string
   }
   StructuralSolution s;
   s.ccx = ccx_program();
-  const StructuralExportSummary ex = export_structure(results, (dir / "model.inp").string(), eo);
+  // One read of the frame: the part for the deck, the context for the skins and layers.
+  const ResultsReader r(results);
+  const RunContext c = make_run_context(r);
+  const FormedPart part = read_formed_part(r, c, results, eo);
+  const StructuralExportSummary ex = write_formed_part(part, (dir / "model.inp").string(), "abaqus");
   s.frame = ex.frame;
   s.time = ex.time;
   s.nodes = ex.nodes;
   s.elements = ex.elements;
   s.inverted = ex.inverted;
-
-  const ResultsReader r(results);
-  const RunContext c = make_run_context(r);
-  const FrameData f = read_frame(r, c, ex.frame, false);
-  const std::vector<double>& x = f.positions;
+  const std::vector<double>& x = part.x;
 
   std::string deck = fmt::format("** lamiflow structure: [structure.load] on frame {} (t = {:.6g} s) of the molding run\n", s.frame, s.time);
   deck += "*INCLUDE, INPUT=model.inp\n";
@@ -312,10 +306,11 @@ StructuralSolution solve_structure(const std::string& results, const std::string
         if (l >= s.layer_max_von_mises.size()) s.layer_max_von_mises.resize(l + 1, 0.0);
         s.layer_max_von_mises[l] = std::max(s.layer_max_von_mises[l], s.von_mises[e]);
       }
+      std::vector<double> umag(s.nodes);
       for (std::size_t i = 0; i < s.nodes; ++i) {
         const double* d = &s.displacement[3 * i];
-        const double n = std::sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
-        if (n > s.max_displacement) s.max_displacement = n, s.max_displacement_node = i;
+        umag[i] = std::sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
+        if (umag[i] > s.max_displacement) s.max_displacement = umag[i], s.max_displacement_node = i;
       }
       s.load_point_displacement = NaN;
       if (has_force) {
@@ -327,15 +322,9 @@ StructuralSolution solve_structure(const std::string& results, const std::string
         s.load_point_displacement = sum / static_cast<double>(loaded.size());
       }
       s.solved = true;
+      write_mesh_vtu((dir / "structure.vtu").string(), x, c.hexahedra, 8, {{"layer", c.layer}, {"material", c.material}},
+                     {{"displacement", 3, true, s.displacement}, {"displacement_magnitude", 1, true, umag}, {"von_mises", 1, false, s.von_mises}});
     }
-  }
-  if (s.solved) {
-    std::vector<double> umag(s.nodes);
-    for (std::size_t i = 0; i < s.nodes; ++i)
-      umag[i] = std::sqrt(s.displacement[3 * i] * s.displacement[3 * i] + s.displacement[3 * i + 1] * s.displacement[3 * i + 1] +
-                          s.displacement[3 * i + 2] * s.displacement[3 * i + 2]);
-    write_mesh_vtu((dir / "structure.vtu").string(), x, c.hexahedra, 8, {{"layer", c.layer}, {"material", c.material}},
-                   {{"displacement", 3, true, s.displacement}, {"displacement_magnitude", 1, true, umag}, {"von_mises", 1, false, s.von_mises}});
   }
   s.seconds = since(t_start);
   s.results_stamp = stamp_of(results);

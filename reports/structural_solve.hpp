@@ -26,7 +26,6 @@ struct StructuralLoad {
   double pressure = 0.0;              ///< MPa on every face of the skin `pressure_on` (positive: onto the part)
   std::string pressure_on = "top";    ///< top | bottom skin of the laminate (reports/metrics.hpp boundary_skin)
   double tolerance = 0.2;             ///< mm
-  bool given() const { return !clamp.empty() || !symmetry.empty() || pressure != 0.0 || force[0] != 0.0 || force[1] != 0.0 || force[2] != 0.0; }
 };
 
 /// What one structural solve did; structure.json holds the same.
@@ -77,8 +76,9 @@ std::vector<std::vector<double>> ccx_dat_block(const std::string& dat, const std
 /// in folder `dir` (created): model.inp (the export), part.inp (the step), part.dat, ccx.log,
 /// structure.vtu (displacement, von_mises, layer) and structure.json. A deck that ccx refuses
 /// (an inverted element, a singular system) gives solved = false with ccx's message, not an
-/// exception. Throws std::invalid_argument on bad input (no load, a set name, an empty set,
-/// a material without properties), IoError when a file cannot be written.
+/// exception. `load` has supports and a load (core/case.hpp check_structure_load, which the
+/// case reader and `lamiflow structure` apply). Throws std::invalid_argument on bad input (a
+/// set name, an empty set, a material without properties), IoError when a file cannot be written.
 StructuralSolution solve_structure(const std::string& results, const std::string& dir, const StructuralExportOptions& eo,
                                    const StructuralLoad& load);
 

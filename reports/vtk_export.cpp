@@ -83,11 +83,7 @@ void write_mesh_vtu(const std::string& path, std::span<const double> points, std
     if (r.components < 1 || r.values.size() != count * static_cast<std::size_t>(r.components))
       throw std::invalid_argument(fmt::format("write_mesh_vtu({}): array {} has {} values for {} {} of {} components", path, r.name,
                                               r.values.size(), count, r.point ? "points" : "cells", r.components));
-    auto a = vtkSmartPointer<vtkDoubleArray>::New();
-    a->SetName(r.name.c_str());
-    a->SetNumberOfComponents(r.components);
-    a->SetNumberOfTuples(static_cast<vtkIdType>(count));
-    std::copy(r.values.begin(), r.values.end(), a->GetPointer(0));
+    auto a = array(r.name.c_str(), r.values, r.components);
     if (r.point) grid->GetPointData()->AddArray(a);
     else grid->GetCellData()->AddArray(a);
   }
