@@ -165,6 +165,22 @@ reports::StructuralLoad structural_load(const StructureSection& st) {
   return l;
 }
 
+/// The body of a post-processing command (export, map, structure) with its exit codes: an
+/// output that cannot be written (reports::IoError) exits 4, any other exception (bad input:
+/// the case keys, the command line, a target mesh, an unreadable results file) exits 2.
+template <class Body>
+int with_exit_codes(Body&& body) {
+  try {
+    return body();
+  } catch (const reports::IoError& e) {
+    fmt::print(stderr, "error: {}\n", e.what());
+    return exit_io_failure;
+  } catch (const std::exception& e) {
+    fmt::print(stderr, "error: {}\n", e.what());
+    return exit_bad_input;
+  }
+}
+
 fs::path results_path(const std::string& run) {
   const fs::path path = fs::is_directory(run) ? fs::path(run) / "results.h5" : fs::path(run);
   if (!fs::exists(path)) throw std::invalid_argument(fmt::format("{}: no such results file", path.string()));
@@ -433,7 +449,7 @@ int report_run(const std::string& run_dir, const reports::ReportOptions& options
 
 
 int export_run(const ExportOptions& o) {
-  try {
+  return with_exit_codes([&] {
     const fs::path path = results_path(o.run);
     reports::StructuralExportOptions eo = structure_options(path, o.sets, "export");
     eo.format = o.format;
@@ -443,17 +459,11 @@ int export_run(const ExportOptions& o) {
     fmt::print("{}wrote {} ({}) in {:.2f} s\n", s.text(), o.output, o.format,
                std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
     return exit_ok;
-  } catch (const reports::IoError& e) {
-    fmt::print(stderr, "error: {}\n", e.what());
-    return exit_io_failure;
-  } catch (const std::exception& e) {  // bad input: the case keys, the command line, an unreadable results file
-    fmt::print(stderr, "error: {}\n", e.what());
-    return exit_bad_input;
-  }
+  });
 }
 
 int map_run(const MapOptions& o) {
-  try {
+  return with_exit_codes([&] {
     const auto t0 = std::chrono::steady_clock::now();
     const fs::path path = results_path(o.run);
     reports::StructuralMapOptions mo;
@@ -473,17 +483,11 @@ int map_run(const MapOptions& o) {
                m.table(), o.output, reports::map_json_path(o.output),
                std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
     return exit_ok;
-  } catch (const reports::IoError& e) {
-    fmt::print(stderr, "error: {}\n", e.what());
-    return exit_io_failure;
-  } catch (const std::exception& e) {  // bad input: the case keys, the target mesh, no overlap
-    fmt::print(stderr, "error: {}\n", e.what());
-    return exit_bad_input;
-  }
+  });
 }
 
 int structure_run(const StructureOptions& o) {
-  try {
+  return with_exit_codes([&] {
     const fs::path path = results_path(o.run);
     const Case c = resolved_case(path, o.sets);
     if (!c.structure.has_load())
@@ -498,13 +502,7 @@ int structure_run(const StructureOptions& o) {
     const reports::StructuralSolution s = reports::solve_structure(path.string(), dir, eo, structural_load(c.structure));
     fmt::print("{}wrote {} (part.inp, structure.vtu, structure.json) in {:.2f} s\n", s.text(), dir, s.seconds);
     return s.solved ? exit_ok : exit_simulation_failure;
-  } catch (const reports::IoError& e) {
-    fmt::print(stderr, "error: {}\n", e.what());
-    return exit_io_failure;
-  } catch (const std::exception& e) {
-    fmt::print(stderr, "error: {}\n", e.what());
-    return exit_bad_input;
-  }
+  });
 }
 
 int history_csv(const std::string& run, const std::vector<std::string>& columns, long every) {

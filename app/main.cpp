@@ -1,7 +1,7 @@
 /// \file main.cpp
 /// The lamiflow command line. CLI11 is confined to this translation unit (it costs ~11 s of
 /// compile time per file); every command is one call of a plain function: in app/commands.hpp
-/// (run, check, geometry, history, export, map, report, bench kernel) or in the libraries.
+/// (run, check, geometry, history, export, map, structure, report, bench kernel) or in the libraries.
 #include <filesystem>
 #include <iostream>
 

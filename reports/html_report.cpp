@@ -55,14 +55,13 @@ std::string map_quality_html(const std::string& path) {
     return "<p class=\"fail\">" + html_escape(path) + ": unreadable (" + html_escape(e.what()) + ")</p>\n";
   }
   const auto g = [&](const nlohmann::json& o, const char* k) { return o.contains(k) && o[k].is_number() ? o[k].get<double>() : NaN; };
-  const auto v = [](double x) { return std::isfinite(x) ? fmt::format("{:.4g}", x) : std::string("-"); };
   std::string h = fmt::format(
       "<h3>Map onto {} ({} {} elements, frame {}, t = {} s)</h3>\n<p>Covered {} % of the target's volume; {} elements partly "
       "outside the part, {} spanning several molding materials ({} % of the volume); {} material cards, grouping error max {} %, "
       "RMS {} %; {} sample points per direction.</p>\n",
       html_escape(j.value("target", std::string("?"))), j.value("elements", 0), html_escape(j.value("kind", std::string())), j.value("frame", 0),
-      v(g(j, "time")), v(100 * g(j, "covered_fraction")), j.value("partial_elements", 0), j.value("mixed_elements", 0),
-      v(100 * g(j, "mixed_fraction")), j.value("cards", 0), v(100 * g(j, "grouping_error_max")), v(100 * g(j, "grouping_error_rms")),
+      num(g(j, "time")), num(100 * g(j, "covered_fraction")), j.value("partial_elements", 0), j.value("mixed_elements", 0),
+      num(100 * g(j, "mixed_fraction")), j.value("cards", 0), num(100 * g(j, "grouping_error_max")), num(100 * g(j, "grouping_error_rms")),
       j.value("points_per_direction", 0));
   h += "<table><tr><th>field</th><th>unit</th><th>samples</th><th>source mean</th><th>mapped mean</th><th>source RMS</th>"
        "<th>mapped RMS</th><th>difference RMS</th><th>difference max</th></tr>\n";
@@ -71,8 +70,8 @@ std::string map_quality_html(const std::string& path) {
       h += fmt::format("<tr><td>{}</td><td>{}</td><td class=\"num\">{}</td><td class=\"num\">{}</td><td class=\"num\">{}</td>"
                        "<td class=\"num\">{}</td><td class=\"num\">{}</td><td class=\"num\">{}</td><td class=\"num\">{}</td></tr>\n",
                        html_escape(f.value("field", std::string())), html_escape(f.value("unit", std::string())), f.value("samples", 0),
-                       v(g(f, "source_mean")), v(g(f, "mapped_mean")), v(g(f, "source_rms")), v(g(f, "mapped_rms")), v(g(f, "diff_rms")),
-                       v(g(f, "diff_max")));
+                       num(g(f, "source_mean")), num(g(f, "mapped_mean")), num(g(f, "source_rms")), num(g(f, "mapped_rms")), num(g(f, "diff_rms")),
+                       num(g(f, "diff_max")));
   return h + "</table>\n";
 }
 
@@ -517,9 +516,9 @@ ReportSummary write_report(const std::string& run_dir, const ReportOptions& o) {
                    "(displacement, von Mises; ParaView), <code>structure/part.dat</code>, <code>structure/ccx.log</code>");
     structure_section = t.done();
     if (!structure_html.empty())
-      structure_section += "<p class=\"note\">Top skin of the formed part seen from above; stresses are the von Mises stress of each "
-                           "element's mean stress, the largest of its stack through the laminate, colour limit at the 99th percentile.</p>\n"
-                           "<div class=\"gallery\">\n" + fmt::format("{}", fmt::join(structure_html, "")) + "</div>\n";
+      structure_section += gallery(structure_html, "Top skin of the formed part seen from above; stresses are the von Mises stress of each "
+                                                   "element's mean stress, the largest of its stack through the laminate, colour limit at the "
+                                                   "99th percentile.");
   }
   // Maps onto structural meshes (`lamiflow map` records each in RUN_DIR/maps/).
   std::string maps_section;
