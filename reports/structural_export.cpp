@@ -60,11 +60,7 @@ Eigen::Matrix3d centroid_F(const std::vector<double>& X, const std::vector<doubl
   return j * j0.inverse();
 }
 
-std::string safe_name(std::string s) {
-  for (char& ch : s)
-    if (!std::isalnum(static_cast<unsigned char>(ch)) && ch != '_') ch = '_';
-  return s;
-}
+std::string safe_name(std::string s) { return abaqus_safe_name(std::move(s)); }
 
 /// Global stiffness of element e: the card's local matrix rotated from the element's axes.
 stiffness::Matrix6 global_stiffness(const Part& p, std::size_t e) {
@@ -168,25 +164,15 @@ Part build_part(const ResultsReader& r, const RunContext& c, const StructuralExp
       pts[2 * q] = l[0];
       pts[2 * q + 1] = l[1];
     }
-    std::vector<double> centres;
-    const std::vector<int> group = kmeans_2d(pts, static_cast<int>(o.max_materials), centres);
-    const int first = static_cast<int>(p.card_local.size());
-    const int ng = static_cast<int>(centres.size() / 2);
-    for (int g = 0; g < ng; ++g) {
-      const double l1 = centres[2 * g], l2 = centres[2 * g + 1];
-      p.card_local.push_back(stiffness::averaged_stiffness(spec.constituents, o.model, spec.closure, {l1, l2, 1.0 - l1 - l2, 0, 0, 0}));
-      p.card_names.push_back(safe_name(fmt::format("M_{}_{}", name, g)));
-      p.card_density.push_back(material_density(c, c.material[elems[0]]));
-    }
+    std::vector<int> card;
+    std::vector<double> rel_error, E1;
+    append_lft_cards(pts, spec, o.model, o.max_materials, safe_name("M_" + name), material_density(c, c.material[elems[0]]), p.card_local,
+                     p.card_names, p.card_density, card, rel_error, &E1);
     for (std::size_t q = 0; q < elems.size(); ++q) {
       const std::size_t e = elems[q];
-      p.card[e] = first + group[q];
-      const double l1 = pts[2 * q], l2 = pts[2 * q + 1];
-      const stiffness::Matrix6 exact = stiffness::averaged_stiffness(spec.constituents, o.model, spec.closure, {l1, l2, 1.0 - l1 - l2, 0, 0, 0});
-      stiffness::Matrix6 d{};
-      for (int k = 0; k < 36; ++k) d[k] = exact[k] - p.card_local[p.card[e]][k];
-      p.rel_error[e] = frob(d) / frob(exact);
-      p.E1[e] = stiffness::engineering_constants(exact).E1;
+      p.card[e] = card[q];
+      p.rel_error[e] = rel_error[q];
+      p.E1[e] = E1[q];
     }
   }
   return p;
@@ -325,6 +311,41 @@ void write_vtu(const Part& p, const std::string& path) {
 }
 
 }  // namespace
+
+std::string abaqus_safe_name(std::string s) {
+  for (char& ch : s)
+    if (!std::isalnum(static_cast<unsigned char>(ch)) && ch != '_') ch = '_';
+  return s;
+}
+
+void append_lft_cards(const std::vector<double>& pts, const LftMaterialSpec& spec, stiffness::Model model, long max_cards,
+                      const std::string& prefix, double density, std::vector<stiffness::Matrix6>& card_local,
+                      std::vector<std::string>& card_names, std::vector<double>& card_density, std::vector<int>& card,
+                      std::vector<double>& rel_error, std::vector<double>* E1) {
+  const auto stiffness_at = [&](double l1, double l2) {
+    return stiffness::averaged_stiffness(spec.constituents, model, spec.closure, {l1, l2, 1.0 - l1 - l2, 0, 0, 0});
+  };
+  std::vector<double> centres;
+  const std::vector<int> group = kmeans_2d(pts, static_cast<int>(max_cards), centres);
+  const int first = static_cast<int>(card_local.size());
+  for (std::size_t g = 0; g < centres.size() / 2; ++g) {
+    card_local.push_back(stiffness_at(centres[2 * g], centres[2 * g + 1]));
+    card_names.push_back(fmt::format("{}_{}", prefix, g));
+    card_density.push_back(density);
+  }
+  const std::size_t n = pts.size() / 2;
+  card.resize(n);
+  rel_error.resize(n);
+  if (E1) E1->resize(n);
+  for (std::size_t q = 0; q < n; ++q) {
+    card[q] = first + group[q];
+    const stiffness::Matrix6 exact = stiffness_at(pts[2 * q], pts[2 * q + 1]);
+    stiffness::Matrix6 d{};
+    for (int k = 0; k < 36; ++k) d[k] = exact[k] - card_local[card[q]][k];
+    rel_error[q] = frob(d) / frob(exact);
+    if (E1) (*E1)[q] = stiffness::engineering_constants(exact).E1;
+  }
+}
 
 std::string abaqus_bbox_nsets(const std::vector<double>& x, const std::vector<std::int64_t>& ids) {
   std::string out;

@@ -115,6 +115,19 @@ bool local_stiffness_maps(const RunContext& c, const std::vector<double>& orient
 /// D2323 (the upper triangle column by column), 8 per line.
 std::string abaqus_aniso_lines(const stiffness::Matrix6& C);
 
+/// `s` with every character but letters, digits and '_' replaced by '_' (Abaqus names).
+std::string abaqus_safe_name(std::string s);
+
+/// The LFT cards of one material, as the export and the map group them: the items' (lambda1,
+/// lambda2) of A (pts: 2 per item) grouped by kmeans_2d into at most max_cards groups, one card
+/// "<prefix>_<g>" per group at the group's mean (density `density`) appended to card_local,
+/// card_names and card_density; per item its card index, the grouping error
+/// |C_item - C_card|_F / |C_item|_F and (E1 non-null) E1 of its own stiffness.
+void append_lft_cards(const std::vector<double>& pts, const LftMaterialSpec& spec, stiffness::Model model, long max_cards,
+                      const std::string& prefix, double density, std::vector<stiffness::Matrix6>& card_local,
+                      std::vector<std::string>& card_names, std::vector<double>& card_density, std::vector<int>& card,
+                      std::vector<double>& rel_error, std::vector<double>* E1 = nullptr);
+
 /// k-means of 2-D points (x0, y0, x1, y1, ...) into at most k groups (Lloyd's iteration from a
 /// farthest-point start, deterministic). Returns the group of each point; `centres` gets the
 /// group means (2 per group, only non-empty groups).

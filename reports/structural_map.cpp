@@ -464,9 +464,7 @@ void make_cards(StructuralMap& m, const FormedPart& p, const StructuralMapOption
         items.push_back(i);
         woven = p.material_types[item_material[i]] == "orthotropic";
       }
-    std::string safe = name;
-    for (char& ch : safe)
-      if (!std::isalnum(static_cast<unsigned char>(ch)) && ch != '_') ch = '_';
+    const std::string safe = abaqus_safe_name(name);
     if (woven) {
       const int card = static_cast<int>(m.card_local.size());
       m.card_local.push_back(stiffness_global(OrthotropicParams{o.structure.wft.E1, o.structure.wft.E2, o.structure.wft.E3, o.structure.wft.nu12,
@@ -487,24 +485,11 @@ void make_cards(StructuralMap& m, const FormedPart& p, const StructuralMapOption
       principal(&item_A[6 * items[q]], axes, l);
       pts[2 * q] = l[0], pts[2 * q + 1] = l[1];
     }
-    std::vector<double> centres;
-    const std::vector<int> group = kmeans_2d(pts, static_cast<int>(o.structure.max_materials), centres);
-    const int first = static_cast<int>(m.card_local.size());
-    for (std::size_t g = 0; g < centres.size() / 2; ++g) {
-      const double l1 = centres[2 * g], l2 = centres[2 * g + 1];
-      m.card_local.push_back(stiffness::averaged_stiffness(spec.constituents, o.structure.model, spec.closure, {l1, l2, 1.0 - l1 - l2, 0, 0, 0}));
-      m.card_names.push_back(fmt::format("M_{}_{}", safe, g));
-      m.card_density.push_back(density(name));
-    }
-    for (std::size_t q = 0; q < items.size(); ++q) {
-      const int card = first + group[q];
-      item_card[items[q]] = card;
-      const double l1 = pts[2 * q], l2 = pts[2 * q + 1];
-      const stiffness::Matrix6 exact = stiffness::averaged_stiffness(spec.constituents, o.structure.model, spec.closure, {l1, l2, 1.0 - l1 - l2, 0, 0, 0});
-      double d2 = 0, n2 = 0;
-      for (int k = 0; k < 36; ++k) d2 += (exact[k] - m.card_local[card][k]) * (exact[k] - m.card_local[card][k]), n2 += exact[k] * exact[k];
-      rel_error[items[q]] = std::sqrt(d2 / n2);
-    }
+    std::vector<int> card;
+    std::vector<double> err;
+    append_lft_cards(pts, spec, o.structure.model, o.structure.max_materials, "M_" + safe, density(name), m.card_local, m.card_names,
+                     m.card_density, card, err);
+    for (std::size_t q = 0; q < items.size(); ++q) item_card[items[q]] = card[q], rel_error[items[q]] = err[q];
   }
 }
 
