@@ -154,13 +154,9 @@ Part build_part(const ResultsReader& r, const RunContext& c, const StructuralExp
     for (std::size_t q = 0; q < elems.size(); ++q) {
       const std::size_t e = elems[q];
       const double* a = &f.orientation[6 * e];
-      Sym3<double> A{a[0], a[1], a[2], a[3], a[4], a[5]};
-      A = orientation::project_admissible(A);
-      double l[3], v[3][3];
-      orientation::eigen_sym(A, l, v);
+      double l[3];
+      orientation_axes(a, &p.axes[9 * e], l);
       for (int k = 0; k < 6; ++k) p.orientation[6 * e + k] = a[k];
-      for (int i = 0; i < 3; ++i)
-        for (int k = 0; k < 3; ++k) p.axes[9 * e + 3 * i + k] = v[k][i];
       pts[2 * q] = l[0];
       pts[2 * q + 1] = l[1];
     }
@@ -311,6 +307,13 @@ void write_vtu(const Part& p, const std::string& path) {
 }
 
 }  // namespace
+
+void orientation_axes(const double* a, double* axes, double (&l)[3]) {
+  double v[3][3];
+  orientation::eigen_sym(orientation::project_admissible({a[0], a[1], a[2], a[3], a[4], a[5]}), l, v);
+  for (int i = 0; i < 3; ++i)
+    for (int k = 0; k < 3; ++k) axes[3 * i + k] = v[k][i];
+}
 
 std::string abaqus_safe_name(std::string s) {
   for (char& ch : s)

@@ -115,6 +115,10 @@ bool local_stiffness_maps(const RunContext& c, const std::vector<double>& orient
 /// D2323 (the upper triangle column by column), 8 per line.
 std::string abaqus_aniso_lines(const stiffness::Matrix6& C);
 
+/// The principal axes (axes: 9 values, rows axis 1, 2, 3) and eigenvalues (descending) of the
+/// admissible projection of A (a: 6 components), the LFT's material axes of the export and the map.
+void orientation_axes(const double* a, double* axes, double (&l)[3]);
+
 /// `s` with every character but letters, digits and '_' replaced by '_' (Abaqus names).
 std::string abaqus_safe_name(std::string s);
 

@@ -350,14 +350,6 @@ void woven_axes(const Vec3& warp, const Vec3& normal, double* axes) {
   for (int d = 0; d < 3; ++d) axes[d] = e1[d], axes[3 + d] = e2[d], axes[6 + d] = e3[d];
 }
 
-/// Principal axes (rows: axis 1, 2, 3) and eigenvalues (descending) of A.
-void principal(const double* a, double* axes, double (&l)[3]) {
-  double v[3][3];
-  orientation::eigen_sym(orientation::project_admissible({a[0], a[1], a[2], a[3], a[4], a[5]}), l, v);
-  for (int i = 0; i < 3; ++i)
-    for (int k = 0; k < 3; ++k) axes[3 * i + k] = v[k][i];
-}
-
 /// Sums of one material's share of a target element (or ply).
 struct Share {
   double w = 0;
@@ -482,7 +474,7 @@ void make_cards(StructuralMap& m, const FormedPart& p, const StructuralMapOption
     std::vector<double> pts(2 * items.size());
     for (std::size_t q = 0; q < items.size(); ++q) {
       double axes[9], l[3];
-      principal(&item_A[6 * items[q]], axes, l);
+      orientation_axes(&item_A[6 * items[q]], axes, l);
       pts[2 * q] = l[0], pts[2 * q + 1] = l[1];
     }
     std::vector<int> card;
@@ -548,7 +540,7 @@ void map_solids(StructuralMap& m, const FormedPart& p, const TargetMesh& t, cons
     } else {
       for (int k = 0; k < 6; ++k) m.orientation[6 * e + k] = sh.A[k] / sh.w;
       double l[3];
-      principal(&m.orientation[6 * e], &m.axes[9 * e], l);
+      orientation_axes(&m.orientation[6 * e], &m.axes[9 * e], l);
     }
   }
   if (!bad.empty()) throw std::invalid_argument(element_list_error(t, bad, p));
@@ -649,7 +641,7 @@ void map_shells(StructuralMap& m, const FormedPart& p, const TargetMesh& t, cons
       } else {
         for (int k = 0; k < 6; ++k) ori[k] = share[l].A[k] / share[l].w;
         double lam[3];
-        principal(ori, axes, lam);
+        orientation_axes(ori, axes, lam);
       }
       m.ply_orientation.insert(m.ply_orientation.end(), ori, ori + 6);
       m.ply_axes.insert(m.ply_axes.end(), axes, axes + 9);
