@@ -328,7 +328,7 @@ StructuralSolution solve_structure(const std::string& results, const std::string
   }
   s.seconds = since(t_start);
   s.results_stamp = stamp_of(results);
-  write_file_atomic((dir / "structure.json").string(), nlohmann::json::parse(s.json()).dump(1) + "\n");
+  write_file_atomic((dir / "structure.json").string(), s.json());
   return s;
 }
 
@@ -359,7 +359,7 @@ std::string StructuralSolution::json() const {
   j["results_stamp"] = results_stamp;
   j["ccx_seconds"] = ccx_seconds;
   j["seconds"] = seconds;
-  return j.dump();
+  return j.dump(1) + "\n";
 }
 
 std::string StructuralSolution::text() const {
@@ -441,7 +441,7 @@ void record_structural_failure(const std::string& dir, const std::string& result
   StructuralSolution s;
   s.why = why;
   s.results_stamp = stamp_of(results);
-  write_file_atomic((fs::path(dir) / "structure.json").string(), nlohmann::json::parse(s.json()).dump(1) + "\n");
+  write_file_atomic((fs::path(dir) / "structure.json").string(), s.json());
 }
 
 }  // namespace lamiflow::reports

@@ -52,7 +52,7 @@ struct StructuralSolution {
   std::string results_stamp;        ///< size and time of the results file solved (structural_results_stamp)
   std::vector<double> displacement; ///< N*3, mm (solved only)
   std::vector<double> von_mises;    ///< M, MPa: von Mises of the mean of the element's integration-point stresses
-  std::string json() const;         ///< the summary (no per-node data)
+  std::string json() const;         ///< the summary as structure.json holds it (no per-node data)
   std::string text() const;         ///< a few lines for the terminal
 };
 
