@@ -24,6 +24,7 @@
 #include "reports/metrics.hpp"
 #include "reports/results_file.hpp"
 #include "tests/support/browser.hpp"
+#include "tests/support/ccx.hpp"
 #include "tests/support/cli.hpp"
 #include "tests/support/orientation_moments.hpp"
 #include "tests/support/run_case.hpp"
@@ -38,18 +39,7 @@ fs::path work_dir(const std::string& name) { return test::scratch_dir("ccx", nam
 
 using test::read_text;
 
-/// Runs ccx on DIR/JOB.inp; returns its exit code (the log in DIR/ccx.log).
-int run_ccx(const fs::path& dir, const std::string& job) {
-  const std::string ccx = LAMIFLOW_CCX;
-  if (ccx.empty()) {
-    ADD_FAILURE() << "ccx (CalculiX) was not found when the build was configured: install the Debian package "
-                     "calculix-ccx (bash scripts/setup.sh) and configure again";
-    return -1;
-  }
-  const std::string cmd = "cd " + dir.string() + " && OMP_NUM_THREADS=1 " + ccx + " -i " + job + " > ccx.log 2>&1";
-  const int st = std::system(cmd.c_str());
-  return WEXITSTATUS(st);
-}
+using test::run_ccx;
 
 std::vector<std::vector<double>> dat_block(const fs::path& dat, const std::string& what) { return reports::ccx_dat_block(dat.string(), what); }
 
@@ -135,19 +125,12 @@ TEST(StructuralCcx, AnisoConstantsAndOrientationOrderInCalculix) {
 
 constexpr double L = 100.0, B = 5.0, H = 5.0, P = 10.0;  // mm, mm, mm, N
 
-/// A lamiflow run of a 100 x 5 x 5 mm LFT bar (40 x 2 x 4 elements) that does not move: one
-/// frame, orientation A0; `material` replaces the LFT material table when given.
+/// A lamiflow run of the unmoved 100 x width x 5 mm LFT bar (tests/support/ccx.hpp) in a
+/// scratch folder `name`; `material` replaces the LFT material table when given.
 fs::path plate_run(const std::string& name, const std::string& A0, const std::string& material = "", const std::string& run_args = " --no-report",
                    double width = B) {
   const fs::path d = work_dir(name);
-  std::ofstream(d / "plate.toml") << "[case]\ntitle = \"cantilever plate\"\n"
-                                     "[mesh]\ntype = \"block\"\n[mesh.block]\nsize = [100.0, " << width << ", 5.0]\ndivisions = [40, 2, 4]\nstack_axis = \"z\"\n"
-                                     << (material.empty() ? "[materials.lft]\ntype = \"suspension\"\nclosure = \"quadratic\"\naspect_ratio = 50\nA0 = " + A0 + "\n" : material)
-                                     << 
-                                     "[[bc]]\ntype = \"fixed\"\nnodes = \"all\"\ncomponents = [\"x\", \"y\", \"z\"]\n"
-                                     "[time]\nend_time = 1e-6\ntarget_dt = 1e-7\nmass_scaling = \"fixed\"\n[output]\nframes = 1\n";
-  const auto r = test::run_cli("run " + (d / "plate.toml").string() + " -o " + (d / "run").string() + " -q" + run_args);
-  EXPECT_EQ(r.rc, 0) << r.out;
+  test::run_unmoved_bar(d, A0, material, run_args, width);
   return d;
 }
 
@@ -161,27 +144,9 @@ const std::string LFT_SETS =
 double cantilever_tip(const fs::path& d, const std::string& sets = "") {
   const auto r = test::run_cli("export " + (d / "run").string() + " --format abaqus -o " + (d / "plate.inp").string() + LFT_SETS + sets);
   EXPECT_EQ(r.rc, 0) << r.out;
-  const std::string inp = read_text(d / "plate.inp");
-  const std::regex nset(R"(\*NSET, NSET=NXMAX\n([0-9, \n]*))");
-  std::smatch m;
-  EXPECT_TRUE(std::regex_search(inp, m, nset));
-  std::size_t n_tip = 0;
-  {
-    std::istringstream ss(m[1].str());
-    std::string tok;
-    while (std::getline(ss, tok, ',')) n_tip += tok.find_first_of("0123456789") != std::string::npos;
-  }
-  EXPECT_EQ(n_tip, 15u);  // 3 x 5 nodes
-  std::ofstream f(d / "job.inp");
-  f << inp << "*BOUNDARY\nNXMIN, 1, 3, 0.\n*STEP\n*STATIC\n*CLOAD\n" << fmt::format("NXMAX, 3, {:.12g}\n", -P / n_tip)
-    << "*NODE PRINT, NSET=NXMAX\nU\n*END STEP\n";
-  f.close();
-  EXPECT_EQ(run_ccx(d, "job"), 0) << read_text(d / "ccx.log");
-  const auto rows = dat_block(d / "job.dat", "displacements");
-  EXPECT_EQ(rows.size(), n_tip);
-  double s = 0;
-  for (const auto& row : rows) s += row.at(3);
-  return -s / static_cast<double>(rows.size());
+  const test::CantileverTip tip = test::cantilever_tip_of_deck(d, "plate.inp", "job", P);
+  EXPECT_EQ(tip.nodes, 15u);  // 3 x 5 nodes
+  return tip.w;
 }
 
 /// Timoshenko cantilever: P L^3/(3 E I) + P L/(k G A), k = 5/6 (rectangle), with E = 1/S11

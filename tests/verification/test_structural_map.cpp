@@ -21,6 +21,7 @@
 #include "reports/results_file.hpp"
 #include "reports/structural_export.hpp"
 #include "reports/structural_map.hpp"
+#include "tests/support/ccx.hpp"
 #include "tests/support/cli.hpp"
 #include "tests/support/subprocess.hpp"
 
@@ -437,66 +438,17 @@ const std::string LFT_SETS =
     " --set structure.lft.matrix_modulus=1500 --set structure.lft.matrix_poisson=0.35"
     " --set structure.lft.fibre_volume_fraction=0.2";
 
-/// A lamiflow run of a 100 x 5 x 5 mm LFT bar (40 x 2 x 4 elements) that does not move (as
-/// tests/verification/test_structural_ccx.cpp), planar random A0.
+/// A lamiflow run of the unmoved 100 x 5 x 5 mm LFT bar (tests/support/ccx.hpp), planar random A0.
 fs::path plate_run(const std::string& name) {
   const fs::path d = work_dir(name);
-  std::ofstream(d / "plate.toml") << "[case]\ntitle = \"cantilever plate\"\n"
-                                     "[mesh]\ntype = \"block\"\n[mesh.block]\nsize = [100.0, 5.0, 5.0]\ndivisions = [40, 2, 4]\nstack_axis = \"z\"\n"
-                                     "[materials.lft]\ntype = \"suspension\"\nclosure = \"quadratic\"\naspect_ratio = 50\nA0 = [0.5, 0.5, 0.0, 0.0, 0.0, 0.0]\n"
-                                     "[[bc]]\ntype = \"fixed\"\nnodes = \"all\"\ncomponents = [\"x\", \"y\", \"z\"]\n"
-                                     "[time]\nend_time = 1e-6\ntarget_dt = 1e-7\nmass_scaling = \"fixed\"\n[output]\nframes = 1\n";
-  const auto r = test::run_cli("run " + (d / "plate.toml").string() + " -o " + (d / "run").string() + " -q --no-report");
-  EXPECT_EQ(r.rc, 0) << r.out;
+  test::run_unmoved_bar(d, "[0.5, 0.5, 0.0, 0.0, 0.0, 0.0]");
   return d;
-}
-
-int run_ccx(const fs::path& dir, const std::string& job) {
-  const std::string ccx = LAMIFLOW_CCX;
-  if (ccx.empty()) {
-    ADD_FAILURE() << "ccx (CalculiX) was not found when the build was configured: install the Debian package calculix-ccx";
-    return -1;
-  }
-  const std::string cmd = "cd " + dir.string() + " && OMP_NUM_THREADS=1 " + ccx + " -i " + job + " > ccx.log 2>&1";
-  return WEXITSTATUS(std::system(cmd.c_str()));
 }
 
 /// Clamps NXMIN, loads NXMAX with P = 10 N along -z spread over its nodes, solves DECK and
 /// returns the mean z deflection of NXMAX.
 double cantilever_tip(const fs::path& d, const std::string& deck, const std::string& job, const std::string& dofs = "1, 3") {
-  const std::string inp = read_text(d / deck);
-  std::smatch mt;
-  EXPECT_TRUE(std::regex_search(inp, mt, std::regex(R"(\*NSET, NSET=NXMAX\n([0-9, \n]*))")));
-  std::size_t n_tip = 0;
-  {
-    std::istringstream ss(mt[1].str());
-    std::string tok;
-    while (std::getline(ss, tok, ',')) n_tip += tok.find_first_of("0123456789") != std::string::npos;
-  }
-  std::ofstream f(d / (job + ".inp"));
-  f << inp << "*BOUNDARY\nNXMIN, " << dofs << ", 0.\n*STEP\n*STATIC\n*CLOAD\n" << fmt::format("NXMAX, 3, {:.12g}\n", -10.0 / n_tip)
-    << "*NODE PRINT, NSET=NXMAX\nU\n*END STEP\n";
-  f.close();
-  EXPECT_EQ(run_ccx(d, job), 0) << read_text(d / "ccx.log");
-  std::ifstream in(d / (job + ".dat"));
-  std::string line;
-  bool on = false;
-  double s = 0;
-  std::size_t n = 0;
-  while (std::getline(in, line)) {
-    if (line.find("displacements") != std::string::npos) {
-      on = true;
-      continue;
-    }
-    std::istringstream ss(line);
-    std::vector<double> v;
-    double val;
-    while (ss >> val) v.push_back(val);
-    if (on && v.size() == 4) s += v[3], ++n;
-    if (on && v.empty() && n) on = false;
-  }
-  EXPECT_EQ(n, n_tip);
-  return n ? -s / n : NAN;
+  return test::cantilever_tip_of_deck(d, deck, job, 10.0, dofs).w;
 }
 
 TEST(StructuralMapCcx, MappedPlateSolvesAndDeflectsAsTheDirectExport) {
