@@ -129,28 +129,34 @@ int abaqus_hex_face(const int face[4]) {
   return 0;
 }
 
-std::vector<std::vector<double>> ccx_dat_block(const std::string& dat, const std::string& what) {
+std::vector<std::vector<std::vector<double>>> ccx_dat_blocks(const std::string& dat, const std::vector<std::string>& whats) {
   std::ifstream in(dat);
   std::string line;
-  std::vector<std::vector<double>> rows;
-  bool on = false;
+  std::vector<std::vector<std::vector<double>>> blocks(whats.size());
+  std::size_t on = whats.size();  // the block being read; whats.size(): none
   while (std::getline(in, line)) {
-    if (line.find(what) != std::string::npos) {
-      on = true;
-      rows.clear();
-      continue;
-    }
-    if (!on) continue;
+    bool header = false;
+    for (std::size_t b = 0; b < whats.size() && !header; ++b)
+      if (line.find(whats[b]) != std::string::npos) {
+        on = b;
+        blocks[b].clear();
+        header = true;
+      }
+    if (header || on == whats.size()) continue;
     std::istringstream ss(line);
     std::vector<double> v;
     for (double x; ss >> x;) v.push_back(x);
     if (v.empty()) {
-      if (!rows.empty()) on = false;
+      if (!blocks[on].empty()) on = whats.size();
       continue;
     }
-    rows.push_back(std::move(v));
+    blocks[on].push_back(std::move(v));
   }
-  return rows;
+  return blocks;
+}
+
+std::vector<std::vector<double>> ccx_dat_block(const std::string& dat, const std::string& what) {
+  return std::move(ccx_dat_blocks(dat, {what})[0]);
 }
 
 StructuralSolution solve_structure(const std::string& results, const std::string& dir_name, const StructuralExportOptions& eo,
@@ -274,8 +280,8 @@ StructuralSolution solve_structure(const std::string& results, const std::string
   } else if (rc != 0 || error_in_log) {
     s.why = fmt::format("CalculiX refused the deck (exit {}): {}", rc, ccx_errors(log));
   } else {
-    const auto u = ccx_dat_block((dir / "part.dat").string(), "displacements");
-    const auto sig = ccx_dat_block((dir / "part.dat").string(), "stresses");
+    const auto blocks = ccx_dat_blocks((dir / "part.dat").string(), {"displacements", "stresses"});
+    const auto &u = blocks[0], &sig = blocks[1];
     if (u.size() != s.nodes || sig.empty()) {
       s.why = fmt::format("part.dat has {} displacement rows for {} nodes and {} stress rows", u.size(), s.nodes, sig.size());
     } else {

@@ -71,6 +71,8 @@ int abaqus_hex_face(const int face[4]);
 /// The numeric rows of the last block of a ccx .dat file whose header contains `what`
 /// ("displacements", "stresses"): each row's numbers.
 std::vector<std::vector<double>> ccx_dat_block(const std::string& dat, const std::string& what);
+/// The same for several headers in one pass over the file (block b for whats[b]).
+std::vector<std::vector<std::vector<double>>> ccx_dat_blocks(const std::string& dat, const std::vector<std::string>& whats);
 
 /// Solves frame eo.frame (-1: the last) of the run `results` (RUN_DIR/results.h5) under `load`
 /// in folder `dir` (created): model.inp (the export), part.inp (the step), part.dat, ccx.log,
