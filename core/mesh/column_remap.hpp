@@ -66,13 +66,21 @@ ColumnRemapPlan build_column_remap(std::span<const std::int32_t> conn, std::span
                                    std::span<const double> y, std::span<const double> z);
 
 /// A column is moved only while no column of the LFT elements around it is crushed to less
-/// than CRUSH_MIN of its reference length, none of those elements has a corner folded over
-/// (corner scaled Jacobian below FOLDED_SJ), and while it tilted by less than TILT_MAX since
-/// the last remap. An element with a column crushed against a convex mold edge, or one that tilted
-/// over within one remap interval, is a distortion that the remap's first-order face fluxes do
-/// not describe (moving the element's other corners drains it of material: measured on the
-/// small tray, J fell 0.02 per remap there); such elements are left to the element checks.
-inline constexpr double CRUSH_MIN = 0.5;
+/// than CRUSH_MIN of its reference length and none of those elements has a corner folded over
+/// (corner scaled Jacobian below FOLDED_SJ): the remap's first-order face fluxes do not describe
+/// such an element (moving its other corners drains it of material). CRUSH_MIN is well below
+/// the thinning the press gives a sound layer: a tray wall's LFT goes to about half its
+/// thickness at the final gap (its 3 degree draft: a normal gap of 3.05 mm for the 4 mm
+/// laminate), and at 0.5, the former value, that uniform squeeze froze the walls' columns, and
+/// with them every element around them, just when the LFT had to shear out from under the WFT
+/// (the quarter carrier: 1,921 LFT elements with a column below 0.5 mm at the end; below 0.2
+/// at most 2,091 elements with 0.5, 725 with 0.3, 492 with 0.15, 504 with no crush test at all,
+/// core/README.md "Column remap of the LFT layers"). A column that tilted by more than TILT_MAX
+/// (tilt = in-plane slip of its outer node / its length) goes back only TILT_MAX / tilt of the
+/// way per remap, so that no remap moves an outer node by more than TILT_MAX of the layer's
+/// thickness; it was left alone before, and since its tilt only grew, it stayed Lagrangian for
+/// good once a frozen neighbour had held it back for one interval.
+inline constexpr double CRUSH_MIN = 0.15;
 inline constexpr double TILT_MAX = 0.5;
 /// Not higher: an element that is merely tilted (the flow front's, which stays Lagrangian) would
 /// freeze its neighbours' columns, and the freeze would spread inwards column by column
@@ -85,7 +93,8 @@ struct ColumnRemapStats {
   double max_move = 0.0;           ///< largest node displacement, mm
   double max_courant = 0.0;        ///< largest |flux| / donor volume over the faces
   double max_tilt_before = 0.0;    ///< largest column tilt |s| / h before the remap
-  std::size_t skipped = 0;         ///< columns left as they are: crushed, tilted over or oblique to their surface
+  std::size_t skipped = 0;         ///< columns left as they are: crushed, folded or oblique to their surface
+  std::size_t partial = 0;         ///< columns tilted by more than TILT_MAX, moved TILT_MAX / tilt of the way
   double boundary_volume = 0.0;    ///< material volume the boundary faces' sweeps added (+) or removed, mm^3
 };
 

@@ -3,7 +3,9 @@
 /// orientation exactly, and that it leaves a rigid motion alone.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <numeric>
 
 #include "core/element/hex8.hpp"
@@ -110,6 +112,55 @@ TEST(ColumnRemap, UndoesATiltOfTheOuterNodesAndConservesMaterialAndOrientation) 
   double moved = 0.0;
   for (double d : dV0) moved += std::abs(d);
   EXPECT_GT(moved, 1.0);
+}
+
+TEST(ColumnRemap, TakesAColumnTiltedOverBackByTiltMaxPerRemap) {
+  // A tilt of 2 mm over the 1 mm layer (a column the remap had left alone, or a fast shear):
+  // each remap moves its outer node back by TILT_MAX of the layer's thickness, 0.5 mm (the
+  // fraction TILT_MAX / tilt of the way), so the tilt is 1.5, 1.0, 0.5 and then 0 mm, with the
+  // material volume and the material-weighted A conserved at every remap.
+  Laminate l;
+  ColumnRemapPlan p = build_column_remap(l.m.hex, l.susp, l.m.n_nodes(), l.bc, l.m.x, l.m.y, l.m.z);
+  for (std::size_t i = 0; i < l.m.n_nodes(); ++i)
+    if (l.m.z[i] == 0.0) l.m.x[i] += 2.0;
+  const auto lft_sums = [&l](double a_sum[6]) {
+    double v = 0.0;
+    for (int k = 0; k < 6; ++k) a_sum[k] = 0.0;
+    for (std::size_t e = 0; e < l.m.n_elements(); ++e) {
+      if (!l.susp[e]) continue;
+      v += l.V0[e];
+      for (int k = 0; k < 6; ++k) a_sum[k] += l.V0[e] * l.A[k][e];
+    }
+    return v;
+  };
+  double a0[6], a1[6];
+  const double v0 = lft_sums(a0);
+  const double expected[4] = {1.5, 1.0, 0.5, 0.0};
+  for (double tilt : expected) {
+    std::vector<double> dV0(l.m.n_elements(), 0.0), dx(3 * l.m.n_nodes(), 0.0);
+    ColumnRemapStats st = move_column_nodes(p, l.m.hex, l.bc, l.fields(), dx);
+    advect_column_fields(p, l.m.hex, l.fields(), dV0, dx, st);
+    EXPECT_EQ(st.skipped, 0u);
+    for (std::size_t c = 0; c < p.n_columns(); ++c) {
+      const auto a = static_cast<std::size_t>(p.col_nodes[static_cast<std::size_t>(p.col_start[c])]);
+      const auto o = static_cast<std::size_t>(p.col_nodes[static_cast<std::size_t>(p.col_start[c]) + 1]);
+      if (l.m.z[o] != 0.0) continue;  // the top layer was not tilted
+      EXPECT_NEAR(l.m.x[o] - l.m.x[a], tilt, 1e-12) << c;
+    }
+    const double v1 = lft_sums(a1);
+    EXPECT_NEAR(v1, v0, TOL_SUM * v0);
+    for (int k = 0; k < 6; ++k) EXPECT_NEAR(a1[k], a0[k], TOL_SUM * v0) << k;
+  }
+  // The material each element holds matches its volume. Here the outer nodes move in their own
+  // plane (z = 0) along parallel columns, for which the swept-volume flux is exact (measured 0);
+  // 1e-12 is round-off.
+  double worst = 0.0;
+  for (std::size_t e = 0; e < l.m.n_elements(); ++e) {
+    if (!l.susp[e]) continue;
+    EXPECT_NEAR(l.volume(e) / l.V0[e], 1.0, 1e-12) << e;
+    worst = std::max(worst, std::abs(l.volume(e) / l.V0[e] - 1.0));
+  }
+  std::printf("column taken back over 4 remaps: max |V / V0 - 1| %.2e\n", worst);
 }
 
 TEST(ColumnRemap, LeavesARigidRotationAlone) {
