@@ -184,6 +184,9 @@ std::vector<std::string> reduced_carrier_sets(const CarrierControls& c) {
           // the LFT's volume and has a press capacity: core/README.md "Forming quality of the
           // tray scenes"; on this reduced tray the woven layer then gives way in compression).
           "materials.lft.kappa_mode=\"fixed\"", "press.capacity=0", "time.max_volume_change=0.75",
+          // Fully Lagrangian, as the tables were measured (the scene now remaps its LFT layers;
+          // --set time.remap_interval=20 measures the remapped reduced carrier).
+          "time.remap_interval=0",
           fmt::format("charges[0].mesh_size={:g}", c.mesh_size), fmt::format("layers[0].divisions={}", d),
           fmt::format("layers[1].divisions={}", d), fmt::format("layers[2].divisions={}", d),
           "press.schedule=[[41.0, 20.0], [7.0, 20.0], [5.0, 2.0], [3.0, 2.0]]",

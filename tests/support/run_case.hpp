@@ -83,7 +83,10 @@ inline const std::vector<std::string> SMALL_TRAY = {
     // The small tray is squeezed to 3 mm as before the scene held the LFT's volume: fixed kappa,
     // no press capacity, and the volume check of that time (the woven layer's St. Venant-
     // Kirchhoff compression gives way once the LFT no longer does: core/README.md).
-    "materials.lft.kappa_mode=\"fixed\"", "press.capacity=0", "time.max_volume_change=0.75"};  // as its figures in core/README.md were measured
+    "materials.lft.kappa_mode=\"fixed\"", "press.capacity=0", "time.max_volume_change=0.75",
+    // Fully Lagrangian, as its figures were measured before the scene remapped its LFT layers
+    // (BatteryCarrierSmall.IncompressibleLftStallsThePressShortOfTheFinalGap runs the remap).
+    "time.remap_interval=0"};  // as its figures in core/README.md were measured
 
 /// Last value of a history series.
 inline double last_value(const Simulation& s, const std::string& key) { return s.history().at(key).back(); }

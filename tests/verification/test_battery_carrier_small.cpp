@@ -209,7 +209,8 @@ TEST(BatteryCarrierSmall, IncompressibleLftStallsThePressShortOfTheFinalGap) {
   // seed's fixed kappa the LFT reaches the gap by losing volume (|J - 1| 0.60 measured); with
   // kappa_mode = "limit" it keeps within volume_tolerance = 0.03 at every history sample, the
   // force rises until a 1e6 N press (whole part: four quarters) holds at its capacity and
-  // stalls, and the run ends there with the gap reached (measured 3.939 mm, LFT 0.0216).
+  // stalls, and the run ends there with the gap reached. It runs the scene's column remap of the
+  // LFT layers (measured 3.86 mm, LFT 0.0212; fully Lagrangian 3.939 mm, LFT 0.0216).
   std::vector<std::string> fixed = SMALL_TRAY;
   fixed.push_back("time.max_volume_change=0.75");
   const auto lossy = run_scene("battery_carrier.toml", fixed);
@@ -217,7 +218,7 @@ TEST(BatteryCarrierSmall, IncompressibleLftStallsThePressShortOfTheFinalGap) {
   EXPECT_GT(lossy->summary.max_volume_error_lft, 0.3);
   std::vector<std::string> sets = SMALL_TRAY;
   sets.insert(sets.end(), {"materials.lft.kappa_mode=\"limit\"", "materials.lft.volume_tolerance=0.03", "press.capacity=1e6",
-                           "time.max_volume_change=0.5"});
+                           "time.max_volume_change=0.5", "time.remap_interval=20"});  // the scene's LFT remap
   const auto r = run_scene("battery_carrier.toml", sets);
   EXPECT_TRUE(r->summary.press_stalled);
   EXPECT_GT(r->summary.gap_reached, 3.0 + 0.1);
