@@ -20,6 +20,7 @@ int main(int argc, char** argv) try {
   const std::string mode = argv[1], path = argv[2];
   auto sets = test::SMALL_TRAY;
   sets.push_back("output.frames=2");
+  sets.push_back("time.remap_interval=20");  // the scene's column remap of the LFT layers
   const ModelSpec model = test::scene_model("battery_carrier.toml", sets);
   test::Dump d;
   if (mode == "molds") {

@@ -99,8 +99,8 @@ TEST(Reproducible, SmallTrayMoldsAreTriangulatedBitForBitTheSameInSeparateProces
 
 TEST(Reproducible, SmallTrayCaseGivesTheSameForceAndPositionsInSeparateProcesses) {
   // Two processes build and run the small tray case over its whole stroke (2.2 s, contact on
-  // the molds): the press force history and the final node positions agree to 1e-9 relative.
-  // Measured: 0 (bit for bit). With the molds of the multi-threaded gmsh, 2 of 3 such pairs
+  // the molds, the scene's column remap of the LFT layers): the press force history and the
+  // final node positions agree to 1e-9 relative. Measured: 0 (bit for bit). With the molds of the multi-threaded gmsh, 2 of 3 such pairs
   // differed by 0.9-1.7 % in press force and 0.2-8 mm in position (the difference of a few
   // triangles grows through the forming); pressed for 1 s only, by 2e-10 of the force.
   TempDir dir("case");
