@@ -837,12 +837,27 @@ void ImageRenderer::thickness(const FrameData& f, const FrameMetrics& fm, const 
   th->SetNumberOfValues(static_cast<vtkIdType>(c.n_nodes()));
   for (std::size_t i = 0; i < c.n_nodes(); ++i) th->SetValue(static_cast<vtkIdType>(i), fm.thickness[c.topo.node_column[i]]);
   surf->GetPointData()->SetScalars(th);
+  // The colour range ends at twice the charge's thickness (a laminate folded onto itself) or the
+  // 99.5th percentile of the columns, the lower of the two: a column's thickness is the length
+  // of its edges, which a fold at a flow front stretches to tens of mm, and a few such columns
+  // would otherwise paint the whole part in the lowest colour. Columns beyond take the top
+  // colour; a second line gives the range, how many columns are beyond it and the extremes.
   double lo = fm.min_thickness, hi = fm.max_thickness;
+  const double t0 = c.topo.initial_thickness > 0 ? c.topo.initial_thickness : hi;
+  const double cap = std::min(2.0 * t0, percentile_abs(fm.thickness, 0.995));  // thicknesses are >= 0
+  std::string range;
+  if (cap > lo && cap < hi) {
+    const auto beyond = std::count_if(fm.thickness.begin(), fm.thickness.end(), [cap](double v) { return v > cap; });
+    range = fmt::format("colours to {:.3g} mm; {} of {} columns thicker (folded), up to {:.3g} mm", cap, beyond,
+                        fm.thickness.size(), hi);
+    hi = cap;
+  }
   if (!(hi - lo > 1e-6 * std::max(1.0, hi))) lo -= 0.01 * std::max(1e-3, lo), hi += 0.01 * std::max(1e-3, hi);
   auto lut = ramp(VIRIDIS, lo, hi);
   ren->AddActor(m.actor(surf, lut, false));
   ren->AddActor2D(scalar_bar(lut, "mm", m.font));
   ren->AddActor2D(text(title, m.font + 2, 0.02, 0.97));
+  if (!range.empty()) ren->AddActor2D(text(range, m.font, 0.02, 0.92));
   m.plan_view(ren, m.faces_box(f.positions, top), true);
   m.save(ren, png);
 }
