@@ -232,12 +232,12 @@ ColumnRemapStats move_column_nodes(ColumnRemapPlan& plan, std::span<const std::i
     const auto on = static_cast<std::size_t>(plan.col_nodes[e - 1]);
     const double ro[3] = {X[0][on] - xa[0], X[1][on] - xa[1], X[2][on] - xa[2]};
     const double h = dot3(ro, dir);
-    const double tilt0 = h > 0.0 ? std::sqrt(std::max(0.0, dot3(ro, ro) - h * h)) / h : 0.0;
+    const double tilt = h > 0.0 ? std::sqrt(std::max(0.0, dot3(ro, ro) - h * h)) / h : 0.0;
     // A column tilted by more than TILT_MAX (a shear faster than the interval, or a column that
     // a frozen neighbour held back) goes back the fraction TILT_MAX / tilt of the way: its outer
     // node moves by TILT_MAX h, so the face fluxes stay a small part of the donors, and the
     // column comes back over the next remaps instead of staying Lagrangian for good.
-    const double alpha = tilt0 > TILT_MAX ? TILT_MAX / tilt0 : 1.0;
+    const double alpha = tilt > TILT_MAX ? TILT_MAX / tilt : 1.0;
     const double* nrm = &plan.normal[3 * c];
     const double ln = std::sqrt(dot3(nrm, nrm));
     // The outer node slides in its surface's tangent plane onto the column line.
@@ -250,7 +250,6 @@ ColumnRemapStats move_column_nodes(ColumnRemapPlan& plan, std::span<const std::i
       }
       s_out = dot3(ro, nrm) / ln / dn;
     }
-    const double tilt = std::sqrt(std::max(0.0, dot3(ro, ro) - h * h)) / h;
     st.max_tilt_before = std::max(st.max_tilt_before, tilt);
     if (alpha < 1.0) ++st.partial;
     for (std::size_t k = b + 1; k < e; ++k) {

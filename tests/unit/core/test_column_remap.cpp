@@ -141,6 +141,8 @@ TEST(ColumnRemap, TakesAColumnTiltedOverBackByTiltMaxPerRemap) {
     ColumnRemapStats st = move_column_nodes(p, l.m.hex, l.bc, l.fields(), dx);
     advect_column_fields(p, l.m.hex, l.fields(), dV0, dx, st);
     EXPECT_EQ(st.skipped, 0u);
+    // The bottom layer's 6 interior columns go part of the way while tilted beyond 0.5 mm.
+    EXPECT_EQ(st.partial, tilt > 0.0 ? 6u : 0u) << tilt;
     for (std::size_t c = 0; c < p.n_columns(); ++c) {
       const auto a = static_cast<std::size_t>(p.col_nodes[static_cast<std::size_t>(p.col_start[c])]);
       const auto o = static_cast<std::size_t>(p.col_nodes[static_cast<std::size_t>(p.col_start[c]) + 1]);
