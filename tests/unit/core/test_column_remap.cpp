@@ -47,6 +47,17 @@ struct Laminate {
     gather_hex_nodes(m.hex, m.x, m.y, m.z, e, x, y, z);
     return 8.0 * det(hex8::parametric_gradient(x, y, z));
   }
+  /// Sum of the LFT elements' material volumes V0; a_sum gets the sums of V0 A.
+  double lft_sums(double a_sum[6]) const {
+    double v = 0.0;
+    for (int k = 0; k < 6; ++k) a_sum[k] = 0.0;
+    for (std::size_t e = 0; e < m.n_elements(); ++e) {
+      if (!susp[e]) continue;
+      v += V0[e];
+      for (int k = 0; k < 6; ++k) a_sum[k] += V0[e] * A[k][e];
+    }
+    return v;
+  }
   ColumnRemapFields fields() {
     return {m.x.data(), m.y.data(), m.z.data(), V0.data(),
             {A[0].data(), A[1].data(), A[2].data(), A[3].data(), A[4].data(), A[5].data()}, kappa.data()};
@@ -78,12 +89,8 @@ TEST(ColumnRemap, UndoesATiltOfTheOuterNodesAndConservesMaterialAndOrientation) 
   // suspension does when it is squeezed out from under the woven layer.
   for (std::size_t i = 0; i < l.m.n_nodes(); ++i)
     if (l.m.z[i] == 0.0) l.m.x[i] += 0.3;
-  double v0_sum = 0.0, a_sum[6] = {};
-  for (std::size_t e = 0; e < l.m.n_elements(); ++e) {
-    if (!l.susp[e]) continue;
-    v0_sum += l.V0[e];
-    for (int k = 0; k < 6; ++k) a_sum[k] += l.V0[e] * l.A[k][e];
-  }
+  double a_sum[6];
+  const double v0_sum = l.lft_sums(a_sum);
   std::vector<double> dV0(l.m.n_elements(), 0.0), dx(3 * l.m.n_nodes(), 0.0);
   ColumnRemapStats st = move_column_nodes(p, l.m.hex, l.bc, l.fields(), dx);
   advect_column_fields(p, l.m.hex, l.fields(), dV0, dx, st);
@@ -96,11 +103,10 @@ TEST(ColumnRemap, UndoesATiltOfTheOuterNodesAndConservesMaterialAndOrientation) 
     EXPECT_NEAR(l.m.x[o], l.m.x[a], 1e-12);
     EXPECT_NEAR(l.m.y[o], l.m.y[a], 1e-12);
   }
-  double v0_after = 0.0, a_after[6] = {};
+  double a_after[6];
+  const double v0_after = l.lft_sums(a_after);
   for (std::size_t e = 0; e < l.m.n_elements(); ++e) {
     if (!l.susp[e]) continue;
-    v0_after += l.V0[e];
-    for (int k = 0; k < 6; ++k) a_after[k] += l.V0[e] * l.A[k][e];
     EXPECT_NEAR(l.A[0][e] + l.A[1][e] + l.A[2][e], 1.0, 1e-12) << e;  // still trace 1
     // The material each element holds matches its new volume to the swept-volume estimate's
     // second order: (0.3 mm / 10 mm)^2 ~ 1e-3, against the 3e-2 the penalty is asked to hold.
@@ -123,18 +129,8 @@ TEST(ColumnRemap, TakesAColumnTiltedOverBackByTiltMaxPerRemap) {
   ColumnRemapPlan p = build_column_remap(l.m.hex, l.susp, l.m.n_nodes(), l.bc, l.m.x, l.m.y, l.m.z);
   for (std::size_t i = 0; i < l.m.n_nodes(); ++i)
     if (l.m.z[i] == 0.0) l.m.x[i] += 2.0;
-  const auto lft_sums = [&l](double a_sum[6]) {
-    double v = 0.0;
-    for (int k = 0; k < 6; ++k) a_sum[k] = 0.0;
-    for (std::size_t e = 0; e < l.m.n_elements(); ++e) {
-      if (!l.susp[e]) continue;
-      v += l.V0[e];
-      for (int k = 0; k < 6; ++k) a_sum[k] += l.V0[e] * l.A[k][e];
-    }
-    return v;
-  };
   double a0[6], a1[6];
-  const double v0 = lft_sums(a0);
+  const double v0 = l.lft_sums(a0);
   const double expected[4] = {1.5, 1.0, 0.5, 0.0};
   for (double tilt : expected) {
     std::vector<double> dV0(l.m.n_elements(), 0.0), dx(3 * l.m.n_nodes(), 0.0);
@@ -149,7 +145,7 @@ TEST(ColumnRemap, TakesAColumnTiltedOverBackByTiltMaxPerRemap) {
       if (l.m.z[o] != 0.0) continue;  // the top layer was not tilted
       EXPECT_NEAR(l.m.x[o] - l.m.x[a], tilt, 1e-12) << c;
     }
-    const double v1 = lft_sums(a1);
+    const double v1 = l.lft_sums(a1);
     EXPECT_NEAR(v1, v0, TOL_SUM * v0);
     for (int k = 0; k < 6; ++k) EXPECT_NEAR(a1[k], a0[k], TOL_SUM * v0) << k;
   }
