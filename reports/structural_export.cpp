@@ -60,8 +60,6 @@ Eigen::Matrix3d centroid_F(const std::vector<double>& X, const std::vector<doubl
   return j * j0.inverse();
 }
 
-std::string safe_name(std::string s) { return abaqus_safe_name(std::move(s)); }
-
 /// Global stiffness of element e: the card's local matrix rotated from the element's axes.
 stiffness::Matrix6 global_stiffness(const Part& p, std::size_t e) {
   // rotate_to_axes(C, R) gives C in the frame of R's columns; the local -> global map is the
@@ -100,7 +98,7 @@ Part build_part(const ResultsReader& r, const RunContext& c, const StructuralExp
     else
       for (std::size_t e = 0; e < c.layer.size(); ++e)
         if (c.layer[e] == i) { mat = c.material_names[c.material[e]]; break; }
-    p.layer_names.push_back(safe_name(fmt::format("L{}_{}", i, mat)));
+    p.layer_names.push_back(abaqus_safe_name(fmt::format("L{}_{}", i, mat)));
   }
   p.axes.assign(9 * m, 0.0);
   p.card.assign(m, -1);
@@ -130,7 +128,7 @@ Part build_part(const ResultsReader& r, const RunContext& c, const StructuralExp
       const int card = static_cast<int>(p.card_local.size());
       p.card_local.push_back(C);
       p.card_density.push_back(material_density(c, c.material[elems[0]]));
-      p.card_names.push_back(safe_name("M_" + name));
+      p.card_names.push_back(abaqus_safe_name("M_" + name));
       const double E1 = stiffness::engineering_constants(C).E1;
       for (std::size_t e : elems) {
         p.E1[e] = E1;
@@ -162,7 +160,7 @@ Part build_part(const ResultsReader& r, const RunContext& c, const StructuralExp
     }
     std::vector<int> card;
     std::vector<double> rel_error, E1;
-    append_lft_cards(pts, spec, o.model, o.max_materials, safe_name("M_" + name), material_density(c, c.material[elems[0]]), p.card_local,
+    append_lft_cards(pts, spec, o.model, o.max_materials, abaqus_safe_name("M_" + name), material_density(c, c.material[elems[0]]), p.card_local,
                      p.card_names, p.card_density, card, rel_error, &E1);
     for (std::size_t q = 0; q < elems.size(); ++q) {
       const std::size_t e = elems[q];
