@@ -128,8 +128,10 @@ ColumnRemapPlan build_column_remap(std::span<const std::int32_t> conn, std::span
     plan.col_nodes.insert(plan.col_nodes.end(), chain.begin(), chain.end());
     plan.col_start.push_back(static_cast<std::int32_t>(plan.col_nodes.size()));
     plan.col_ref.push_back(below ? wup[n] : wdown[n]);
-    const auto o = static_cast<std::size_t>(chain.back());
-    plan.col_h0.push_back(std::sqrt((x[o] - x[n]) * (x[o] - x[n]) + (y[o] - y[n]) * (y[o] - y[n]) + (z[o] - z[n]) * (z[o] - z[n])));
+    for (std::size_t k = 0; k < chain.size(); ++k) {
+      const auto q = static_cast<std::size_t>(chain[k]), p = static_cast<std::size_t>(chain[k == 0 ? 0 : k - 1]);
+      plan.seg_h0.push_back(std::sqrt((x[q] - x[p]) * (x[q] - x[p]) + (y[q] - y[p]) * (y[q] - y[p]) + (z[q] - z[p]) * (z[q] - z[p])));
+    }
   }
   // Outer faces: only the columns' outer nodes take their normals.
   std::vector<std::int32_t> outer_col(n_nodes, -1);
@@ -162,6 +164,9 @@ ColumnRemapPlan build_column_remap(std::span<const std::int32_t> conn, std::span
   plan.normal.assign(3 * plan.n_columns(), 0.0);
   plan.vol.assign(ne, 0.0);
   plan.frozen.assign(ne, 0);
+  plan.sj.assign(ne, 1.0);
+  plan.node_col = std::move(col_of);
+  plan.undone.assign(plan.n_columns(), 0);
   for (auto& a : plan.dA) a.assign(ne, 0.0);
   plan.dK.assign(ne, 0.0);
   return plan;
@@ -195,17 +200,24 @@ ColumnRemapStats move_column_nodes(ColumnRemapPlan& plan, std::span<const std::i
     double x[8], y[8], z[8];
     gather_hex_nodes(conn, {f.x, nn}, {f.y, nn}, {f.z, nn}, ue, x, y, z);
     plan.vol[ue] = 8.0 * det(hex8::parametric_gradient(x, y, z));
-    plan.frozen[ue] = hex8::corner_scaled_jacobian(x, y, z) < FOLDED_SJ ? 1 : 0;
+    plan.sj[ue] = hex8::corner_scaled_jacobian(x, y, z);
+    plan.frozen[ue] = plan.sj[ue] < FOLDED_SJ ? 1 : 0;
   }
-  // Crushed columns freeze the elements around them (folded elements are frozen above).
+  // Columns with a crushed element freeze the elements around them (folded elements are frozen
+  // above): each segment of the column (one element's extent along it) against its reference.
   for (std::size_t c = 0; c < nc; ++c) {
-    const auto an = static_cast<std::size_t>(plan.col_nodes[static_cast<std::size_t>(plan.col_start[c])]);
-    const auto on = static_cast<std::size_t>(plan.col_nodes[static_cast<std::size_t>(plan.col_start[c + 1]) - 1]);
+    const auto b = static_cast<std::size_t>(plan.col_start[c]), e = static_cast<std::size_t>(plan.col_start[c + 1]);
+    const auto an = static_cast<std::size_t>(plan.col_nodes[b]);
     const auto rf = static_cast<std::size_t>(plan.col_ref[c]);
     const double dir[3] = {X[0][an] - X[0][rf], X[1][an] - X[1][rf], X[2][an] - X[2][rf]};
-    const double ro[3] = {X[0][on] - X[0][an], X[1][on] - X[1][an], X[2][on] - X[2][an]};
     const double ld = std::sqrt(dot3(dir, dir));
-    if (ld > 0.0 && dot3(ro, dir) / ld > CRUSH_MIN * plan.col_h0[c]) continue;
+    bool crushed = !(ld > 0.0);
+    for (std::size_t k = b + 1; k < e && !crushed; ++k) {
+      const auto n1 = static_cast<std::size_t>(plan.col_nodes[k]), n0 = static_cast<std::size_t>(plan.col_nodes[k - 1]);
+      const double seg[3] = {X[0][n1] - X[0][n0], X[1][n1] - X[1][n0], X[2][n1] - X[2][n0]};
+      crushed = dot3(seg, dir) / ld <= CRUSH_MIN * plan.seg_h0[k];
+    }
+    if (!crushed) continue;
     for (auto k = static_cast<std::size_t>(plan.col_el_start[c]); k < static_cast<std::size_t>(plan.col_el_start[c + 1]); ++k)
       plan.frozen[static_cast<std::size_t>(plan.col_els[k])] = 1;
   }
@@ -269,6 +281,48 @@ ColumnRemapStats move_column_nodes(ColumnRemapPlan& plan, std::span<const std::i
     }
   }
   return st;
+}
+
+std::size_t undo_harmful_moves(ColumnRemapPlan& plan, std::span<const std::int32_t> conn, ColumnRemapFields f,
+                               std::span<double> dx, ColumnRemapStats& st) {
+  const std::size_t nn = dx.size() / 3;
+  double* X[3] = {f.x, f.y, f.z};
+  std::fill(plan.undone.begin(), plan.undone.end(), 0);
+  std::size_t total = 0;
+  // Each pass undoes at least one column or ends; 8 passes are far more than any run has needed.
+  for (int pass = 0; pass < 8; ++pass) {
+    std::size_t now = 0;
+    for (std::int32_t e : plan.lft_elements) {
+      const auto ue = static_cast<std::size_t>(e);
+      bool moved = false;
+      for (int a = 0; a < 8 && !moved; ++a) {
+        const auto n = static_cast<std::size_t>(conn[8 * ue + static_cast<std::size_t>(a)]);
+        moved = dx[3 * n] != 0.0 || dx[3 * n + 1] != 0.0 || dx[3 * n + 2] != 0.0;
+      }
+      if (!moved) continue;
+      double x[8], y[8], z[8];
+      gather_hex_nodes(conn, {f.x, nn}, {f.y, nn}, {f.z, nn}, ue, x, y, z);
+      if (!(hex8::corner_scaled_jacobian(x, y, z) < std::min(plan.sj[ue], SJ_GUARD))) continue;
+      for (int a = 0; a < 8; ++a) {
+        const std::int32_t c = plan.node_col[static_cast<std::size_t>(conn[8 * ue + static_cast<std::size_t>(a)])];
+        if (c < 0 || plan.undone[static_cast<std::size_t>(c)]) continue;
+        plan.undone[static_cast<std::size_t>(c)] = 1;
+        ++now;
+        for (auto k = static_cast<std::size_t>(plan.col_start[static_cast<std::size_t>(c)]);
+             k < static_cast<std::size_t>(plan.col_start[static_cast<std::size_t>(c) + 1]); ++k) {
+          const auto n = static_cast<std::size_t>(plan.col_nodes[k]);
+          for (std::size_t d = 0; d < 3; ++d) {
+            X[d][n] -= dx[3 * n + d];
+            dx[3 * n + d] = 0.0;
+          }
+        }
+      }
+    }
+    total += now;
+    if (now == 0) break;
+  }
+  st.undone += total;
+  return total;
 }
 
 void advect_column_fields(ColumnRemapPlan& plan, std::span<const std::int32_t> conn, ColumnRemapFields f,

@@ -41,7 +41,7 @@ struct ColumnRemapPlan {
   std::vector<std::int32_t> col_start;  ///< n_columns + 1 offsets into col_nodes
   std::vector<std::int32_t> col_nodes;  ///< per column: anchor first, then outwards to the outer node
   std::vector<std::int32_t> col_ref;    ///< per column: the WFT node on the other side of the anchor (its direction)
-  std::vector<double> col_h0;           ///< per column: its length in the reference configuration, mm
+  std::vector<double> seg_h0;           ///< per col_nodes entry: its reference distance from the node before (anchor: 0), mm
   std::vector<std::int32_t> col_el_start, col_els;  ///< per column: the LFT elements that hold its nodes (CSR)
   std::vector<std::array<std::int32_t, 4>> faces;  ///< lateral faces shared by two LFT elements
   std::vector<std::int32_t> face_e1, face_e2;      ///< their elements
@@ -54,6 +54,9 @@ struct ColumnRemapPlan {
   std::vector<double> normal;   ///< 3 per column: the outer surface's normal at its outer node
   std::vector<double> vol;      ///< per element: volume before the move (LFT elements of the faces)
   std::vector<std::uint8_t> frozen;  ///< per element: crushed or folded, none of its columns moves
+  std::vector<double> sj;       ///< per element: corner scaled Jacobian before the move
+  std::vector<std::int32_t> node_col;  ///< per node: its column (-1: none)
+  std::vector<std::uint8_t> undone;    ///< per column: its move was undone in this remap
   std::vector<double> dA[6], dK;  ///< per element: A and kappa times the material volume received
   std::size_t n_columns() const { return col_start.empty() ? 0 : col_start.size() - 1; }
 };
@@ -65,8 +68,12 @@ ColumnRemapPlan build_column_remap(std::span<const std::int32_t> conn, std::span
                                    std::size_t n_nodes, std::span<const std::int32_t> dof_bc, std::span<const double> x,
                                    std::span<const double> y, std::span<const double> z);
 
-/// A column is moved only while no column of the LFT elements around it is crushed to less
-/// than CRUSH_MIN of its reference length and none of those elements has a corner folded over
+/// A column is moved only while no column of the LFT elements around it has an element crushed
+/// to less than CRUSH_MIN of its reference length along the column (each element of the column:
+/// with two elements through a layer, one can be crushed flat against a mold edge while the
+/// column as a whole keeps half its length; a test of the whole column let the move turn such
+/// an element inside out, J = 1.005 to -107 in one remap of the reduced carrier, core/README.md)
+/// and none of those elements has a corner folded over
 /// (corner scaled Jacobian below FOLDED_SJ): the remap's first-order face fluxes do not describe
 /// such an element (moving its other corners drains it of material). CRUSH_MIN is well below
 /// the thinning the press gives a sound layer: a tray wall's LFT goes to about half its
@@ -95,6 +102,7 @@ struct ColumnRemapStats {
   double max_tilt_before = 0.0;    ///< largest column tilt |s| / h before the remap
   std::size_t skipped = 0;         ///< columns left as they are: crushed, folded or oblique to their surface
   std::size_t partial = 0;         ///< columns tilted by more than TILT_MAX, moved TILT_MAX / tilt of the way
+  std::size_t undone = 0;          ///< moved columns put back by undo_harmful_moves
   double boundary_volume = 0.0;    ///< material volume the boundary faces' sweeps added (+) or removed, mm^3
 };
 
@@ -114,6 +122,19 @@ struct ColumnRemapFields {
 /// may move the nodes further (back onto a mold) and add that to dx before the second half.
 ColumnRemapStats move_column_nodes(ColumnRemapPlan& plan, std::span<const std::int32_t> conn,
                                    std::span<const std::int32_t> dof_bc, ColumnRemapFields f, std::span<double> dx);
+
+/// Between the halves: the move must do no harm. An element whose corner scaled Jacobian the
+/// move took below min(its value before, SJ_GUARD) has the moves of all its columns undone
+/// (nodes put back, dx zeroed), repeated until no element is left so (undoing a column can harm
+/// the element beside it). The rules above judge a column by its own tilt and length; an element
+/// squeezed in its plane (a layer piled up on the inside of a bend, 0.9 mm wide of its 5 mm) or
+/// sheared against a column that stays (a free edge, a frozen neighbour) can still be turned
+/// inside out by a move shorter than the layer's thickness: J = 0.99 to -0.28 in one remap of the
+/// reduced carrier at a 5 mm mesh (core/README.md "Column remap of the LFT layers").
+/// Returns the number of columns undone (also added to st.undone).
+std::size_t undo_harmful_moves(ColumnRemapPlan& plan, std::span<const std::int32_t> conn, ColumnRemapFields f,
+                               std::span<double> dx, ColumnRemapStats& st);
+inline constexpr double SJ_GUARD = 0.0;
 
 /// Second half: advects V0, A and kappa across the lateral faces (donor cell with the volumes
 /// the faces swept, from dx). dV0 (per element) receives each element's change of V0, for the

@@ -64,14 +64,17 @@ void Simulation::remap_lft() {
   // The penalty energy before: from the volumes the move recorded before it (V0, kappa unchanged).
   const double es0 = penalty_energy(m_remap, m_conn, m_x.data(), m_y.data(), m_z.data(), nn, m_V0.data(),
                                     m_kappa.data(), m_remap.vol.data());
-  // An outer node does not go into a mold: the tangent-plane move can put it inside a convex
-  // (or faceted) mold by about s^2 / 2R, which the kinematic contact would take back as a
+  // A moved node does not go into a mold: the tangent-plane move can put an outer node inside a
+  // convex (or faceted) mold by about s^2 / 2R, which the kinematic contact would take back as a
   // normal velocity kick of d / dt the next step; such a node is put back onto the surface.
   // One that the move lifted off a concave mold by as much is left there (pulling it down
-  // would squeeze its elements).
+  // would squeeze its elements). Inner nodes of a column with several elements through the
+  // layer are checked too: on a symmetry plane or a free edge they are surface nodes, and where
+  // the layer is crushed against a mold edge they touch it (a middle node moved 0.06 mm into
+  // the flange fillet came back at 1,200 mm/s and stopped the run, core/README.md).
   const std::size_t nt = m_tools.size();
-  for (std::size_t c = 0; c < m_remap.n_columns() && nt > 0; ++c) {
-    const auto n = static_cast<std::size_t>(m_remap.col_nodes[static_cast<std::size_t>(m_remap.col_start[c + 1]) - 1]);
+  for (std::size_t k = 0; k < m_remap.col_nodes.size() && nt > 0; ++k) {
+    const auto n = static_cast<std::size_t>(m_remap.col_nodes[k]);
     const std::int32_t s = m_surface_index[n];
     if (s < 0) continue;
     double* u = &m_remap_dx[3 * n];
@@ -96,6 +99,7 @@ void Simulation::remap_lft() {
       }
     }
   }
+  undo_harmful_moves(m_remap, m_conn, f, m_remap_dx, st);
   advect_column_fields(m_remap, m_conn, f, m_remap_dV0, m_remap_dx, st);
   ++m_remaps;
   m_remap_courant = std::max(m_remap_courant, st.max_courant);

@@ -230,5 +230,29 @@ TEST(BatteryCarrierSmall, IncompressibleLftStallsThePressShortOfTheFinalGap) {
               r->summary.max_volume_error);
 }
 
+TEST(BatteryCarrierSmall, ColumnRemapRunsWithTwoElementsThroughEachLayer) {
+  // The reduced carrier of `lamiflow bench convergence` at its coarsest in-plane level (20 mm,
+  // two elements through every layer, target_dt 5e-5 s, pressed to 4.2 mm), with the column
+  // remap. Before the remap kept every moved column node out of the molds (not only the outer
+  // one), a middle node of a layer crushed against the flange fillet was moved into it and came
+  // back as a velocity kick: the run stopped on the energy check at t = 0.49 s (26.4 %). It now
+  // completes; its energy balance is the Lagrangian run's (1.38 % measured, 1.26 % remapped:
+  // the coarse mesh's folds at the fillets, not the remap), so the bound is the 2 % above both.
+  // The crush test per element and the move guard are held by tests/unit/core/test_column_remap.cpp;
+  // the finer levels that needed them take 10 s and 50 s (core/README.md "Column remap").
+  std::vector<std::string> sets = SMALL_TRAY;
+  sets.insert(sets.end(), {"layers[0].divisions=2", "layers[1].divisions=2", "layers[2].divisions=2",
+                           "time.target_dt=5e-05", "press.final_gap=4.2", "time.remap_interval=20"});
+  std::unique_ptr<CaseRun> r;
+  ASSERT_NO_THROW(r = run_scene("battery_carrier.toml", sets));
+  EXPECT_NEAR(r->summary.gap_reached, 4.2, 1e-9);
+  EXPECT_LT(std::abs(r->summary.energy_balance_error), 0.02);
+  const auto& e_remap = r->sim->history().at("remap_energy");
+  EXPECT_NE(e_remap.back(), 0.0);  // the remap ran and moved material
+  std::printf("[small tray, 2 per layer, remap] energy balance %.3g, below 0.2: %ld, LFT |J-1| %.3g\n",
+              r->summary.energy_balance_error, r->summary.poor_elements_max,
+              r->summary.max_volume_error_lft);
+}
+
 }  // namespace
 }  // namespace lamiflow::test

@@ -1,6 +1,7 @@
 /// Column remap of the LFT layers (core/mesh/column_remap.hpp): which columns it takes, that it
 /// undoes a column tilt, that it conserves the material volume and the material-weighted
-/// orientation exactly, and that it leaves a rigid motion alone.
+/// orientation exactly, that an element crushed within a column of several freezes it, and that
+/// it leaves a rigid motion alone.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -19,14 +20,16 @@ namespace {
 /// Sums of a few hundred O(1) terms: round-off, 1e-12 relative.
 constexpr double TOL_SUM = 1e-12;
 
-/// LFT 1 mm / WFT 2 mm (2 elements) / LFT 1 mm over a 40 x 30 mm patch of 4 x 3 elements.
+/// LFT 1 mm / WFT 2 mm (2 elements) / LFT 1 mm over a 40 x 30 mm patch of 4 x 3 elements,
+/// lft_divisions elements through each LFT layer.
 struct Laminate {
   Mesh m;
   std::vector<std::uint8_t> susp;
   std::vector<std::int32_t> bc;
   std::vector<double> V0, A[6], kappa;
-  Laminate() {
-    m = make_block({0.0, 0.0, 0.0}, {40.0, 30.0, 4.0}, {4, 3, 4}, 2, {{1.0, 1}, {2.0, 2}, {1.0, 1}});
+  explicit Laminate(int lft_divisions = 1) {
+    m = make_block({0.0, 0.0, 0.0}, {40.0, 30.0, 4.0}, {4, 3, 2 * lft_divisions + 2}, 2,
+                   {{1.0, lft_divisions}, {2.0, 2}, {1.0, lft_divisions}});
     const std::size_t ne = m.n_elements();
     susp.resize(ne);
     for (std::size_t e = 0; e < ne; ++e) susp[e] = m.layer[e] != 1;
@@ -93,6 +96,7 @@ TEST(ColumnRemap, UndoesATiltOfTheOuterNodesAndConservesMaterialAndOrientation) 
   const double v0_sum = l.lft_sums(a_sum);
   std::vector<double> dV0(l.m.n_elements(), 0.0), dx(3 * l.m.n_nodes(), 0.0);
   ColumnRemapStats st = move_column_nodes(p, l.m.hex, l.bc, l.fields(), dx);
+  EXPECT_EQ(undo_harmful_moves(p, l.m.hex, l.fields(), dx, st), 0u);
   advect_column_fields(p, l.m.hex, l.fields(), dV0, dx, st);
   EXPECT_EQ(st.moved, 12u);
   EXPECT_NEAR(st.max_tilt_before, 0.3, 1e-12);  // 0.3 mm over the 1 mm layer
@@ -135,6 +139,7 @@ TEST(ColumnRemap, TakesAColumnTiltedOverBackByTiltMaxPerRemap) {
   for (double tilt : expected) {
     std::vector<double> dV0(l.m.n_elements(), 0.0), dx(3 * l.m.n_nodes(), 0.0);
     ColumnRemapStats st = move_column_nodes(p, l.m.hex, l.bc, l.fields(), dx);
+    EXPECT_EQ(undo_harmful_moves(p, l.m.hex, l.fields(), dx, st), 0u);
     advect_column_fields(p, l.m.hex, l.fields(), dV0, dx, st);
     EXPECT_EQ(st.skipped, 0u);
     // The bottom layer's 6 interior columns go part of the way while tilted beyond 0.5 mm.
@@ -161,6 +166,102 @@ TEST(ColumnRemap, TakesAColumnTiltedOverBackByTiltMaxPerRemap) {
   std::printf("column taken back over 4 remaps: max |V / V0 - 1| %.2e\n", worst);
 }
 
+TEST(ColumnRemap, AnElementCrushedInAColumnOfTwoFreezesTheColumnsAroundIt) {
+  // Two elements through each LFT layer. At the interior column (10, 10) of the bottom layer the
+  // lower element is crushed to 0.04 mm of its 0.5 mm (its middle node pressed down, as against a
+  // mold edge), while the column as a whole keeps 0.96 of its 1 mm. The outer nodes are tilted
+  // 0.3 mm along x. Moving that column would shear the crushed element by 0.3 mm over 0.04 mm, and
+  // turn it inside out: the columns of the elements around the crushed one are left alone (the
+  // 4 interior columns at x, y in {10, 20}), the other 2 of the bottom layer and the top
+  // layer's 6 are moved.
+  Laminate l(2);
+  ColumnRemapPlan p = build_column_remap(l.m.hex, l.susp, l.m.n_nodes(), l.bc, l.m.x, l.m.y, l.m.z);
+  ASSERT_EQ(p.n_columns(), 12u);
+  for (std::size_t c = 0; c < p.n_columns(); ++c) ASSERT_EQ(p.col_start[c + 1] - p.col_start[c], 3);
+  std::size_t crushed = 0;
+  for (std::size_t i = 0; i < l.m.n_nodes(); ++i) {
+    if (l.m.z[i] == 0.0) l.m.x[i] += 0.3;
+    if (l.m.z[i] == 0.5 && l.m.x[i] == 10.0 && l.m.y[i] == 10.0) {
+      l.m.z[i] = 0.04;
+      ++crushed;
+    }
+  }
+  ASSERT_EQ(crushed, 1u);
+  std::vector<double> dV0(l.m.n_elements(), 0.0), dx(3 * l.m.n_nodes(), 0.0);
+  const std::vector<double> x0 = l.m.x;
+  ColumnRemapStats st = move_column_nodes(p, l.m.hex, l.bc, l.fields(), dx);
+  EXPECT_EQ(undo_harmful_moves(p, l.m.hex, l.fields(), dx, st), 0u);
+  advect_column_fields(p, l.m.hex, l.fields(), dV0, dx, st);
+  EXPECT_EQ(st.skipped, 4u);
+  for (std::size_t c = 0; c < p.n_columns(); ++c) {
+    const auto b = static_cast<std::size_t>(p.col_start[c]);
+    const auto a = static_cast<std::size_t>(p.col_nodes[b]);
+    const auto o = static_cast<std::size_t>(p.col_nodes[b + 2]);
+    if (l.m.z[o] != 0.0) continue;  // the top layer was not tilted
+    const bool near = l.m.x[a] <= 20.0 && l.m.y[a] <= 20.0;
+    // Skipped columns keep their 0.3 mm tilt; the others are put back under their anchors.
+    EXPECT_NEAR(l.m.x[o] - l.m.x[a], near ? 0.3 : 0.0, 1e-12) << c;
+    if (near) {
+      EXPECT_EQ(l.m.x[o], x0[o]) << c;
+    }
+  }
+  for (std::size_t e = 0; e < l.m.n_elements(); ++e) {
+    double x[8], y[8], z[8];
+    gather_hex_nodes(l.m.hex, l.m.x, l.m.y, l.m.z, e, x, y, z);
+    EXPECT_GT(hex8::corner_scaled_jacobian(x, y, z), 0.0) << e;
+  }
+}
+
+TEST(ColumnRemap, UndoesAMoveThatWouldTurnAnElementInsideOut) {
+  // The first element row of the bottom layer squeezed to 0.5 mm wide (the x = 10 nodes at
+  // x = 0.5), as on the inside of a bend. The free-edge column at x = 0 stays Lagrangian with its
+  // outer node tilted to x = 0.8; the interior column at x = 0.5 is tilted 0.4 mm (under TILT_MAX,
+  // so it is moved all the way back). That move puts its outer node at x = 0.5, behind the edge
+  // column's 0.8: the three elements between turn inside out. The guard undoes exactly the two
+  // interior columns at x = 0.5 (y = 10, 20); the rest of the bottom layer is moved.
+  Laminate l;
+  ColumnRemapPlan p = build_column_remap(l.m.hex, l.susp, l.m.n_nodes(), l.bc, l.m.x, l.m.y, l.m.z);
+  for (std::size_t i = 0; i < l.m.n_nodes(); ++i) {
+    if (l.m.x[i] == 10.0) l.m.x[i] = 0.5;
+    if (l.m.z[i] == 0.0 && l.m.x[i] == 0.0) l.m.x[i] = 0.8;
+    if (l.m.z[i] == 0.0 && l.m.x[i] == 0.5) l.m.x[i] = 0.9;
+  }
+  const auto sj_of = [&](std::size_t e) {
+    double x[8], y[8], z[8];
+    gather_hex_nodes(l.m.hex, l.m.x, l.m.y, l.m.z, e, x, y, z);
+    return hex8::corner_scaled_jacobian(x, y, z);
+  };
+  std::vector<double> sj0(l.m.n_elements());
+  for (std::size_t e = 0; e < l.m.n_elements(); ++e) {
+    sj0[e] = sj_of(e);
+    ASSERT_GT(sj0[e], 0.0) << e;  // nothing is folded before the remap
+  }
+  const std::vector<double> x0 = l.m.x;
+  double a0[6], a1[6];
+  const double v0 = l.lft_sums(a0);
+  std::vector<double> dV0(l.m.n_elements(), 0.0), dx(3 * l.m.n_nodes(), 0.0);
+  ColumnRemapStats st = move_column_nodes(p, l.m.hex, l.bc, l.fields(), dx);
+  std::size_t inverted = 0;
+  for (std::size_t e = 0; e < l.m.n_elements(); ++e) inverted += sj_of(e) < 0.0 ? 1 : 0;
+  EXPECT_EQ(inverted, 3u);  // the move alone: the first row's three elements, between x = 0.8 and 0.5
+  const std::size_t undone = undo_harmful_moves(p, l.m.hex, l.fields(), dx, st);
+  EXPECT_EQ(undone, st.undone);
+  EXPECT_EQ(undone, 2u);
+  advect_column_fields(p, l.m.hex, l.fields(), dV0, dx, st);
+  for (std::size_t e = 0; e < l.m.n_elements(); ++e)
+    EXPECT_GE(sj_of(e), std::min(sj0[e], SJ_GUARD)) << e;
+  for (std::size_t c = 0; c < p.n_columns(); ++c) {
+    const auto b = static_cast<std::size_t>(p.col_start[c]);
+    const auto a = static_cast<std::size_t>(p.col_nodes[b]), o = static_cast<std::size_t>(p.col_nodes[b + 1]);
+    if (l.m.z[o] != 0.0 || x0[a] != 0.5) continue;
+    EXPECT_NEAR(l.m.x[o], 0.9, 1e-12) << c;  // the harmful moves are undone
+  }
+  const double v1 = l.lft_sums(a1);
+  EXPECT_NEAR(v1, v0, TOL_SUM * v0);
+  for (int k = 0; k < 6; ++k) EXPECT_NEAR(a1[k], a0[k], TOL_SUM * v0) << k;
+  std::printf("guard: %zu columns undone, the move alone inverted %zu elements\n", undone, inverted);
+}
+
 TEST(ColumnRemap, LeavesARigidRotationAlone) {
   Laminate l;
   ColumnRemapPlan p = build_column_remap(l.m.hex, l.susp, l.m.n_nodes(), l.bc, l.m.x, l.m.y, l.m.z);
@@ -173,6 +274,7 @@ TEST(ColumnRemap, LeavesARigidRotationAlone) {
   const std::vector<double> v0 = l.V0, a0 = l.A[0];
   std::vector<double> dV0(l.m.n_elements(), 0.0), dx(3 * l.m.n_nodes(), 0.0);
   ColumnRemapStats st = move_column_nodes(p, l.m.hex, l.bc, l.fields(), dx);
+  EXPECT_EQ(undo_harmful_moves(p, l.m.hex, l.fields(), dx, st), 0u);
   advect_column_fields(p, l.m.hex, l.fields(), dV0, dx, st);
   EXPECT_LT(st.max_move, 1e-12);
   for (std::size_t e = 0; e < l.m.n_elements(); ++e) {
