@@ -134,6 +134,9 @@ ColumnRemapStats move_column_nodes(ColumnRemapPlan& plan, std::span<const std::i
 /// Returns the number of columns undone (also added to st.undone).
 std::size_t undo_harmful_moves(ColumnRemapPlan& plan, std::span<const std::int32_t> conn, ColumnRemapFields f,
                                std::span<double> dx, ColumnRemapStats& st);
+/// 0: a move may lower an element's quality (the next remaps straighten it), not fold it. At 0.2
+/// the guard held back columns that then only tilted further: the quarter carrier ended with 649
+/// elements below 0.2 at most (309 inverted), against 493 (217) at 0 and 492 (217) with no guard.
 inline constexpr double SJ_GUARD = 0.0;
 
 /// Second half: advects V0, A and kappa across the lateral faces (donor cell with the volumes
