@@ -289,8 +289,9 @@ std::size_t undo_harmful_moves(ColumnRemapPlan& plan, std::span<const std::int32
   double* X[3] = {f.x, f.y, f.z};
   std::fill(plan.undone.begin(), plan.undone.end(), 0);
   std::size_t total = 0;
-  // Each pass undoes at least one column or ends; 8 passes are far more than any run has needed.
-  for (int pass = 0; pass < 8; ++pass) {
+  // Each pass undoes at least one more column or ends, and an undone column stays undone: at
+  // most n_columns passes, so no element the move folded is left (a cap could leave one).
+  for (;;) {
     std::size_t now = 0;
     for (std::int32_t e : plan.lft_elements) {
       const auto ue = static_cast<std::size_t>(e);
