@@ -50,6 +50,11 @@ struct Laminate {
     gather_hex_nodes(m.hex, m.x, m.y, m.z, e, x, y, z);
     return 8.0 * det(hex8::parametric_gradient(x, y, z));
   }
+  double corner_sj(std::size_t e) const {
+    double x[8], y[8], z[8];
+    gather_hex_nodes(m.hex, m.x, m.y, m.z, e, x, y, z);
+    return hex8::corner_scaled_jacobian(x, y, z);
+  }
   /// Sum of the LFT elements' material volumes V0; a_sum gets the sums of V0 A.
   double lft_sums(double a_sum[6]) const {
     double v = 0.0;
@@ -205,11 +210,7 @@ TEST(ColumnRemap, AnElementCrushedInAColumnOfTwoFreezesTheColumnsAroundIt) {
       EXPECT_EQ(l.m.x[o], x0[o]) << c;
     }
   }
-  for (std::size_t e = 0; e < l.m.n_elements(); ++e) {
-    double x[8], y[8], z[8];
-    gather_hex_nodes(l.m.hex, l.m.x, l.m.y, l.m.z, e, x, y, z);
-    EXPECT_GT(hex8::corner_scaled_jacobian(x, y, z), 0.0) << e;
-  }
+  for (std::size_t e = 0; e < l.m.n_elements(); ++e) EXPECT_GT(l.corner_sj(e), 0.0) << e;
 }
 
 TEST(ColumnRemap, UndoesAMoveThatWouldTurnAnElementInsideOut) {
@@ -226,14 +227,9 @@ TEST(ColumnRemap, UndoesAMoveThatWouldTurnAnElementInsideOut) {
     if (l.m.z[i] == 0.0 && l.m.x[i] == 0.0) l.m.x[i] = 0.8;
     if (l.m.z[i] == 0.0 && l.m.x[i] == 0.5) l.m.x[i] = 0.9;
   }
-  const auto sj_of = [&](std::size_t e) {
-    double x[8], y[8], z[8];
-    gather_hex_nodes(l.m.hex, l.m.x, l.m.y, l.m.z, e, x, y, z);
-    return hex8::corner_scaled_jacobian(x, y, z);
-  };
   std::vector<double> sj0(l.m.n_elements());
   for (std::size_t e = 0; e < l.m.n_elements(); ++e) {
-    sj0[e] = sj_of(e);
+    sj0[e] = l.corner_sj(e);
     ASSERT_GT(sj0[e], 0.0) << e;  // nothing is folded before the remap
   }
   const std::vector<double> x0 = l.m.x;
@@ -242,14 +238,14 @@ TEST(ColumnRemap, UndoesAMoveThatWouldTurnAnElementInsideOut) {
   std::vector<double> dV0(l.m.n_elements(), 0.0), dx(3 * l.m.n_nodes(), 0.0);
   ColumnRemapStats st = move_column_nodes(p, l.m.hex, l.bc, l.fields(), dx);
   std::size_t inverted = 0;
-  for (std::size_t e = 0; e < l.m.n_elements(); ++e) inverted += sj_of(e) < 0.0 ? 1 : 0;
+  for (std::size_t e = 0; e < l.m.n_elements(); ++e) inverted += l.corner_sj(e) < 0.0 ? 1 : 0;
   EXPECT_EQ(inverted, 3u);  // the move alone: the first row's three elements, between x = 0.8 and 0.5
   const std::size_t undone = undo_harmful_moves(p, l.m.hex, l.fields(), dx, st);
   EXPECT_EQ(undone, st.undone);
   EXPECT_EQ(undone, 2u);
   advect_column_fields(p, l.m.hex, l.fields(), dV0, dx, st);
   for (std::size_t e = 0; e < l.m.n_elements(); ++e)
-    EXPECT_GE(sj_of(e), std::min(sj0[e], SJ_GUARD)) << e;
+    EXPECT_GE(l.corner_sj(e), std::min(sj0[e], SJ_GUARD)) << e;
   for (std::size_t c = 0; c < p.n_columns(); ++c) {
     const auto b = static_cast<std::size_t>(p.col_start[c]);
     const auto a = static_cast<std::size_t>(p.col_nodes[b]), o = static_cast<std::size_t>(p.col_nodes[b + 1]);
