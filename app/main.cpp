@@ -283,6 +283,14 @@ int main(int argc, char** argv) {
   ConvergenceOptions cv;
   auto* c_cv = c_bench->add_subcommand("convergence", "Each control of the reduced carrier (in-plane mesh, elements per layer, mass-scaling target) at three levels: differences between successive levels and the observed order (Markdown table and a JSON line)");
   c_cv->add_option("--scene", cv.scene, "Battery-carrier scene")->capture_default_str();
+  std::string cv_carrier = "reduced";
+  c_cv->add_option("--carrier", cv_carrier,
+                   "reduced: the small quarter tray of the tables (core/README.md); quarter: the scene as shipped with quarter "
+                   "symmetry, at levels 10.8, 7.64, 5.4 mm, 1, 2, 3 elements per LFT layer (twice through the woven layer), "
+                   "target_dt 2e-4, 1e-4, 5e-5 s, base 5.4 mm, 1, 1e-4 s, unless the options below are given (about an hour "
+                   "on 2 threads)")
+      ->check(CLI::IsMember({"reduced", "quarter"}))
+      ->capture_default_str();
   c_cv->add_option("--base-target-dt", cv.base.target_dt, "time.target_dt of the other controls' runs (s)")->capture_default_str();
   c_cv->add_option("--base-mesh-size", cv.base.mesh_size, "Charge mesh size of the other controls' runs (mm)")->capture_default_str();
   c_cv->add_option("--base-layers", cv.base.layer_divisions, "Elements per layer of the other controls' runs")->capture_default_str();
@@ -362,7 +370,20 @@ int main(int argc, char** argv) {
       cb.all_coarse = !cb_no_coarse;
       return bench_carrier(cb, read_case);
     }
-    if (*c_cv) return bench_convergence(cv, read_case);
+    if (*c_cv) {
+      if (cv_carrier == "quarter") {
+        // The quarter carrier's levels for every option not given on the command line.
+        const ConvergenceOptions q = quarter_convergence_defaults();
+        cv.model = q.model;
+        if (c_cv->count("--base-target-dt") == 0) cv.base.target_dt = q.base.target_dt;
+        if (c_cv->count("--base-mesh-size") == 0) cv.base.mesh_size = q.base.mesh_size;
+        if (c_cv->count("--base-layers") == 0) cv.base.layer_divisions = q.base.layer_divisions;
+        if (c_cv->count("--mesh-size") == 0) cv.mesh_size = q.mesh_size;
+        if (c_cv->count("--layers") == 0) cv.layer_divisions = q.layer_divisions;
+        if (c_cv->count("--target-dt") == 0) cv.target_dt = q.target_dt;
+      }
+      return bench_convergence(cv, read_case);
+    }
   } catch (const lamiflow::reports::IoError& e) {
     fmt::print(stderr, "error: {}\n", e.what());
     return exit_io_failure;

@@ -200,11 +200,31 @@ std::vector<std::string> reduced_carrier_sets(const CarrierControls& c) {
   return sets;
 }
 
+std::vector<std::string> quarter_carrier_sets(const CarrierControls& c) {
+  const long d = c.layer_divisions;
+  std::vector<std::string> sets = {"mesh.charge.symmetry=\"quarter\"", fmt::format("charges[0].mesh_size={:g}", c.mesh_size),
+                                   fmt::format("layers[0].divisions={}", d), fmt::format("layers[1].divisions={}", 2 * d),
+                                   fmt::format("layers[2].divisions={}", d), fmt::format("time.target_dt={:g}", c.target_dt),
+                                   "output.frames=0", "output.progress_seconds=0"};
+  return sets;
+}
+
+ConvergenceOptions quarter_convergence_defaults() {
+  ConvergenceOptions o;
+  o.model = CarrierModel::quarter;
+  const double h = 5.4;  // templates/scenes/battery_carrier.toml charges[0].mesh_size
+  o.base = {1e-4, h, 1, 1, "quadratic", ""};
+  o.mesh_size = {2.0 * h, std::sqrt(2.0) * h, h};
+  o.layer_divisions = {1, 2, 3};
+  o.target_dt = {2e-4, 1e-4, 5e-5};
+  return o;
+}
+
 CarrierRun run_carrier(const std::string& scene, const CarrierControls& c, const std::vector<std::string>& extra,
-                       const CaseReader& read_case) {
+                       const CaseReader& read_case, CarrierModel model) {
   CarrierRun r;
   r.controls = c;
-  std::vector<std::string> sets = reduced_carrier_sets(c);
+  std::vector<std::string> sets = model == CarrierModel::quarter ? quarter_carrier_sets(c) : reduced_carrier_sets(c);
   sets.insert(sets.end(), extra.begin(), extra.end());
   try {
     Simulation sim(geometry::make_model(read_case(scene, sets)));
@@ -412,10 +432,12 @@ int bench_convergence(const ConvergenceOptions& opt, const CaseReader& read_case
   add("in-plane mesh", o.mesh_size, &CarrierControls::mesh_size, "{:g} mm", false);
   add("elements per layer", o.layer_divisions, &CarrierControls::layer_divisions, "{}", true);
   add("time.target_dt", o.target_dt, &CarrierControls::target_dt, "{:g} s", false);
-  fmt::print("Convergence on the reduced carrier ({}): base {}\n\n", o.scene, fmt_controls(o.base));
+  const bool quarter = o.model == CarrierModel::quarter;
+  fmt::print("Convergence on the {} ({}): base {}{}\n\n", quarter ? "quarter carrier" : "reduced carrier", o.scene,
+             fmt_controls(o.base), quarter ? " (elements per LFT layer; twice as many through the woven layer)" : "");
   fmt::print("| control | levels | elements | wall (s) | step | max force | final force | A RMS | A max | shape RMS (mm) | "
              "shape max (mm) |\n|---|---|---|---|---|---|---|---|---|---|---|\n");
-  std::string json = "{\"scene\": \"" + o.scene + "\", \"controls\": [";
+  std::string json = "{\"scene\": \"" + o.scene + "\", \"carrier\": \"" + (quarter ? "quarter" : "reduced") + "\", \"controls\": [";
   bool ok = true;
   std::size_t n_json = 0;
   const auto order = [](double d12, double d23, double r) {
@@ -426,7 +448,7 @@ int bench_convergence(const ConvergenceOptions& opt, const CaseReader& read_case
     std::vector<CarrierRun> runs;
     for (std::size_t l = 0; l < 3; ++l) {
       fmt::print(stderr, "bench convergence: {} level {}/3: {}\n", sr.control, l + 1, sr.labels[l]);
-      runs.push_back(run_carrier(o.scene, sr.levels[l], o.sets, read_case));
+      runs.push_back(run_carrier(o.scene, sr.levels[l], o.sets, read_case, o.model));
       if (!runs.back().ok) {
         fmt::print("| {} | {} | - | - | - | failed: {} | | | | | |\n", sr.control, sr.labels[l], runs.back().message);
         ok = false;

@@ -30,6 +30,10 @@
 
 namespace lamiflow::optimize {
 
+/// Which carrier a benchmark run forms: the reduced tray of the tables (reduced_carrier_sets)
+/// or the scene itself with quarter symmetry (quarter_carrier_sets).
+enum class CarrierModel { reduced, quarter };
+
 /// The controls one run of the benchmark varies.
 struct CarrierControls {
   double target_dt = 2.5e-5;          ///< time.target_dt (s), dynamic mass scaling
@@ -85,10 +89,10 @@ struct CarrierErrors {
   std::size_t a_points = 0, x_points = 0;       ///< material points compared
 };
 
-/// Runs the reduced carrier with the controls (and extra overrides); a failed run has
-/// ok = false and its message.
+/// Runs the carrier (the reduced one unless `model` says otherwise) with the controls and extra
+/// overrides; a failed run has ok = false and its message.
 CarrierRun run_carrier(const std::string& scene, const CarrierControls& c, const std::vector<std::string>& sets,
-                       const CaseReader& read_case);
+                       const CaseReader& read_case, CarrierModel model = CarrierModel::reduced);
 
 /// r against ref at the reference's material points (LFT centroids, nodes).
 CarrierErrors compare_carrier_runs(const CarrierRun& ref, const CarrierRun& r);
@@ -97,6 +101,13 @@ CarrierErrors compare_carrier_runs(const CarrierRun& ref, const CarrierRun& r);
 /// molds are meshed at 15 mm in every run, a 420 x 320 mm charge, closing from 41 mm at
 /// 20 mm/s, slowing from 5 mm to 2 mm/s until the 3 mm final gap (the small-tray test's scene).
 std::vector<std::string> reduced_carrier_sets(const CarrierControls& c);
+
+/// The --set overrides of the quarter carrier: the scene as shipped (its tray, charge, press,
+/// penalty, remap, closure) with quarter symmetry and the three controls of `bench convergence`:
+/// c.mesh_size, c.target_dt, and c.layer_divisions elements through each 1 mm LFT layer with
+/// twice as many through the 2 mm woven layer (the scene's 1 mm elements at 1); no frames
+/// written. The orientation interval and closure of c are not used (the scene's are kept).
+std::vector<std::string> quarter_carrier_sets(const CarrierControls& c);
 
 /// `lamiflow bench carrier`: the Markdown table on stdout; exit 0, or 1 when the reference
 /// run fails (a failed variant is reported in its row).
@@ -109,6 +120,7 @@ int bench_carrier(const CarrierBenchOptions& o, const CaseReader& read_case);
 /// level_1 for the elements per layer) where it is the same for both steps.
 struct ConvergenceOptions {
   std::string scene = "templates/scenes/battery_carrier.toml";
+  CarrierModel model = CarrierModel::reduced;               ///< the reduced tray or the scene's quarter
   CarrierControls base{5e-5, 10.0, 2, 1, "quadratic", ""};
   std::vector<double> mesh_size{20.0, 10.0, 5.0};          ///< charges[0].mesh_size, coarse to fine (mm)
   std::vector<long> layer_divisions{1, 2, 4};              ///< elements through each layer
@@ -117,6 +129,12 @@ struct ConvergenceOptions {
   std::vector<std::string> sets;                           ///< --set overrides appended to every run
   int threads = 1;
 };
+
+/// The levels of the quarter carrier: the scene's own resolution (5.4 mm, one element per LFT
+/// layer, target_dt 1e-4 s) as the finest in-plane and mass-scaling level and the coarsest
+/// layer level; in-plane 10.8, 7.64, 5.4 mm (ratio sqrt 2), 1, 2, 3 elements per LFT layer,
+/// target_dt 2e-4, 1e-4, 5e-5 s.
+ConvergenceOptions quarter_convergence_defaults();
 
 /// Prints the Markdown table and one line "json: {...}"; exit 0, or 1 when a run fails.
 int bench_convergence(const ConvergenceOptions& o, const CaseReader& read_case);

@@ -137,5 +137,28 @@ TEST(BenchConvergence, QuickLevelsPrintTheTableAndTheJsonLine) {
   EXPECT_EQ(c.out.find("nan"), std::string::npos) << c.out;
 }
 
+TEST(BenchConvergence, QuarterCarrierIsTheSceneWithQuarterSymmetry) {
+  // `bench convergence --carrier quarter` forms the scene as shipped: its base level builds the
+  // model that `lamiflow run` builds with only mesh.charge.symmetry="quarter" (the same mesh,
+  // step target, remap interval), and its layer levels put d elements through each LFT layer and
+  // 2d through the woven layer, so the count of elements grows as d (about 17 s, mostly gmsh).
+  const optimize::ConvergenceOptions q = optimize::quarter_convergence_defaults();
+  EXPECT_EQ(q.model, optimize::CarrierModel::quarter);
+  ASSERT_EQ(q.mesh_size.size(), 3u);
+  EXPECT_NEAR(q.mesh_size[0] / q.mesh_size[1], q.mesh_size[1] / q.mesh_size[2], 1e-12);  // one ratio: an observed order
+  EXPECT_EQ(q.mesh_size[2], q.base.mesh_size);
+  const ModelSpec scene_model = geometry::make_model(app::read_case(scene(), {"mesh.charge.symmetry=\"quarter\""}));
+  const ModelSpec base = geometry::make_model(app::read_case(scene(), optimize::quarter_carrier_sets(q.base)));
+  EXPECT_EQ(base.mesh.n_elements(), scene_model.mesh.n_elements());
+  EXPECT_EQ(base.mesh.x, scene_model.mesh.x);
+  EXPECT_EQ(base.time.target_dt, scene_model.time.target_dt);
+  EXPECT_EQ(base.time.remap_interval, scene_model.time.remap_interval);
+  EXPECT_GT(base.time.remap_interval, 0);  // the scene remaps its LFT layers; the reduced carrier does not
+  optimize::CarrierControls c3 = q.base;
+  c3.layer_divisions = 3;
+  const ModelSpec three = geometry::make_model(app::read_case(scene(), optimize::quarter_carrier_sets(c3)));
+  EXPECT_EQ(three.mesh.n_elements(), 3 * base.mesh.n_elements());
+}
+
 }  // namespace
 }  // namespace lamiflow::test
