@@ -274,13 +274,15 @@ int drive_run(const RunOptions& o, const std::string& dir, Simulation& sim, std:
       fmt::print(stderr,
                  "warning: element quality: up to {} elements had a corner scaled Jacobian below time.min_corner_jacobian = {:g} "
                  "({} with an inverted corner); the first at t = {:.4g} s, element {} (layer {}) at ({:.4g}, {:.4g}, {:.4g}) mm; "
-                 "the worst, {:.3g}, element {} (layer {}) at ({:.4g}, {:.4g}, {:.4g}) mm at t = {:.4g} s: the formed part is not sound\n",
+                 "the worst, {:.3g}, element {} (layer {}) at ({:.4g}, {:.4g}, {:.4g}) mm at t = {:.4g} s; behind the flow front's "
+                 "band (the charge's outer {} element rings) up to {} ({} inverted): the formed part is not sound\n",
                  s.poor_elements_max, sim.spec().time.min_corner_jacobian, s.inverted_elements_max, s.first_poor_time,
                  s.first_poor_element, sim.mesh().layer[static_cast<std::size_t>(s.first_poor_element)],
                  s.first_poor_position[0], s.first_poor_position[1], s.first_poor_position[2], s.min_corner_jacobian,
                  s.min_corner_jacobian_element, sim.mesh().layer[static_cast<std::size_t>(s.min_corner_jacobian_element)],
                  s.min_corner_jacobian_position[0], s.min_corner_jacobian_position[1], s.min_corner_jacobian_position[2],
-                 s.min_corner_jacobian_time);
+                 s.min_corner_jacobian_time, FRONT_BAND_RINGS, s.poor_elements_behind_front_max,
+                 s.inverted_elements_behind_front_max);
     if (!o.quiet) {
       const double w = std::max(s.wall_seconds, 1e-12);
       fmt::print(stderr,

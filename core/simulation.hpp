@@ -50,6 +50,11 @@ class SimulationError : public std::runtime_error {
   std::array<double, 3> position;
 };
 
+/// Element rings of the flow front's band (flow_front_band): the free edge's own element
+/// column and the next, where the quarter carrier's poor elements are (core/README.md
+/// "Forming quality of the tray scenes").
+inline constexpr int FRONT_BAND_RINGS = 2;
+
 struct RunSummary {
   long steps = 0;
   double time = 0.0;
@@ -67,6 +72,11 @@ struct RunSummary {
   std::array<double, 3> min_corner_jacobian_position{0, 0, 0};  ///< that element's centroid then (mm)
   long poor_elements_max = 0;        ///< most elements below the limit in one sample
   long inverted_elements_max = 0;    ///< most elements with an inverted corner in one sample
+  /// The same two counts for the elements behind the flow front's band (the charge's outer
+  /// FRONT_BAND_RINGS element rings, flow_front_band in core/mesh/mesh.hpp): poor elements
+  /// there are not the free edge's extrusion, which a Lagrangian mesh cannot follow.
+  long poor_elements_behind_front_max = 0;
+  long inverted_elements_behind_front_max = 0;
   double first_poor_time = -1.0;     ///< first sample with an element below the limit (-1: none)
   long first_poor_element = -1;      ///< the worst element of that sample
   std::array<double, 3> first_poor_position{0, 0, 0};  ///< its centroid then (mm)
@@ -202,6 +212,8 @@ class Simulation {
 
   const ModelSpec& spec() const { return m_spec; }
   const Mesh& mesh() const { return m_spec.mesh; }
+  /// Per element: 1 in the flow front's band (flow_front_band, FRONT_BAND_RINGS rings).
+  std::span<const std::uint8_t> front_band() const { return m_front_band; }
   std::size_t n_nodes() const { return m_x.size(); }
   std::size_t n_elements() const { return m_V0.size(); }
   /// Heap bytes held by the solver's arrays (nodes, elements, mesh copy, plan, boundary
@@ -276,10 +288,12 @@ class Simulation {
     double min_sj = 2.0;
     long element = -1;
     long n_poor = 0, n_inverted = 0;
+    long n_poor_behind = 0, n_inverted_behind = 0;  ///< of them, outside the flow front's band
   };
   struct QualityRecord {
     double min_sj = 2.0, time = 0.0, first_poor_time = -1.0;
     long element = -1, n_poor_max = 0, n_inverted_max = 0;
+    long n_poor_behind_max = 0, n_inverted_behind_max = 0;  ///< the same behind the flow front's band
     std::array<double, 3> position{0, 0, 0};  ///< centroid of `element` at `time`
     long first_poor_element = -1;             ///< the worst element at first_poor_time
     std::array<double, 3> first_poor_position{0, 0, 0};
@@ -340,6 +354,7 @@ class Simulation {
   // Boundary conditions: per bc, the node ids; per node and component, the bc index or -1.
   std::vector<std::vector<std::int32_t>> m_bc_nodes;
   std::vector<std::int32_t> m_dof_bc;               ///< 3 per node
+  std::vector<std::uint8_t> m_front_band;           ///< per element: 1 in the flow front's band (flow_front_band)
   // Time and energies.
   double m_time = 0.0, m_dt = 0.0;
   long m_step = 0;

@@ -463,6 +463,16 @@ ReportSummary write_report(const std::string& run_dir, const ReportOptions& o) {
   st.row("Max WFT shear angle", std::isnan(m.max_shear) ? std::string("- (no woven layer)") : num(m.max_shear, "deg", 3));
   st.row("Wrinkling indicator (final / max)", num(m.wrinkling_final, "", 3) + " / " + num(m.wrinkling_max, "", 3));
   st.row("Min scaled Jacobian", num(m.min_quality, "", 3));
+  if (series.count("poor_elements") && !series["poor_elements"].empty()) {
+    // The run's own count over its history samples (time.min_corner_jacobian), and the part of
+    // it behind the flow front's band (core/README.md "Energy accounting and failure detection").
+    const auto most = [](const std::vector<double>& v) { return v.empty() ? 0.0 : *std::max_element(v.begin(), v.end()); };
+    std::string t = fmt::format("{:.0f}", most(series["poor_elements"]));
+    if (series.count("poor_elements_behind_front"))
+      t += fmt::format("; behind the flow front's band (the charge's outer two element rings): {:.0f}",
+                       most(series["poor_elements_behind_front"]));
+    st.row("Elements below the run's quality limit (most in one history sample)", t);
+  }
   st.row("Charge area / mass (whole part)", num(m.charge_area, "mm&sup2;") + " / " + num(1e3 * m.charge_mass, "kg", 4));
   st.row("Overflow beyond the trim line (final frame)",
          m.trim.empty() ? std::string("- (no trim line)") : num(100 * m.overflow_fraction, "%", 3) + " of the charge volume");

@@ -7,6 +7,8 @@
 
 #include <fmt/format.h>
 
+#include "core/element/hex8.hpp"
+
 namespace lamiflow {
 namespace {
 
@@ -216,6 +218,64 @@ Mesh make_cylinder(double radius, int n_core, int n_ring, bool quarter,
     }
   finish_sets(m);
   return m;
+}
+
+std::vector<std::uint8_t> flow_front_band(std::span<const std::int32_t> conn, std::size_t n_nodes,
+                                          std::span<const std::int32_t> dof_bc, int rings) {
+  const std::size_t ne = conn.size() / 8;
+  std::vector<std::uint8_t> band(ne, 0);
+  if (rings <= 0 || ne == 0) return band;
+  // Faces by their sorted node sets: a set met once is a boundary face.
+  struct Face {
+    std::array<std::int32_t, 4> key;
+    std::int32_t e;
+    std::int8_t f;
+  };
+  std::vector<Face> faces;
+  faces.reserve(6 * ne);
+  for (std::size_t e = 0; e < ne; ++e)
+    for (int f = 0; f < 6; ++f) {
+      Face r{};
+      for (int k = 0; k < 4; ++k) r.key[static_cast<std::size_t>(k)] = conn[8 * e + static_cast<std::size_t>(hex8::FACES[f][k])];
+      std::sort(r.key.begin(), r.key.end());
+      r.e = static_cast<std::int32_t>(e);
+      r.f = static_cast<std::int8_t>(f);
+      faces.push_back(r);
+    }
+  std::sort(faces.begin(), faces.end(), [](const Face& a, const Face& b) { return a.key != b.key ? a.key < b.key : a.e < b.e; });
+  std::vector<std::uint8_t> edge(n_nodes, 0);
+  for (std::size_t i = 0; i < faces.size();) {
+    std::size_t j = i + 1;
+    while (j < faces.size() && faces[j].key == faces[i].key) ++j;
+    if (j - i == 1 && faces[i].f >= 2) {
+      bool sym = false;
+      for (std::size_t d = 0; d < 3 && !sym; ++d) {
+        bool all = true;
+        for (const std::int32_t n : faces[i].key) all = all && dof_bc[3 * static_cast<std::size_t>(n) + d] >= 0;
+        sym = all;
+      }
+      if (!sym)
+        for (const std::int32_t n : faces[i].key) edge[static_cast<std::size_t>(n)] = 1;
+    }
+    i = j;
+  }
+  // Rings: an element joins when one of its nodes is marked; its nodes are marked for the next.
+  for (int r = 0; r < rings; ++r) {
+    std::vector<std::size_t> joined;
+    for (std::size_t e = 0; e < ne; ++e) {
+      if (band[e]) continue;
+      for (int a = 0; a < 8; ++a)
+        if (edge[static_cast<std::size_t>(conn[8 * e + static_cast<std::size_t>(a)])]) {
+          joined.push_back(e);
+          break;
+        }
+    }
+    for (const std::size_t e : joined) {
+      band[e] = 1;
+      for (int a = 0; a < 8; ++a) edge[static_cast<std::size_t>(conn[8 * e + static_cast<std::size_t>(a)])] = 1;
+    }
+  }
+  return band;
 }
 
 }  // namespace lamiflow

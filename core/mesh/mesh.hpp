@@ -4,6 +4,7 @@
 #include <array>
 #include <cstdint>
 #include <map>
+#include <span>
 #include <string>
 #include <vector>
 
@@ -41,5 +42,15 @@ Mesh make_block(const std::array<double, 3>& origin, const std::array<double, 3>
 /// Node sets: zmin, zmax, rim, x0, y0 (quarter only), all.
 Mesh make_cylinder(double radius, int n_core, int n_ring, bool quarter,
                    const std::vector<LayerSpec>& layers);
+
+/// Elements of the flow front's band: ring 0 holds the elements with a node on a free lateral
+/// boundary face (a face met by one element that contains zeta edges, hex8::FACES 2-5, as the
+/// laminate charges are meshed with zeta through the thickness, and whose nodes do not all share
+/// a prescribed component: not a symmetry plane), ring r the elements that share a node with
+/// ring r - 1. Returns per element 1 in rings 0 .. rings - 1, else 0. The band is where a
+/// Lagrangian mesh cannot follow material extruded from the charge's edge (core/README.md
+/// "Forming quality of the tray scenes"); element quality is also counted behind it.
+std::vector<std::uint8_t> flow_front_band(std::span<const std::int32_t> conn, std::size_t n_nodes,
+                                          std::span<const std::int32_t> dof_bc, int rings);
 
 }  // namespace lamiflow

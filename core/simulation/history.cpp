@@ -27,18 +27,19 @@ Simulation::ElementQuality Simulation::element_quality() const {
   const double limit = m_spec.time.min_corner_jacobian;
   ElementQuality q;
   double best = 2.0;
-  long best_e = -1, n_poor = 0, n_inv = 0;
+  long best_e = -1, n_poor = 0, n_inv = 0, n_poor_b = 0, n_inv_b = 0;
 #pragma omp parallel if (m_parallel)
   {
     double lb = 2.0;
-    long le = -1, lp = 0, li = 0;
+    long le = -1, lp = 0, li = 0, lpb = 0, lib = 0;
 #pragma omp for schedule(static)
     for (std::size_t e = 0; e < ne; ++e) {
       double x[8], y[8], z[8];
       gather_hex_nodes(m_conn, m_x, m_y, m_z, e, x, y, z);
       const double sj = hex8::corner_scaled_jacobian(x, y, z);
-      if (sj < limit) ++lp;
-      if (sj <= 0.0) ++li;
+      const long behind = m_front_band[e] ? 0 : 1;
+      if (sj < limit) lp += 1, lpb += behind;
+      if (sj <= 0.0) li += 1, lib += behind;
       if (sj < lb) {
         lb = sj;
         le = static_cast<long>(e);
@@ -48,6 +49,8 @@ Simulation::ElementQuality Simulation::element_quality() const {
     {
       n_poor += lp;
       n_inv += li;
+      n_poor_b += lpb;
+      n_inv_b += lib;
       if (lb < best || (lb == best && le < best_e)) {
         best = lb;
         best_e = le;
@@ -58,6 +61,8 @@ Simulation::ElementQuality Simulation::element_quality() const {
   q.element = best_e;
   q.n_poor = n_poor;
   q.n_inverted = n_inv;
+  q.n_poor_behind = n_poor_b;
+  q.n_inverted_behind = n_inv_b;
   return q;
 }
 
@@ -109,8 +114,11 @@ void Simulation::record_history(const StepSums& s) {
   const ElementQuality q = element_quality();
   put("min_corner_jacobian", q.min_sj);
   put("poor_elements", static_cast<double>(q.n_poor));
+  put("poor_elements_behind_front", static_cast<double>(q.n_poor_behind));
   m_quality.n_inverted_max = std::max(m_quality.n_inverted_max, q.n_inverted);
   m_quality.n_poor_max = std::max(m_quality.n_poor_max, q.n_poor);
+  m_quality.n_inverted_behind_max = std::max(m_quality.n_inverted_behind_max, q.n_inverted_behind);
+  m_quality.n_poor_behind_max = std::max(m_quality.n_poor_behind_max, q.n_poor_behind);
   if (q.min_sj < m_quality.min_sj) {
     m_quality.min_sj = q.min_sj;
     m_quality.element = q.element;

@@ -268,6 +268,8 @@ RunSummary Simulation::run(OutputSink* sink) {
   sum.first_poor_position = m_quality.first_poor_position;
   sum.poor_elements_max = m_quality.n_poor_max;
   sum.inverted_elements_max = m_quality.n_inverted_max;
+  sum.poor_elements_behind_front_max = m_quality.n_poor_behind_max;
+  sum.inverted_elements_behind_front_max = m_quality.n_inverted_behind_max;
   sum.first_poor_time = m_quality.first_poor_time;
   sum.press_stalled = m_spec.press.enabled && m_press.stalled();
   sum.gap_reached = m_spec.press.enabled ? m_press.gap() : 0.0;

@@ -179,6 +179,7 @@ Simulation::Simulation(ModelSpec spec) : m_spec(std::move(spec)) {
   setup_elements();
   setup_chunks();
   setup_bcs();
+  m_front_band = flow_front_band(m_conn, n_nodes(), m_dof_bc, FRONT_BAND_RINGS);
   setup_mass();
   setup_contact();
   setup_remap();

@@ -100,6 +100,7 @@ namespace {
 // press: gap, travel, dwell_left, factor, stall_time
 // counters (int): step, frames, quality element, n_poor_max, n_inverted_max, press closed,
 //                 press stalled, history samples, quality first_poor_element
+// quality_behind_front (int): n_poor_behind_max, n_inverted_behind_max
 // model (checked, not restored): n_nodes, n_elements, hist_every, bits of dt_report.used
 
 std::int64_t bits_of(double v) { return std::bit_cast<std::int64_t>(v); }
@@ -166,6 +167,7 @@ SimulationState Simulation::state() const {
   i["counters"] = {m_step, m_frames, m_quality.element, m_quality.n_poor_max, m_quality.n_inverted_max,
                    ps.closed ? 1 : 0, ps.stalled ? 1 : 0, static_cast<std::int64_t>(samples_of(m_history)),
                    m_quality.first_poor_element};
+  i["quality_behind_front"] = {m_quality.n_poor_behind_max, m_quality.n_inverted_behind_max};
   i["model"] = {static_cast<std::int64_t>(n_nodes()), static_cast<std::int64_t>(n_elements()), m_hist_every,
                 bits_of(m_dt_report.used)};
   return st;
@@ -241,6 +243,8 @@ void Simulation::restore(const SimulationState& st, std::map<std::string, std::v
   m_step = c[0], m_frames = c[1];
   m_quality.element = c[2], m_quality.n_poor_max = c[3], m_quality.n_inverted_max = c[4];
   m_quality.first_poor_element = c[8];
+  const auto& qb = int_field(st, "quality_behind_front", 2);
+  m_quality.n_poor_behind_max = qb[0], m_quality.n_inverted_behind_max = qb[1];
   std::fill(m_fx.begin(), m_fx.end(), 0.0);
   std::fill(m_fy.begin(), m_fy.end(), 0.0);
   std::fill(m_fz.begin(), m_fz.end(), 0.0);

@@ -71,5 +71,41 @@ TEST(ColumnRemapRun, LaminateStripSqueezedFromUnderTheWovenLayerKeepsItsColumns)
   EXPECT_LT(std::abs(ale->sim->history().at("remap_boundary_volume").back()), 1e-6);
 }
 
+TEST(ColumnRemapRun, ElementQualityIsAlsoCountedBehindTheFlowFrontsBand) {
+  // The band is the two element columns at the free edge x = 100 mm (5 mm elements: centroids
+  // beyond x = 90 mm), not the symmetry planes x = 0 and y = 0, 10 nor the platens' faces. The
+  // Lagrangian strip's tilt reaches behind it (measured: 12 of its 20 poor elements), the
+  // remapped strip's poor elements are all in it (its 4).
+  const auto lag = run_strip(0);
+  const auto ale = run_strip(20);
+  const Simulation& s = *lag->sim;
+  const Mesh& m = s.mesh();
+  std::size_t in_band = 0;
+  for (std::size_t e = 0; e < s.n_elements(); ++e) {
+    double xc = 0.0;
+    for (int a = 0; a < 8; ++a) xc += 0.125 * m.x[static_cast<std::size_t>(m.hex[8 * e + static_cast<std::size_t>(a)])];
+    EXPECT_EQ(s.front_band()[e] != 0, xc > 90.0) << "element " << e << " at x = " << xc;
+    in_band += s.front_band()[e];
+  }
+  EXPECT_EQ(in_band, 2u * 2u * 4u);  // 2 columns x 2 across y x 4 through the thickness
+  // The last sample's count behind the band is the last state's, counted here from the positions.
+  for (const auto* r : {lag.get(), ale.get()}) {
+    const Simulation& q = *r->sim;
+    long behind = 0;
+    for (std::size_t e = 0; e < q.n_elements(); ++e) {
+      double x[8], y[8], z[8];
+      gather_hex_nodes(q.mesh().hex, q.x(), q.y(), q.z(), e, x, y, z);
+      if (!q.front_band()[e] && hex8::corner_scaled_jacobian(x, y, z) < 0.2) ++behind;
+    }
+    EXPECT_EQ(static_cast<long>(q.history().at("poor_elements_behind_front").back()), behind);
+    EXPECT_LE(r->summary.poor_elements_behind_front_max, r->summary.poor_elements_max);
+    EXPECT_LE(r->summary.inverted_elements_behind_front_max, r->summary.inverted_elements_max);
+  }
+  EXPECT_GE(lag->summary.poor_elements_behind_front_max, 8);
+  EXPECT_LT(lag->summary.poor_elements_behind_front_max, lag->summary.poor_elements_max);
+  EXPECT_EQ(ale->summary.poor_elements_behind_front_max, 0);
+  EXPECT_GT(ale->summary.poor_elements_max, 0);
+}
+
 }  // namespace
 }  // namespace lamiflow::test
