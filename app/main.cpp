@@ -281,7 +281,7 @@ int main(int argc, char** argv) {
   c_cb->add_option("--threads", cb.threads, "OpenMP threads")->capture_default_str();
 
   ConvergenceOptions cv;
-  auto* c_cv = c_bench->add_subcommand("convergence", "Each control of the reduced carrier (in-plane mesh, elements per layer, mass-scaling target) at three levels: differences between successive levels and the observed order (Markdown table and a JSON line)");
+  auto* c_cv = c_bench->add_subcommand("convergence", "Each control of the reduced or the quarter carrier (in-plane mesh, elements per layer, mass-scaling target) at three levels: differences between successive levels and the observed order (Markdown table and a JSON line)");
   c_cv->add_option("--scene", cv.scene, "Battery-carrier scene")->capture_default_str();
   std::string cv_carrier = "reduced";
   c_cv->add_option("--carrier", cv_carrier,

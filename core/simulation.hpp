@@ -101,6 +101,9 @@ struct RunSummary {
   /// Of it, the woven layer's stored hourglass energy (its physical bending stiffness), the same
   /// measures; the rest is the suspension's hourglass dissipation.
   double hg_woven_ie_final = 0.0, hg_woven_ie_max = 0.0;
+  /// Column remap of the LFT layers (time.remap_interval): remaps done, of them the remaps in
+  /// which undo_harmful_moves put a move back, and the column moves it put back in all.
+  long remaps = 0, remaps_with_undo = 0, remap_columns_undone = 0;
   /// The run ended early on a stop request (set_stop_request): the last pass evaluated the
   /// state where it stood, wrote its frame and the run returned normally.
   bool interrupted = false;
@@ -392,6 +395,7 @@ class Simulation {
   std::vector<double> m_remap_dV0, m_remap_dx;      ///< per element / 3 per node scratch
   std::vector<std::int32_t> m_surface_index;        ///< per node: its index in m_surface_nodes (-1: none)
   long m_remaps = 0;
+  long m_remaps_with_undo = 0, m_remap_undone = 0;  ///< remaps with an undo, column moves undone
   double m_remap_courant = 0.0, m_remap_tilt = 0.0; ///< largest over the run
   double m_remap_boundary = 0.0;                    ///< material volume the boundary sweeps added (+) or removed, mm^3
   Press m_press;

@@ -195,7 +195,8 @@ void write_summary_json(const std::string& path, const RunSummary& s, const std:
                      "\"gap_reached\": {:.6g}, \"max_volume_error_lft\": {:.6g}, \"first_poor_time\": {}, "
                      "\"min_corner_jacobian_position\": {}, \"first_poor_element\": {}, \"first_poor_position\": {}, "
                      "\"hourglass_ratio_woven_final\": {:.6g}, \"hourglass_ratio_woven_max\": {:.6g}, "
-                     "\"poor_elements_behind_front_max\": {}, \"inverted_elements_behind_front_max\": {}}}\n",
+                     "\"poor_elements_behind_front_max\": {}, \"inverted_elements_behind_front_max\": {}, "
+                     "\"remaps\": {}, \"remaps_with_undo\": {}, \"remap_columns_undone\": {}}}\n",
                      s.interrupted ? k_status_interrupted : k_status_completed, s.steps, s.time, s.wall_seconds, s.added_mass_ratio, s.energy_balance_error,
                      s.max_volume_error, s.element_cycles_per_second, s.contact_seconds, s.element_seconds,
                      s.node_seconds, s.output_seconds, s.ke_w_max_late, num(s.ke_ie_final), num(s.ke_ie_max_late),
@@ -205,7 +206,8 @@ void write_summary_json(const std::string& path, const RunSummary& s, const std:
                      s.max_volume_error_lft, s.first_poor_time >= 0.0 ? fmt::format("{:.6g}", s.first_poor_time) : "null",
                      vec(s.min_corner_jacobian_position), s.first_poor_element,
                      s.first_poor_time >= 0.0 ? vec(s.first_poor_position) : std::string("null"), s.hg_woven_ie_final,
-                     s.hg_woven_ie_max, s.poor_elements_behind_front_max, s.inverted_elements_behind_front_max));
+                     s.hg_woven_ie_max, s.poor_elements_behind_front_max, s.inverted_elements_behind_front_max,
+                     s.remaps, s.remaps_with_undo, s.remap_columns_undone));
 }
 
 }  // namespace lamiflow::reports

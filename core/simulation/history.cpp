@@ -106,6 +106,7 @@ void Simulation::record_history(const StepSums& s) {
   if (m_remap.n_columns() > 0) {
     put("remap_energy", m_e_remap);
     put("remap_boundary_volume", m_remap_boundary);
+    put("remap_columns_undone", static_cast<double>(m_remap_undone));
   }
   const double bal = m_w_ext + m_e_mass + m_e_kappa + m_e_remap + m_e_initial - (s.ke + s.e_stored + m_e_visc + m_e_hg + s.e_hg_stored);
   put("energy_error", bal);

@@ -102,6 +102,8 @@ void Simulation::remap_lft() {
   undo_harmful_moves(m_remap, m_conn, f, m_remap_dx, st);
   advect_column_fields(m_remap, m_conn, f, m_remap_dV0, m_remap_dx, st);
   ++m_remaps;
+  if (st.undone > 0) ++m_remaps_with_undo;
+  m_remap_undone += static_cast<long>(st.undone);
   m_remap_courant = std::max(m_remap_courant, st.max_courant);
   m_remap_tilt = std::max(m_remap_tilt, st.max_tilt_before);
   m_remap_boundary += st.boundary_volume;

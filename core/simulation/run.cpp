@@ -284,6 +284,9 @@ RunSummary Simulation::run(OutputSink* sink) {
   sum.hg_ie_max = q.hg_ie_max;
   sum.hg_woven_ie_final = q.hg_woven_ie_final;
   sum.hg_woven_ie_max = q.hg_woven_ie_max;
+  sum.remaps = m_remaps;
+  sum.remaps_with_undo = m_remaps_with_undo;
+  sum.remap_columns_undone = m_remap_undone;
   if (sink) sink->on_finish(*this, sum);
   return sum;
 }

@@ -15,7 +15,7 @@
 ///   m_conn m_rho_phys m_J0inv m_c0 m_khg m_stiffness m_wave_modulus
 ///                                           rebuilt: reference configuration and materials
 ///   m_V0                                    rebuilt; S with the column remap on (material moves)
-///   m_e_remap m_remaps m_remap_courant m_remap_tilt m_remap_boundary
+///   m_e_remap m_remaps m_remap_courant m_remap_tilt m_remap_boundary m_remaps_with_undo m_remap_undone
 ///                                           S  with the column remap on: its energy and figures
 ///   m_remap m_remap_dV0 m_remap_dx m_surface_index
 ///                                           rebuilt: the remap's plan and scratch
@@ -149,7 +149,8 @@ SimulationState Simulation::state() const {
   r["dte"] = m_dte;
   if (m_remap.n_columns() > 0) {  // the column remap moves material between elements
     r["V0"] = m_V0;
-    r["remap"] = {m_e_remap, m_remap_courant, m_remap_tilt, static_cast<double>(m_remaps), m_remap_boundary};
+    r["remap"] = {m_e_remap, m_remap_courant, m_remap_tilt, static_cast<double>(m_remaps), m_remap_boundary,
+                  static_cast<double>(m_remaps_with_undo), static_cast<double>(m_remap_undone)};
   }
   r["bc_reaction"] = m_bc_reaction;
   r["tool_offset"] = m_tool_offset;
@@ -211,9 +212,10 @@ void Simulation::restore(const SimulationState& st, std::map<std::string, std::v
     throw std::invalid_argument("restart state: the column remap (time.remap_interval) differs from the model's");
   if (m_remap.n_columns() > 0) {
     take("V0", m_V0);
-    const auto& rm = real_field(st, "remap", 5);
+    const auto& rm = real_field(st, "remap", 7);
     m_e_remap = rm[0], m_remap_courant = rm[1], m_remap_tilt = rm[2], m_remaps = static_cast<long>(rm[3]);
     m_remap_boundary = rm[4];
+    m_remaps_with_undo = static_cast<long>(rm[5]), m_remap_undone = static_cast<long>(rm[6]);
   }
   take("bc_reaction", m_bc_reaction);
   take("tool_offset", m_tool_offset);

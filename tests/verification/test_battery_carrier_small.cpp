@@ -249,9 +249,19 @@ TEST(BatteryCarrierSmall, ColumnRemapRunsWithTwoElementsThroughEachLayer) {
   EXPECT_LT(std::abs(r->summary.energy_balance_error), 0.02);
   const auto& e_remap = r->sim->history().at("remap_energy");
   EXPECT_NE(e_remap.back(), 0.0);  // the remap ran and moved material
-  std::printf("[small tray, 2 per layer, remap] energy balance %.3g, below 0.2: %ld, LFT |J-1| %.3g\n",
-              r->summary.energy_balance_error, r->summary.poor_elements_max,
-              r->summary.max_volume_error_lft);
+  // The move guard's count (summary remaps_with_undo, remap_columns_undone; history
+  // remap_columns_undone): at this level it acts in 308 of 2,430 remaps and undoes 2,630 column
+  // moves, as a temporary print had counted before the product did.
+  const RunSummary& s = r->summary;
+  EXPECT_GT(s.remaps, 1000);
+  EXPECT_GT(s.remaps_with_undo, 0);
+  EXPECT_LT(s.remaps_with_undo, s.remaps);
+  EXPECT_GE(s.remap_columns_undone, s.remaps_with_undo);
+  EXPECT_EQ(static_cast<long>(r->sim->history().at("remap_columns_undone").back()), s.remap_columns_undone);
+  std::printf("[small tray, 2 per layer, remap] energy balance %.3g, below 0.2: %ld, LFT |J-1| %.3g, remaps %ld, "
+              "with an undo %ld, column moves undone %ld\n",
+              r->summary.energy_balance_error, r->summary.poor_elements_max, r->summary.max_volume_error_lft, s.remaps,
+              s.remaps_with_undo, s.remap_columns_undone);
 }
 
 }  // namespace
