@@ -444,11 +444,20 @@ int bench_convergence(const ConvergenceOptions& opt, const CaseReader& read_case
     return r > 1.0 && d12 > 0.0 && d23 > 0.0 ? std::log(d12 / d23) / std::log(r) : std::numeric_limits<double>::quiet_NaN();
   };
   const auto num = [](double v) { return std::isfinite(v) ? fmt::format("{:.4g}", v) : std::string("null"); };
+  // The base's controls are a level of every control: each distinct set of controls runs once.
+  std::vector<CarrierRun> done;
   for (const Series& sr : plan) {
     std::vector<CarrierRun> runs;
     for (std::size_t l = 0; l < 3; ++l) {
-      fmt::print(stderr, "bench convergence: {} level {}/3: {}\n", sr.control, l + 1, sr.labels[l]);
-      runs.push_back(run_carrier(o.scene, sr.levels[l], o.sets, read_case, o.model));
+      const auto same = std::find_if(done.begin(), done.end(), [&](const CarrierRun& d) { return d.controls == sr.levels[l]; });
+      if (same != done.end()) {
+        fmt::print(stderr, "bench convergence: {} level {}/3: {} (the run of these controls above)\n", sr.control, l + 1, sr.labels[l]);
+        runs.push_back(*same);
+      } else {
+        fmt::print(stderr, "bench convergence: {} level {}/3: {}\n", sr.control, l + 1, sr.labels[l]);
+        runs.push_back(run_carrier(o.scene, sr.levels[l], o.sets, read_case, o.model));
+        done.push_back(runs.back());
+      }
       if (!runs.back().ok) {
         fmt::print("| {} | {} | - | - | - | failed: {} | | | | | |\n", sr.control, sr.labels[l], runs.back().message);
         ok = false;

@@ -42,6 +42,7 @@ struct CarrierControls {
   long orientation_interval = 1;      ///< time.orientation_interval
   std::string closure = "quadratic";  ///< materials.lft.closure
   std::string model;                  ///< materials.lft.model; empty: the scene's
+  bool operator==(const CarrierControls&) const = default;
 };
 
 struct CarrierBenchOptions {

@@ -135,6 +135,12 @@ TEST(BenchConvergence, QuickLevelsPrintTheTableAndTheJsonLine) {
   // Different levels give different results: no difference is exactly zero.
   EXPECT_EQ(json.find("\"shape_rms\": 0,"), std::string::npos) << json;
   EXPECT_EQ(c.out.find("nan"), std::string::npos) << c.out;
+  // The base (40 mm, 4e-4 s) is a level of both controls: it runs once, its second use is the
+  // first run's (the solver is reproducible bit for bit, core/README.md), so 5 runs, not 6.
+  const std::string reused = "(the run of these controls above)";
+  const auto first = c.out.find(reused);
+  EXPECT_NE(first, std::string::npos) << c.out;
+  EXPECT_EQ(c.out.find(reused, first + 1), std::string::npos) << c.out;
 }
 
 TEST(BenchConvergence, QuarterCarrierIsTheSceneWithQuarterSymmetry) {
