@@ -8,16 +8,11 @@
 
 #include "core/element/hex8.hpp"
 #include "core/mesh/element_nodes.hpp"
+#include "core/mesh/mesh.hpp"
 
 namespace lamiflow {
 
 namespace {
-
-struct FaceRef {
-  std::array<std::int32_t, 4> key;  ///< sorted node ids
-  std::int32_t e;
-  std::int8_t f;
-};
 
 bool is_lateral(int f) { return f >= 2; }  // hex8::FACES: 0 bottom, 1 top, 2-5 contain the zeta edges
 
@@ -60,26 +55,13 @@ ColumnRemapPlan build_column_remap(std::span<const std::int32_t> conn, std::span
     }
   }
   // Faces of every element, sorted by their node sets: a set met once is a boundary face.
-  std::vector<FaceRef> faces;
-  faces.reserve(6 * ne);
-  for (std::size_t e = 0; e < ne; ++e)
-    for (int f = 0; f < 6; ++f) {
-      FaceRef r;
-      for (int k = 0; k < 4; ++k) r.key[static_cast<std::size_t>(k)] = conn[8 * e + static_cast<std::size_t>(hex8::FACES[f][k])];
-      std::sort(r.key.begin(), r.key.end());
-      r.e = static_cast<std::int32_t>(e);
-      r.f = static_cast<std::int8_t>(f);
-      faces.push_back(r);
-    }
-  std::sort(faces.begin(), faces.end(), [](const FaceRef& a, const FaceRef& b) {
-    return a.key != b.key ? a.key < b.key : a.e < b.e;
-  });
+  const std::vector<HexFace> faces = sorted_hex_faces(conn);
   std::vector<std::uint8_t> edge(n_nodes, 0);  // node on a free lateral edge of an LFT layer
   std::vector<std::array<std::int32_t, 4>> outer;
   for (std::size_t i = 0; i < faces.size();) {
     std::size_t j = i + 1;
     while (j < faces.size() && faces[j].key == faces[i].key) ++j;
-    const FaceRef& a = faces[i];
+    const HexFace& a = faces[i];
     const auto e = static_cast<std::size_t>(a.e);
     std::array<std::int32_t, 4> nodes;
     for (int k = 0; k < 4; ++k) nodes[static_cast<std::size_t>(k)] = conn[8 * e + static_cast<std::size_t>(hex8::FACES[a.f][k])];
@@ -91,13 +73,7 @@ ColumnRemapPlan build_column_remap(std::span<const std::int32_t> conn, std::span
       } else {
         // A symmetry plane is a lateral boundary whose nodes share a prescribed component;
         // anything else is a free edge of the layer (the flow front).
-        bool sym = false;
-        for (int d = 0; d < 3 && !sym; ++d) {
-          bool all = true;
-          for (std::int32_t n : nodes) all = all && dof_bc[3 * static_cast<std::size_t>(n) + static_cast<std::size_t>(d)] >= 0;
-          sym = all;
-        }
-        if (!sym)
+        if (!on_symmetry_plane(nodes, dof_bc))
           for (std::int32_t n : nodes) edge[static_cast<std::size_t>(n)] = 1;
       }
     } else if (j - i == 2 && suspension[e] && suspension[static_cast<std::size_t>(faces[i + 1].e)] && is_lateral(a.f)) {

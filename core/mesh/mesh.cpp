@@ -220,43 +220,46 @@ Mesh make_cylinder(double radius, int n_core, int n_ring, bool quarter,
   return m;
 }
 
-std::vector<std::uint8_t> flow_front_band(std::span<const std::int32_t> conn, std::size_t n_nodes,
-                                          std::span<const std::int32_t> dof_bc, int rings) {
+std::vector<HexFace> sorted_hex_faces(std::span<const std::int32_t> conn) {
   const std::size_t ne = conn.size() / 8;
-  std::vector<std::uint8_t> band(ne, 0);
-  if (rings <= 0 || ne == 0) return band;
-  // Faces by their sorted node sets: a set met once is a boundary face.
-  struct Face {
-    std::array<std::int32_t, 4> key;
-    std::int32_t e;
-    std::int8_t f;
-  };
-  std::vector<Face> faces;
+  std::vector<HexFace> faces;
   faces.reserve(6 * ne);
   for (std::size_t e = 0; e < ne; ++e)
     for (int f = 0; f < 6; ++f) {
-      Face r{};
+      HexFace r{};
       for (int k = 0; k < 4; ++k) r.key[static_cast<std::size_t>(k)] = conn[8 * e + static_cast<std::size_t>(hex8::FACES[f][k])];
       std::sort(r.key.begin(), r.key.end());
       r.e = static_cast<std::int32_t>(e);
       r.f = static_cast<std::int8_t>(f);
       faces.push_back(r);
     }
-  std::sort(faces.begin(), faces.end(), [](const Face& a, const Face& b) { return a.key != b.key ? a.key < b.key : a.e < b.e; });
+  std::sort(faces.begin(), faces.end(),
+            [](const HexFace& a, const HexFace& b) { return a.key != b.key ? a.key < b.key : a.e < b.e; });
+  return faces;
+}
+
+bool on_symmetry_plane(std::span<const std::int32_t> nodes, std::span<const std::int32_t> dof_bc) {
+  for (std::size_t d = 0; d < 3; ++d) {
+    bool all = true;
+    for (const std::int32_t n : nodes) all = all && dof_bc[3 * static_cast<std::size_t>(n) + d] >= 0;
+    if (all) return true;
+  }
+  return false;
+}
+
+std::vector<std::uint8_t> flow_front_band(std::span<const std::int32_t> conn, std::size_t n_nodes,
+                                          std::span<const std::int32_t> dof_bc, int rings) {
+  const std::size_t ne = conn.size() / 8;
+  std::vector<std::uint8_t> band(ne, 0);
+  if (rings <= 0 || ne == 0) return band;
+  const std::vector<HexFace> faces = sorted_hex_faces(conn);
   std::vector<std::uint8_t> edge(n_nodes, 0);
   for (std::size_t i = 0; i < faces.size();) {
     std::size_t j = i + 1;
     while (j < faces.size() && faces[j].key == faces[i].key) ++j;
-    if (j - i == 1 && faces[i].f >= 2) {
-      bool sym = false;
-      for (std::size_t d = 0; d < 3 && !sym; ++d) {
-        bool all = true;
-        for (const std::int32_t n : faces[i].key) all = all && dof_bc[3 * static_cast<std::size_t>(n) + d] >= 0;
-        sym = all;
-      }
-      if (!sym)
-        for (const std::int32_t n : faces[i].key) edge[static_cast<std::size_t>(n)] = 1;
-    }
+    // A boundary face containing zeta edges (faces 2-5) off the symmetry planes: the free edge.
+    if (j - i == 1 && faces[i].f >= 2 && !on_symmetry_plane(faces[i].key, dof_bc))
+      for (const std::int32_t n : faces[i].key) edge[static_cast<std::size_t>(n)] = 1;
     i = j;
   }
   // Rings: an element joins when one of its nodes is marked; its nodes are marked for the next.

@@ -43,6 +43,22 @@ Mesh make_block(const std::array<double, 3>& origin, const std::array<double, 3>
 Mesh make_cylinder(double radius, int n_core, int n_ring, bool quarter,
                    const std::vector<LayerSpec>& layers);
 
+/// One face of one hexahedron: its node ids sorted (the key), the element and the face index
+/// (hex8::FACES).
+struct HexFace {
+  std::array<std::int32_t, 4> key;
+  std::int32_t e;
+  std::int8_t f;
+};
+
+/// The 6 faces of every element, sorted by key, then element: a key met once is a boundary face,
+/// twice a face shared by two elements.
+std::vector<HexFace> sorted_hex_faces(std::span<const std::int32_t> conn);
+
+/// Whether all the nodes share a prescribed component in dof_bc (3 per node, < 0 free): a face on
+/// a symmetry plane.
+bool on_symmetry_plane(std::span<const std::int32_t> nodes, std::span<const std::int32_t> dof_bc);
+
 /// Elements of the flow front's band: ring 0 holds the elements with a node on a free lateral
 /// boundary face (a face met by one element that contains zeta edges, hex8::FACES 2-5, as the
 /// laminate charges are meshed with zeta through the thickness, and whose nodes do not all share
