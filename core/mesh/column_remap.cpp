@@ -76,7 +76,9 @@ ColumnRemapPlan build_column_remap(std::span<const std::int32_t> conn, std::span
         if (!on_symmetry_plane(nodes, dof_bc))
           for (std::int32_t n : nodes) edge[static_cast<std::size_t>(n)] = 1;
       }
-    } else if (j - i == 2 && suspension[e] && suspension[static_cast<std::size_t>(faces[i + 1].e)] && is_lateral(a.f)) {
+    } else if (j - i == 2 && suspension[e] && suspension[static_cast<std::size_t>(faces[i + 1].e)]) {
+      // Every face two LFT elements share: the lateral ones, and with several elements through
+      // a layer the faces between a column's elements, which its middle nodes' moves sweep.
       plan.faces.push_back(nodes);
       plan.face_e1.push_back(a.e);
       plan.face_e2.push_back(faces[i + 1].e);
@@ -311,7 +313,7 @@ void advect_column_fields(ColumnRemapPlan& plan, std::span<const std::int32_t> c
     plan.dK[ue] = 0.0;
     for (auto& a : plan.dA) a[ue] = 0.0;
   }
-  // Donor-cell fluxes through the lateral faces: the volume a face sweeps (its mean node
+  // Donor-cell fluxes through the shared faces: the volume a face sweeps (its mean node
   // displacement times its area vector at the mid configuration, outward of e1) carries the
   // material of the element it moves into, with that element's A and kappa.
   // The volume a face swept (mean node displacement times the area vector at the mid

@@ -21,7 +21,8 @@
 /// leaves it; nodes in between go onto the line at their distance along it. Prescribed DOFs
 /// (symmetry planes) keep their coordinates.
 ///
-/// What is conserved: across the lateral faces between two LFT elements, the material volume
+/// What is conserved: across the faces between two LFT elements (lateral, and between the
+/// elements of a column when a layer has several), the material volume
 /// (sum of V0) exactly (each face's flux leaves one element and enters the other); A stays a
 /// convex combination of admissible orientation tensors (trace 1, positive semidefinite). A
 /// boundary face (mold or free side) that the move sweeps, as an outer node slides over a kink
@@ -43,7 +44,7 @@ struct ColumnRemapPlan {
   std::vector<std::int32_t> col_ref;    ///< per column: the WFT node on the other side of the anchor (its direction)
   std::vector<double> seg_h0;           ///< per col_nodes entry: its reference distance from the node before (anchor: 0), mm
   std::vector<std::int32_t> col_el_start, col_els;  ///< per column: the LFT elements that hold its nodes (CSR)
-  std::vector<std::array<std::int32_t, 4>> faces;  ///< lateral faces shared by two LFT elements
+  std::vector<std::array<std::int32_t, 4>> faces;  ///< faces shared by two LFT elements (lateral, and between a column's elements)
   std::vector<std::int32_t> face_e1, face_e2;      ///< their elements
   std::vector<std::array<std::int32_t, 4>> outer_faces;  ///< LFT boundary faces that are not lateral (mold or free side)
   std::vector<std::int32_t> outer_face_cols;       ///< per outer face node: its column (-1: not a remapped column's outer node)
@@ -139,7 +140,7 @@ std::size_t undo_harmful_moves(ColumnRemapPlan& plan, std::span<const std::int32
 /// elements below 0.2 at most (309 inverted), against 493 (217) at 0 and 492 (217) with no guard.
 inline constexpr double SJ_GUARD = 0.0;
 
-/// Second half: advects V0, A and kappa across the lateral faces (donor cell with the volumes
+/// Second half: advects V0, A and kappa across the shared faces (donor cell with the volumes
 /// the faces swept, from dx). dV0 (per element) receives each element's change of V0, for the
 /// caller's masses; st.max_courant is updated.
 void advect_column_fields(ColumnRemapPlan& plan, std::span<const std::int32_t> conn, ColumnRemapFields f,

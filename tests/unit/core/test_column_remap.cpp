@@ -258,6 +258,45 @@ TEST(ColumnRemap, UndoesAMoveThatWouldTurnAnElementInsideOut) {
   std::printf("guard: %zu columns undone, the move alone inverted %zu elements\n", undone, inverted);
 }
 
+TEST(ColumnRemap, MaterialCrossesTheFaceBetweenTheElementsOfAColumn) {
+  // Two elements through each LFT layer. In the bottom layer the middle nodes alternate
+  // 0.15 mm above and below mid-thickness from one node column to the next along x (the
+  // thickness checkerboard of a pinched wall), so the face between a column's two elements is
+  // inclined by 0.3 mm over 10 mm; the middle and outer nodes are tilted 0.4 mm along x. Moving
+  // the middle nodes back along x sweeps that inclined face: 0.4 mm x 0.03 x 100 mm^2 = 1.2 mm^3,
+  // 3.4 % of a 35 mm^3 element. The material that crosses it must be carried, as across the
+  // lateral faces, or the one-point volumes and their material part by that much (the penalty
+  // then pushes it back, and the booked remap energy grows with every remap). Each element's
+  // J stays within the swept-volume estimate's second order, (0.4 mm / 10 mm)^2 = 1.6e-3.
+  Laminate l(2);
+  ColumnRemapPlan p = build_column_remap(l.m.hex, l.susp, l.m.n_nodes(), l.bc, l.m.x, l.m.y, l.m.z);
+  for (std::size_t i = 0; i < l.m.n_nodes(); ++i) {
+    if (l.m.z[i] == 0.5) {
+      const int ix = static_cast<int>(std::lround(l.m.x[i] / 10.0));
+      l.m.z[i] += ix % 2 == 0 ? 0.15 : -0.15;
+    }
+    if (l.m.z[i] < 0.9) l.m.x[i] += 0.4;
+  }
+  for (std::size_t e = 0; e < l.m.n_elements(); ++e) l.V0[e] = l.volume(e);  // the material as it lies
+  double a0[6], a1[6];
+  const double v0 = l.lft_sums(a0);
+  std::vector<double> dV0(l.m.n_elements(), 0.0), dx(3 * l.m.n_nodes(), 0.0);
+  ColumnRemapStats st = move_column_nodes(p, l.m.hex, l.bc, l.fields(), dx);
+  EXPECT_EQ(undo_harmful_moves(p, l.m.hex, l.fields(), dx, st), 0u);
+  advect_column_fields(p, l.m.hex, l.fields(), dV0, dx, st);
+  EXPECT_EQ(st.moved, 24u);  // 6 interior columns per layer, 2 nodes each; the top layer's do not move
+  double worst = 0.0;
+  for (std::size_t e = 0; e < l.m.n_elements(); ++e) {
+    if (!l.susp[e]) continue;
+    worst = std::max(worst, std::abs(l.volume(e) / l.V0[e] - 1.0));
+    EXPECT_NEAR(l.volume(e) / l.V0[e], 1.0, 2e-3) << e;
+  }
+  const double v1 = l.lft_sums(a1);
+  EXPECT_NEAR(v1, v0, TOL_SUM * v0);
+  for (int k = 0; k < 6; ++k) EXPECT_NEAR(a1[k], a0[k], TOL_SUM * v0) << k;
+  std::printf("inclined face between a column's elements: max |J - 1| after the remap %.2e\n", worst);
+}
+
 TEST(ColumnRemap, LeavesARigidRotationAlone) {
   Laminate l;
   ColumnRemapPlan p = build_column_remap(l.m.hex, l.susp, l.m.n_nodes(), l.bc, l.m.x, l.m.y, l.m.z);
