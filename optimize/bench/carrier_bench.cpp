@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <array>
+#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <limits>
@@ -31,7 +32,10 @@ class PointLocator {
     double x0 = std::numeric_limits<double>::max(), y0 = x0, x1 = -x0, y1 = -x0, hsum = 0.0;
     m_box.resize(ne);
     for (std::size_t e = 0; e < ne; ++e) {
-      std::array<double, 6> b{x0, y0, std::numeric_limits<double>::max(), x1, y1, -std::numeric_limits<double>::max()};
+      // The element's own box (not started from the running bounds of the elements before it,
+      // which made every box reach back to the mesh's minimum: every element in every cell).
+      constexpr double big = std::numeric_limits<double>::max();
+      std::array<double, 6> b{big, big, big, -big, -big, -big};
       for (int a = 0; a < 8; ++a) {
         const std::int32_t n = m.hex[8 * e + a];
         b[0] = std::min(b[0], m.x[n]);
@@ -70,6 +74,25 @@ class PointLocator {
     const int i = std::clamp(cell(p[0], m_x0), 0, m_nx - 1), j = std::clamp(cell(p[1], m_y0), 0, m_ny - 1);
     long best = -1;
     double best_ex = std::numeric_limits<double>::max();
+    // First the elements of p's own cell whose box holds p: a point inside the mesh lies in one
+    // of them, and every element whose box does not hold it has an excursion above 1, so this
+    // finds what the search below would (on a shared face either neighbour, which interpolate
+    // the same position) with a few Newton solves instead of the whole neighbourhood's; the
+    // search below remains for points outside every element.
+    {
+      const double tol = 1e-6 * m_h;
+      for (std::int32_t e : m_cells[static_cast<std::size_t>(i) * m_ny + j]) {
+        const auto& bx = m_box[e];
+        if (p[0] < bx[0] - tol || p[0] > bx[3] + tol || p[1] < bx[1] - tol || p[1] > bx[4] + tol || p[2] < bx[2] - tol ||
+            p[2] > bx[5] + tol)
+          continue;
+        std::array<double, 3> s;
+        if (natural(e, p, s) <= 1.0 + 1e-9) {
+          xi = s;
+          return e;
+        }
+      }
+    }
     for (int di = -1; di <= 1; ++di)
       for (int dj = -1; dj <= 1; ++dj) {
         const int a = i + di, b = j + dj;
@@ -96,7 +119,8 @@ class PointLocator {
  private:
   int cell(double v, double v0) const { return static_cast<int>(std::floor((v - v0) / m_h)); }
 
-  /// Newton on x(xi) = p (trilinear map of element e); returns max |xi_i|.
+  /// Newton on x(xi) = p (trilinear map of element e); returns max |xi_i|, or the largest double
+  /// when it does not converge.
   double natural(std::size_t e, const std::array<double, 3>& p, std::array<double, 3>& s) const {
     double X[8], Y[8], Z[8];
     gather_hex_nodes(m_mesh, e, X, Y, Z);
@@ -127,9 +151,11 @@ class PointLocator {
         step = std::max(step, std::abs(d));
       }
       for (double& v : s) v = std::clamp(v, -3.0, 3.0);
-      if (step < 1e-12) break;
+      if (step < 1e-12) return std::max({std::abs(s[0]), std::abs(s[1]), std::abs(s[2])});
     }
-    return std::max({std::abs(s[0]), std::abs(s[1]), std::abs(s[2])});
+    // Not converged (a far or distorted element): not a candidate. Its last iterate can lie
+    // inside [-1, 1]^3 while x(xi) is millimetres from p, and was taken as p's element.
+    return std::numeric_limits<double>::max();
   }
 
   const Mesh& m_mesh;
@@ -325,6 +351,13 @@ int bench_carrier(const CarrierBenchOptions& opt, const CaseReader& read_case) {
     o.all_coarse = false;
   }
   if (o.threads > 0) omp_set_num_threads(o.threads);
+  {
+    // Bad input (a scene that is not there, a --set key or value it refuses) stops here with the
+    // reader's message (file, key, value), before any run, instead of failing every row.
+    std::vector<std::string> sets = reduced_carrier_sets(o.reference);
+    sets.insert(sets.end(), o.sets.begin(), o.sets.end());
+    (void)read_case(o.scene, sets);
+  }
   std::vector<std::pair<std::string, std::pair<std::string, CarrierControls>>> plan;
   plan.push_back({"reference", {"-", o.reference}});
   // One control at a time away from the reference.
@@ -405,6 +438,13 @@ int bench_convergence(const ConvergenceOptions& opt, const CaseReader& read_case
     o.target_dt = {8e-4, 4e-4, 2e-4};
   }
   if (o.threads > 0) omp_set_num_threads(o.threads);
+  {
+    // Bad input (a scene that is not there, a --set key or value it refuses) stops here with the
+    // reader's message (file, key, value), before any run, instead of failing every row.
+    std::vector<std::string> sets = o.model == CarrierModel::quarter ? quarter_carrier_sets(o.base) : reduced_carrier_sets(o.base);
+    sets.insert(sets.end(), o.sets.begin(), o.sets.end());
+    (void)read_case(o.scene, sets);
+  }
   struct Series {
     std::string control;
     std::vector<std::string> labels;
@@ -433,8 +473,12 @@ int bench_convergence(const ConvergenceOptions& opt, const CaseReader& read_case
   add("elements per layer", o.layer_divisions, &CarrierControls::layer_divisions, "{}", true);
   add("time.target_dt", o.target_dt, &CarrierControls::target_dt, "{:g} s", false);
   const bool quarter = o.model == CarrierModel::quarter;
-  fmt::print("Convergence on the {} ({}): base {}{}\n\n", quarter ? "quarter carrier" : "reduced carrier", o.scene,
-             fmt_controls(o.base), quarter ? " (elements per LFT layer; twice as many through the woven layer)" : "");
+  fmt::print("Convergence on the {} ({}): base {}\n\n", quarter ? "quarter carrier" : "reduced carrier", o.scene,
+             // The quarter carrier keeps the scene's orientation interval and closure: only the
+             // three controls it varies are named.
+             quarter ? fmt::format("target_dt {:g} s, mesh {:g} mm, {} per LFT layer (twice as many through the woven layer)",
+                                   o.base.target_dt, o.base.mesh_size, o.base.layer_divisions)
+                     : fmt_controls(o.base));
   fmt::print("| control | levels | elements | wall (s) | step | max force | final force | A RMS | A max | shape RMS (mm) | "
              "shape max (mm) |\n|---|---|---|---|---|---|---|---|---|---|---|\n");
   std::string json = "{\"scene\": \"" + o.scene + "\", \"carrier\": \"" + (quarter ? "quarter" : "reduced") + "\", \"controls\": [";
@@ -465,8 +509,11 @@ int bench_convergence(const ConvergenceOptions& opt, const CaseReader& read_case
     }
     if (!runs[0].ok || !runs[1].ok || !runs[2].ok) continue;
     // Differences between successive levels, the finer run as the reference.
+    const auto t0 = std::chrono::steady_clock::now();
     const CarrierErrors d12 = compare_carrier_runs(runs[1], runs[0]);
     const CarrierErrors d23 = compare_carrier_runs(runs[2], runs[1]);
+    fmt::print(stderr, "bench convergence: {}: levels compared in {:.1f} s\n", sr.control,
+               std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
     const auto row = [&](const char* step, const CarrierErrors& e, std::size_t coarse, std::size_t fine) {
       fmt::print("| {} | {} -> {} | {} -> {} | {:.1f} + {:.1f} | {} | {:.2e} | {:.2e} | {:.2e} | {:.2e} | {:.2e} | {:.2e} |\n",
                  sr.control, sr.labels[coarse], sr.labels[fine], runs[coarse].n_elements, runs[fine].n_elements,

@@ -3,7 +3,9 @@
 /// ("Run time against error").
 #include <gtest/gtest.h>
 
+#include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -25,8 +27,7 @@ std::string scene() { return std::string(LAMIFLOW_SOURCE_DIR) + "/templates/scen
 
 /// The reduced carrier's initial state as if it were a finished run: positions = the
 /// initial ones, A = A0 + a layer-dependent constant, a force history linear in the gap.
-optimize::CarrierRun unrun(const optimize::CarrierControls& c, double force_scale) {
-  const ModelSpec spec = geometry::make_model(app::read_case(scene(), optimize::reduced_carrier_sets(c)));
+optimize::CarrierRun unrun(const ModelSpec& spec, const optimize::CarrierControls& c, double force_scale) {
   optimize::CarrierRun r;
   r.controls = c;
   r.ok = true;
@@ -47,6 +48,10 @@ optimize::CarrierRun unrun(const optimize::CarrierControls& c, double force_scal
     r.force.push_back(force_scale * 1000.0 * i);
   }
   return r;
+}
+
+optimize::CarrierRun unrun(const optimize::CarrierControls& c, double force_scale) {
+  return unrun(geometry::make_model(app::read_case(scene(), optimize::reduced_carrier_sets(c))), c, force_scale);
 }
 
 TEST(BenchCarrier, SameStateOnAnotherMeshComparesToZero) {
@@ -164,6 +169,19 @@ TEST(BenchConvergence, QuarterCarrierIsTheSceneWithQuarterSymmetry) {
   c3.layer_divisions = 3;
   const ModelSpec three = geometry::make_model(app::read_case(scene(), optimize::quarter_carrier_sets(c3)));
   EXPECT_EQ(three.mesh.n_elements(), 3 * base.mesh.n_elements());
+  // The comparison of two of its runs: here the base's initial state against itself, every
+  // material point found and nothing apart. Before, every element's search box reached back to
+  // the mesh's minimum (all 49,744 elements in every cell: over 7 min a comparison), and a Newton
+  // solve that had not converged could end inside [-1, 1]^3 and be taken as the point's
+  // element: this comparison then put a node 8.9 mm from itself.
+  const optimize::CarrierRun r = unrun(base, q.base, 1.0);
+  const auto t0 = std::chrono::steady_clock::now();
+  const optimize::CarrierErrors e = optimize::compare_carrier_runs(r, r);
+  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  EXPECT_EQ(e.x_points, base.mesh.n_nodes());
+  EXPECT_LE(e.x_max, TOL_POSITION);
+  EXPECT_EQ(e.a_max, 0.0);
+  std::printf("quarter carrier compared with itself: %zu elements in %.2f s\n", base.mesh.n_elements(), seconds);
 }
 
 }  // namespace
