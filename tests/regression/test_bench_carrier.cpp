@@ -148,6 +148,20 @@ TEST(BenchConvergence, QuickLevelsPrintTheTableAndTheJsonLine) {
   EXPECT_EQ(c.out.find(reused, first + 1), std::string::npos) << c.out;
 }
 
+TEST(BenchConvergence, BadInputStopsBeforeAnyRun) {
+  // A scene that is not there, or a --set key it does not have, is bad input (exit 2) named
+  // once before the first run, not a table of nine failed rows after minutes of the others.
+  const Cmd missing = run_cli("bench convergence --quick --threads 1 --scene no_such_scene.toml");
+  EXPECT_EQ(missing.rc, 2) << missing.out;
+  EXPECT_NE(missing.out.find("no_such_scene.toml"), std::string::npos) << missing.out;
+  EXPECT_EQ(missing.out.find("| in-plane mesh"), std::string::npos) << missing.out;
+  EXPECT_EQ(missing.out.find("level 1/3"), std::string::npos) << missing.out;
+  const Cmd key = run_cli("bench carrier --quick --threads 1 --scene " + scene() + " --set time.no_such_key=1");
+  EXPECT_EQ(key.rc, 2) << key.out;
+  EXPECT_NE(key.out.find("no_such_key"), std::string::npos) << key.out;
+  EXPECT_EQ(key.out.find("run 1/"), std::string::npos) << key.out;
+}
+
 TEST(BenchConvergence, QuarterCarrierIsTheSceneWithQuarterSymmetry) {
   // `bench convergence --carrier quarter` forms the scene as shipped: its base level builds the
   // model that `lamiflow run` builds with only mesh.charge.symmetry="quarter" (the same mesh,
