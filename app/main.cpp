@@ -287,8 +287,8 @@ int main(int argc, char** argv) {
   c_cv->add_option("--carrier", cv_carrier,
                    "reduced: the small quarter tray of the tables (core/README.md); quarter: the scene as shipped with quarter "
                    "symmetry, at levels 10.8, 7.64, 5.4 mm, 1, 2, 3 elements per LFT layer (twice through the woven layer), "
-                   "target_dt 2e-4, 1e-4, 5e-5 s, base 5.4 mm, 1, 1e-4 s, unless the options below are given (about an hour "
-                   "on 2 threads)")
+                   "target_dt 2e-4, 1e-4, 5e-5 s, base 5.4 mm, 1, 1e-4 s, unless the options below are given (several hours "
+                   "on 2 threads: the base alone 5.5 min with AVX-512 kernels, about 10 with AVX2)")
       ->check(CLI::IsMember({"reduced", "quarter"}))
       ->capture_default_str();
   c_cv->add_option("--base-target-dt", cv.base.target_dt, "time.target_dt of the other controls' runs (s)")->capture_default_str();

@@ -185,9 +185,9 @@ TEST(BenchConvergence, QuarterCarrierIsTheSceneWithQuarterSymmetry) {
   EXPECT_EQ(three.mesh.n_elements(), 3 * base.mesh.n_elements());
   // The comparison of two of its runs: here the base's initial state against itself, every
   // material point found and nothing apart. Before, every element's search box reached back to
-  // the mesh's minimum (all 49,744 elements in every cell: over 7 min a comparison), and a Newton
-  // solve that had not converged could end inside [-1, 1]^3 and be taken as the point's
-  // element: this comparison then put a node 8.9 mm from itself.
+  // the mesh's minimum (up to all 49,744 elements in a cell: two comparisons had not finished
+  // after 14 min), and a Newton solve that had not converged could end inside [-1, 1]^3 and be
+  // taken as the point's element: this comparison then put a node 8.9 mm from itself.
   const optimize::CarrierRun r = unrun(base, q.base, 1.0);
   const auto t0 = std::chrono::steady_clock::now();
   const optimize::CarrierErrors e = optimize::compare_carrier_runs(r, r);
