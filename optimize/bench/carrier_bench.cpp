@@ -74,23 +74,18 @@ class PointLocator {
     const int i = std::clamp(cell(p[0], m_x0), 0, m_nx - 1), j = std::clamp(cell(p[1], m_y0), 0, m_ny - 1);
     long best = -1;
     double best_ex = std::numeric_limits<double>::max();
+    const double tol = 1e-6 * m_h;
     // First the elements of p's own cell whose box holds p: a point inside the mesh lies in one
     // of them, and every element whose box does not hold it has an excursion above 1, so this
     // finds what the search below would (on a shared face either neighbour, which interpolate
     // the same position) with a few Newton solves instead of the whole neighbourhood's; the
     // search below remains for points outside every element.
-    {
-      const double tol = 1e-6 * m_h;
-      for (std::int32_t e : m_cells[static_cast<std::size_t>(i) * m_ny + j]) {
-        const auto& bx = m_box[e];
-        if (p[0] < bx[0] - tol || p[0] > bx[3] + tol || p[1] < bx[1] - tol || p[1] > bx[4] + tol || p[2] < bx[2] - tol ||
-            p[2] > bx[5] + tol)
-          continue;
-        std::array<double, 3> s;
-        if (natural(e, p, s) <= 1.0 + 1e-9) {
-          xi = s;
-          return e;
-        }
+    for (std::int32_t e : m_cells[static_cast<std::size_t>(i) * m_ny + j]) {
+      if (!near_box(e, p, tol, tol)) continue;
+      std::array<double, 3> s;
+      if (natural(e, p, s) <= 1.0 + 1e-9) {
+        xi = s;
+        return e;
       }
     }
     for (int di = -1; di <= 1; ++di)
@@ -98,11 +93,7 @@ class PointLocator {
         const int a = i + di, b = j + dj;
         if (a < 0 || b < 0 || a >= m_nx || b >= m_ny) continue;
         for (std::int32_t e : m_cells[static_cast<std::size_t>(a) * m_ny + b]) {
-          const auto& bx = m_box[e];
-          const double tol = 1e-6 * m_h;
-          if (p[0] < bx[0] - m_h || p[0] > bx[3] + m_h || p[1] < bx[1] - m_h || p[1] > bx[4] + m_h ||
-              p[2] < bx[2] - tol - m_h || p[2] > bx[5] + tol + m_h)
-            continue;
+          if (!near_box(e, p, m_h, tol + m_h)) continue;
           std::array<double, 3> s;
           const double ex = natural(e, p, s);
           if (ex < best_ex) {
@@ -118,6 +109,13 @@ class PointLocator {
 
  private:
   int cell(double v, double v0) const { return static_cast<int>(std::floor((v - v0) / m_h)); }
+
+  /// Whether p lies within m_xy (in plane) and m_z of element e's box.
+  bool near_box(std::size_t e, const std::array<double, 3>& p, double m_xy, double m_z) const {
+    const auto& bx = m_box[e];
+    return !(p[0] < bx[0] - m_xy || p[0] > bx[3] + m_xy || p[1] < bx[1] - m_xy || p[1] > bx[4] + m_xy ||
+             p[2] < bx[2] - m_z || p[2] > bx[5] + m_z);
+  }
 
   /// Newton on x(xi) = p (trilinear map of element e); returns max |xi_i|, or the largest double
   /// when it does not converge.
@@ -246,12 +244,22 @@ ConvergenceOptions quarter_convergence_defaults() {
   return o;
 }
 
+namespace {
+
+/// The --set list of one run: the carrier's own, then the command's overrides.
+std::vector<std::string> run_sets(const CarrierControls& c, const std::vector<std::string>& extra, CarrierModel model) {
+  std::vector<std::string> sets = model == CarrierModel::quarter ? quarter_carrier_sets(c) : reduced_carrier_sets(c);
+  sets.insert(sets.end(), extra.begin(), extra.end());
+  return sets;
+}
+
+}  // namespace
+
 CarrierRun run_carrier(const std::string& scene, const CarrierControls& c, const std::vector<std::string>& extra,
                        const CaseReader& read_case, CarrierModel model) {
   CarrierRun r;
   r.controls = c;
-  std::vector<std::string> sets = model == CarrierModel::quarter ? quarter_carrier_sets(c) : reduced_carrier_sets(c);
-  sets.insert(sets.end(), extra.begin(), extra.end());
+  const std::vector<std::string> sets = run_sets(c, extra, model);
   try {
     Simulation sim(geometry::make_model(read_case(scene, sets)));
     r.n_elements = sim.n_elements();
@@ -351,13 +359,9 @@ int bench_carrier(const CarrierBenchOptions& opt, const CaseReader& read_case) {
     o.all_coarse = false;
   }
   if (o.threads > 0) omp_set_num_threads(o.threads);
-  {
-    // Bad input (a scene that is not there, a --set key or value it refuses) stops here with the
-    // reader's message (file, key, value), before any run, instead of failing every row.
-    std::vector<std::string> sets = reduced_carrier_sets(o.reference);
-    sets.insert(sets.end(), o.sets.begin(), o.sets.end());
-    (void)read_case(o.scene, sets);
-  }
+  // Bad input (a scene that is not there, a --set key or value it refuses) stops here with the
+  // reader's message (file, key, value), before any run, instead of failing every row.
+  (void)read_case(o.scene, run_sets(o.reference, o.sets, CarrierModel::reduced));
   std::vector<std::pair<std::string, std::pair<std::string, CarrierControls>>> plan;
   plan.push_back({"reference", {"-", o.reference}});
   // One control at a time away from the reference.
@@ -438,13 +442,8 @@ int bench_convergence(const ConvergenceOptions& opt, const CaseReader& read_case
     o.target_dt = {8e-4, 4e-4, 2e-4};
   }
   if (o.threads > 0) omp_set_num_threads(o.threads);
-  {
-    // Bad input (a scene that is not there, a --set key or value it refuses) stops here with the
-    // reader's message (file, key, value), before any run, instead of failing every row.
-    std::vector<std::string> sets = o.model == CarrierModel::quarter ? quarter_carrier_sets(o.base) : reduced_carrier_sets(o.base);
-    sets.insert(sets.end(), o.sets.begin(), o.sets.end());
-    (void)read_case(o.scene, sets);
-  }
+  // Bad input stops here, before any run (as in bench_carrier).
+  (void)read_case(o.scene, run_sets(o.base, o.sets, o.model));
   struct Series {
     std::string control;
     std::vector<std::string> labels;
