@@ -242,10 +242,18 @@ ColumnRemapStats move_column_nodes(ColumnRemapPlan& plan, std::span<const std::i
     }
     st.max_tilt_before = std::max(st.max_tilt_before, tilt);
     if (alpha < 1.0) ++st.partial;
+    // With several elements through the layer the middle nodes go to their reference fractions
+    // of the column (s_out times the reference length below them over the column's): the
+    // zig-zag of a middle surface along the layer (one element thicker, the next thinner, the
+    // element below the other way round) keeps each element's volume, so only the hourglass
+    // control resists it, and a Lagrangian position along the line would keep it.
+    double h0 = 0.0;
+    for (std::size_t k = b + 1; k < e; ++k) h0 += plan.seg_h0[k];
+    double below = 0.0;
     for (std::size_t k = b + 1; k < e; ++k) {
       const auto n = static_cast<std::size_t>(plan.col_nodes[k]);
-      const double r[3] = {X[0][n] - xa[0], X[1][n] - xa[1], X[2][n] - xa[2]};
-      const double s = k + 1 == e ? s_out : dot3(r, dir);
+      below += plan.seg_h0[k];
+      const double s = k + 1 == e ? s_out : s_out * below / h0;
       double moved2 = 0.0;
       for (int d = 0; d < 3; ++d) {
         if (dof_bc[3 * n + static_cast<std::size_t>(d)] >= 0) continue;  // prescribed: kept

@@ -117,8 +117,10 @@ struct ColumnRemapFields {
   double* kappa;     ///< penalty modulus per element, MPa
 };
 
-/// One remap, first half: moves the column nodes (x, y, z) onto their column lines and records
-/// the element volumes before the move. dx (3 per node, zero where nodes are not column
+/// One remap, first half: moves the column nodes (x, y, z) onto their column lines (the outer
+/// node in its surface's tangent plane, the middle nodes of a layer of several elements to
+/// their reference fractions of the column's length) and records the element volumes before
+/// the move. dx (3 per node, zero where nodes are not column
 /// nodes: the caller zeroes it once) receives each column node's displacement, mm; the caller
 /// may move the nodes further (back onto a mold) and add that to dx before the second half.
 ColumnRemapStats move_column_nodes(ColumnRemapPlan& plan, std::span<const std::int32_t> conn,

@@ -23,8 +23,9 @@ constexpr double TOL_ENERGY = 1e-3;
 /// advects A and the material with a first-order donor cell); 8 % bounds it.
 constexpr double TOL_FORCE = 0.08;
 
-std::unique_ptr<CaseRun> run_strip(long remap_interval) {
+std::unique_ptr<CaseRun> run_strip(long remap_interval, const std::vector<std::string>& extra = {}) {
   std::vector<std::string> sets{"output.progress_seconds=0", "time.remap_interval=" + std::to_string(remap_interval)};
+  sets.insert(sets.end(), extra.begin(), extra.end());
   const std::string file = std::string(LAMIFLOW_SOURCE_DIR) + "/tests/data/cases/laminate_strip.toml";
   return run_model(geometry::make_model(app::read_case(file, sets)));
 }
@@ -105,6 +106,28 @@ TEST(ColumnRemapRun, ElementQualityIsAlsoCountedBehindTheFlowFrontsBand) {
   EXPECT_LT(lag->summary.poor_elements_behind_front_max, lag->summary.poor_elements_max);
   EXPECT_EQ(ale->summary.poor_elements_behind_front_max, 0);
   EXPECT_GT(ale->summary.poor_elements_max, 0);
+}
+
+TEST(ColumnRemapRun, TwoElementsThroughEachLftLayerKeepTheirColumnsToo) {
+  // The strip with two elements through each LFT layer (four through the woven one). The middle
+  // nodes of a layer can zig-zag along it at constant element volumes (one element of a column
+  // thicker, the next column's thinner), which only the hourglass control resists; the shear
+  // out from under the woven layer drives it. Measured, elements below 0.2 behind the front's
+  // band at most: Lagrangian 64 (80 in all); remapped with the middle nodes kept where they lie
+  // along their column line, as before 2026-12-21, 34 (50); with them put back at their
+  // reference fractions of the column, 0 (12 in all, in the band).
+  const std::vector<std::string> two{"layers[0].divisions=2", "layers[1].divisions=4", "layers[2].divisions=2"};
+  const auto lag = run_strip(0, two);
+  const auto ale = run_strip(20, two);
+  EXPECT_GE(lag->summary.poor_elements_behind_front_max, 32);
+  EXPECT_EQ(ale->summary.poor_elements_behind_front_max, 0);
+  EXPECT_LE(ale->summary.poor_elements_max, 2 * 2 * 2 * 2);  // the band: 2 columns x 2 across y x 2 x 2 layers
+  for (const auto* r : {lag.get(), ale.get()}) {
+    const auto& h = r->sim->history();
+    EXPECT_LT(std::abs(h.at("energy_error").back()), TOL_ENERGY * h.at("external_work").back());
+  }
+  EXPECT_NEAR(ale->sim->history().at("press_force").back() / lag->sim->history().at("press_force").back(), 1.0,
+              TOL_FORCE);
 }
 
 }  // namespace

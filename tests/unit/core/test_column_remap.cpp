@@ -297,6 +297,50 @@ TEST(ColumnRemap, MaterialCrossesTheFaceBetweenTheElementsOfAColumn) {
   std::printf("inclined face between a column's elements: max |J - 1| after the remap %.2e\n", worst);
 }
 
+TEST(ColumnRemap, PutsTheMiddleNodesOfAColumnBackAtTheirReferenceFractions) {
+  // Two elements through each LFT layer, the bottom layer's middle nodes 0.15 mm above and below
+  // mid-thickness from one node column to the next along x, no tilt: a zig-zag of the middle
+  // surface that keeps every element's one-point volume (each is thicker at one end and
+  // thinner at the other), so nothing but the hourglass control resists it. The remap puts each
+  // interior column's middle node back at half the column (its reference fraction), carries the
+  // material across the faces it swept and conserves it; the free-edge columns stay. Before
+  // 2026-12-21 the middle nodes kept their place along the line and the zig-zag stayed.
+  Laminate l(2);
+  ColumnRemapPlan p = build_column_remap(l.m.hex, l.susp, l.m.n_nodes(), l.bc, l.m.x, l.m.y, l.m.z);
+  std::vector<std::size_t> interior, edge;
+  for (std::size_t i = 0; i < l.m.n_nodes(); ++i) {
+    if (l.m.z[i] != 0.5) continue;
+    const int ix = static_cast<int>(std::lround(l.m.x[i] / 10.0));
+    l.m.z[i] += ix % 2 == 0 ? 0.15 : -0.15;
+    const bool free_edge = l.m.x[i] == 0.0 || l.m.x[i] == 40.0 || l.m.y[i] == 0.0 || l.m.y[i] == 30.0;
+    (free_edge ? edge : interior).push_back(i);
+  }
+  ASSERT_EQ(interior.size(), 6u);
+  for (std::size_t e = 0; e < l.m.n_elements(); ++e) l.V0[e] = l.volume(e);  // the material as it lies
+  double a0[6], a1[6];
+  const double v0 = l.lft_sums(a0);
+  std::vector<double> dV0(l.m.n_elements(), 0.0), dx(3 * l.m.n_nodes(), 0.0);
+  ColumnRemapStats st = move_column_nodes(p, l.m.hex, l.bc, l.fields(), dx);
+  EXPECT_EQ(undo_harmful_moves(p, l.m.hex, l.fields(), dx, st), 0u);
+  advect_column_fields(p, l.m.hex, l.fields(), dV0, dx, st);
+  for (std::size_t i : interior) EXPECT_NEAR(l.m.z[i], 0.5, 1e-12) << i;
+  for (std::size_t i : edge) EXPECT_NE(l.m.z[i], 0.5) << i;  // the flow front stays Lagrangian
+  const double v1 = l.lft_sums(a1);
+  EXPECT_NEAR(v1, v0, TOL_SUM * v0);
+  for (int k = 0; k < 6; ++k) EXPECT_NEAR(a1[k], a0[k], TOL_SUM * v0) << k;
+  // Each element's J after the remap, against the volume its material had. The zig-zag keeps
+  // the one-point volumes and the middle faces' mean move is zero, so nothing crosses them and
+  // J stays 1 (measured 0 to round-off); 2e-3 is the swept-volume bound of the test above, for
+  // a move that is not so symmetric.
+  double worst = 0.0;
+  for (std::size_t e = 0; e < l.m.n_elements(); ++e) {
+    if (!l.susp[e]) continue;
+    worst = std::max(worst, std::abs(l.volume(e) / l.V0[e] - 1.0));
+    EXPECT_NEAR(l.volume(e) / l.V0[e], 1.0, 2e-3) << e;
+  }
+  std::printf("middle surface zig-zag put back: max |J - 1| after the remap %.2e\n", worst);
+}
+
 TEST(ColumnRemap, LeavesARigidRotationAlone) {
   Laminate l;
   ColumnRemapPlan p = build_column_remap(l.m.hex, l.susp, l.m.n_nodes(), l.bc, l.m.x, l.m.y, l.m.z);
