@@ -270,6 +270,11 @@ CarrierRun run_carrier(const std::string& scene, const CarrierControls& c, const
     r.added_mass = s.added_mass_ratio;
     r.energy_error = s.energy_balance_error;
     r.ke_w_late = s.ke_w_max_late;
+    r.poor = s.poor_elements_max;
+    r.inverted = s.inverted_elements_max;
+    r.poor_behind_front = s.poor_elements_behind_front_max;
+    r.lft_volume_error = s.max_volume_error_lft;
+    r.gap_reached = s.gap_reached;
     r.x.assign(sim.x().begin(), sim.x().end());
     r.y.assign(sim.y().begin(), sim.y().end());
     r.z.assign(sim.z().begin(), sim.z().end());
@@ -500,6 +505,13 @@ int bench_convergence(const ConvergenceOptions& opt, const CaseReader& read_case
         fmt::print(stderr, "bench convergence: {} level {}/3: {}\n", sr.control, l + 1, sr.labels[l]);
         runs.push_back(run_carrier(o.scene, sr.levels[l], o.sets, read_case, o.model));
         done.push_back(runs.back());
+        const CarrierRun& r = runs.back();
+        if (r.ok)
+          fmt::print(stderr,
+                     "bench convergence: {} level {}/3: {} elements, {} steps in {:.0f} s, gap {:.4g} mm, below a corner "
+                     "scaled Jacobian of 0.2 at most {} ({} inverted; {} behind the front's band), LFT max |J - 1| {:.3g}\n",
+                     sr.control, l + 1, r.n_elements, r.steps, r.wall, r.gap_reached, r.poor, r.inverted,
+                     r.poor_behind_front, r.lft_volume_error);
       }
       if (!runs.back().ok) {
         fmt::print("| {} | {} | - | - | - | failed: {} | | | | | |\n", sr.control, sr.labels[l], runs.back().message);

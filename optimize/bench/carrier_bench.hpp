@@ -74,6 +74,10 @@ struct CarrierRun {
   double wall = 0.0;                     ///< solver wall time (s), model building excluded
   double added_mass = 0.0, energy_error = 0.0;
   double ke_w_late = 0.0;                ///< max KE / W_ext over the second half (quasi-static check)
+  long poor = 0, inverted = 0;           ///< most elements below the corner scaled Jacobian limit / inverted in one sample
+  long poor_behind_front = 0;            ///< the same behind the flow front's band
+  double lft_volume_error = 0.0;         ///< LFT max |J - 1| over the run
+  double gap_reached = 0.0;              ///< mm
   std::size_t n_elements = 0;
   Mesh mesh;                             ///< initial configuration
   std::vector<double> x, y, z;           ///< final node positions (mm)
