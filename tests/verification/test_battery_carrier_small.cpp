@@ -250,8 +250,10 @@ TEST(BatteryCarrierSmall, ColumnRemapRunsWithTwoElementsThroughEachLayer) {
   const auto& e_remap = r->sim->history().at("remap_energy");
   EXPECT_NE(e_remap.back(), 0.0);  // the remap ran and moved material
   // The move guard's count (summary remaps_with_undo, remap_columns_undone; history
-  // remap_columns_undone): at this level it acts in 308 of 2,430 remaps and undoes 2,630 column
-  // moves, as a temporary print had counted before the product did.
+  // remap_columns_undone): at this level it acted in 308 of 2,430 remaps and undid 2,630 column
+  // moves, as a temporary print had counted before the product did; 160 and 1,134 once the faces
+  // between a column's elements carried material, 73 and 146 once the middle nodes went back to
+  // their fractions of the column (2026-12-21).
   const RunSummary& s = r->summary;
   EXPECT_GT(s.remaps, 1000);
   EXPECT_GT(s.remaps_with_undo, 0);
