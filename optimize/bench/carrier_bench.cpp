@@ -438,6 +438,27 @@ int bench_carrier(const CarrierBenchOptions& opt, const CaseReader& read_case) {
   return 0;
 }
 
+double observed_order(double h1, double h2, double h3, double d12, double d23) {
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  if (!(h1 > h2 && h2 > h3 && h3 > 0.0 && d12 > 0.0 && d23 > 0.0)) return nan;
+  const double l1 = std::log(h1 / h2), l2 = std::log(h2 / h3);
+  if (std::abs(l1 - l2) <= 1e-9 * l1) return std::log(d12 / d23) / l1;
+  // g(p) = (h1^p - h2^p) / (h2^p - h3^p) = (h2/h3)^p expm1(p l1) / expm1(p l2), increasing in p,
+  // l1 / l2 at p = 0; compared in logarithms, since it spans many decades over the range.
+  const auto log_g = [&](double p) {
+    if (std::abs(p) < 1e-12) return std::log(l1 / l2);
+    return p * l2 + std::log(std::expm1(p * l1) / std::expm1(p * l2));
+  };
+  const double target = std::log(d12 / d23);
+  double lo = -20.0, hi = 20.0;
+  if (!(log_g(lo) <= target && target <= log_g(hi))) return nan;
+  for (int it = 0; it < 200 && hi - lo > 1e-13; ++it) {
+    const double mid = 0.5 * (lo + hi);
+    (log_g(mid) < target ? lo : hi) = mid;
+  }
+  return 0.5 * (lo + hi);
+}
+
 int bench_convergence(const ConvergenceOptions& opt, const CaseReader& read_case) {
   ConvergenceOptions o = opt;
   if (o.quick) {
@@ -454,6 +475,7 @@ int bench_convergence(const ConvergenceOptions& opt, const CaseReader& read_case
     std::vector<std::string> labels;
     std::vector<CarrierControls> levels;
     double ratio = 0.0;  ///< refinement ratio of both steps (0: not constant)
+    double h[3] = {0.0, 0.0, 0.0};  ///< the levels' sizes, coarse to fine (1/n for elements per layer)
   };
   std::vector<Series> plan;
   const auto ratio_of = [](double a, double b, double c) {
@@ -471,6 +493,9 @@ int bench_convergence(const ConvergenceOptions& opt, const CaseReader& read_case
     }
     const double a = static_cast<double>(values[0]), b = static_cast<double>(values[1]), c = static_cast<double>(values[2]);
     sr.ratio = finer_is_larger ? ratio_of(1.0 / a, 1.0 / b, 1.0 / c) : ratio_of(a, b, c);
+    sr.h[0] = finer_is_larger ? 1.0 / a : a;
+    sr.h[1] = finer_is_larger ? 1.0 / b : b;
+    sr.h[2] = finer_is_larger ? 1.0 / c : c;
     plan.push_back(std::move(sr));
   };
   add("in-plane mesh", o.mesh_size, &CarrierControls::mesh_size, "{:g} mm", false);
@@ -488,9 +513,7 @@ int bench_convergence(const ConvergenceOptions& opt, const CaseReader& read_case
   std::string json = "{\"scene\": \"" + o.scene + "\", \"carrier\": \"" + (quarter ? "quarter" : "reduced") + "\", \"controls\": [";
   bool ok = true;
   std::size_t n_json = 0;
-  const auto order = [](double d12, double d23, double r) {
-    return r > 1.0 && d12 > 0.0 && d23 > 0.0 ? std::log(d12 / d23) / std::log(r) : std::numeric_limits<double>::quiet_NaN();
-  };
+
   const auto num = [](double v) { return std::isfinite(v) ? fmt::format("{:.4g}", v) : std::string("null"); };
   // The base's controls are a level of every control: each distinct set of controls runs once.
   std::vector<CarrierRun> done;
@@ -533,9 +556,11 @@ int bench_convergence(const ConvergenceOptions& opt, const CaseReader& read_case
     row("1-2", d12, 0, 1);
     row("2-3", d23, 1, 2);
     const double r = sr.ratio;
-    fmt::print("| {} | observed order (r = {}) | | | | {} | {} | {} | {} | {} | {} |\n", sr.control, r > 0 ? fmt::format("{:g}", r) : "-",
-               num(order(d12.f_max, d23.f_max, r)), num(order(d12.f_end, d23.f_end, r)), num(order(d12.a_rms, d23.a_rms, r)),
-               num(order(d12.a_max, d23.a_max, r)), num(order(d12.x_rms, d23.x_rms, r)), num(order(d12.x_max, d23.x_max, r)));
+    const auto order = [&](double e12, double e23) { return observed_order(sr.h[0], sr.h[1], sr.h[2], e12, e23); };
+    const std::string ratios = r > 0 ? fmt::format("{:g}", r) : fmt::format("{:g}, {:g}", sr.h[0] / sr.h[1], sr.h[1] / sr.h[2]);
+    fmt::print("| {} | observed order (r = {}) | | | | {} | {} | {} | {} | {} | {} |\n", sr.control, ratios,
+               num(order(d12.f_max, d23.f_max)), num(order(d12.f_end, d23.f_end)), num(order(d12.a_rms, d23.a_rms)),
+               num(order(d12.a_max, d23.a_max)), num(order(d12.x_rms, d23.x_rms)), num(order(d12.x_max, d23.x_max)));
     std::fflush(stdout);
     const auto errs = [&](const CarrierErrors& e) {
       return fmt::format("{{\"max_force\": {}, \"final_force\": {}, \"a_rms\": {}, \"a_max\": {}, \"shape_rms\": {}, \"shape_max\": {}}}",
@@ -544,7 +569,7 @@ int bench_convergence(const ConvergenceOptions& opt, const CaseReader& read_case
     json += fmt::format("{}{{\"control\": \"{}\", \"levels\": [\"{}\", \"{}\", \"{}\"], \"ratio\": {}, \"d12\": {}, \"d23\": {}, "
                         "\"order_max_force\": {}, \"order_a_rms\": {}, \"order_shape_rms\": {}}}",
                         n_json++ ? ", " : "", sr.control, sr.labels[0], sr.labels[1], sr.labels[2], num(r), errs(d12), errs(d23),
-                        num(order(d12.f_max, d23.f_max, r)), num(order(d12.a_rms, d23.a_rms, r)), num(order(d12.x_rms, d23.x_rms, r)));
+                        num(order(d12.f_max, d23.f_max)), num(order(d12.a_rms, d23.a_rms)), num(order(d12.x_rms, d23.x_rms)));
   }
   json += "]}";
   fmt::print("\njson: {}\n", json);

@@ -102,6 +102,14 @@ CarrierRun run_carrier(const std::string& scene, const CarrierControls& c, const
 /// r against ref at the reference's material points (LFT centroids, nodes).
 CarrierErrors compare_carrier_runs(const CarrierRun& ref, const CarrierRun& r);
 
+/// Observed order p of three levels of sizes h1 > h2 > h3 (a mesh size, a step, or 1/n for n
+/// elements through a layer) from the differences between successive levels, d12 and d23, for
+/// an error C h^p: (h1^p - h2^p) / (h2^p - h3^p) = d12 / d23, solved by bisection on
+/// [-20, 20]. With one ratio r = h1/h2 = h2/h3 that is ln(d12/d23) / ln r, which is returned
+/// as such; with two (1, 2, 3 elements per layer: 2 and 1.5) the equation is what defines it.
+/// NaN where the sizes do not decrease, a difference is not positive, or no p in the range fits.
+double observed_order(double h1, double h2, double h3, double d12, double d23);
+
 /// The --set overrides of the reduced carrier: a 500 x 400 x 40 mm tray (quarter model) whose
 /// molds are meshed at 15 mm in every run, a 420 x 320 mm charge, closing from 41 mm at
 /// 20 mm/s, slowing from 5 mm to 2 mm/s until the 3 mm final gap (the small-tray test's scene).

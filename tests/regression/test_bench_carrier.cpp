@@ -162,6 +162,24 @@ TEST(BenchConvergence, BadInputStopsBeforeAnyRun) {
   EXPECT_EQ(key.out.find("run 1/"), std::string::npos) << key.out;
 }
 
+TEST(BenchConvergence, ObservedOrderOfThreeLevelsWithOneOrTwoRatios) {
+  // Differences of an error C h^p between successive levels, for the order p back: one ratio
+  // (10, 5, 2.5 mm) and the two of 1, 2, 3 elements through a layer (h = 1, 1/2, 1/3: ratios 2
+  // and 1.5, where ln(d12/d23) / ln r has no single r). The bisection ends at 1e-13 in p; 1e-9
+  // is far above that and below anything a table prints (4 digits).
+  constexpr double TOL_ORDER = 1e-9;
+  for (const double p : {2.0, 1.0, 0.5, 0.05, -0.7}) {
+    const auto d = [&](double h1, double h2) { return std::abs(3.0 * (std::pow(h1, p) - std::pow(h2, p))); };
+    EXPECT_NEAR(optimize::observed_order(10.0, 5.0, 2.5, d(10.0, 5.0), d(5.0, 2.5)), p, TOL_ORDER) << p;
+    EXPECT_NEAR(optimize::observed_order(1.0, 0.5, 1.0 / 3.0, d(1.0, 0.5), d(0.5, 1.0 / 3.0)), p, TOL_ORDER) << p;
+  }
+  // With one ratio the closed form itself: ln(0.3 / 0.1) / ln 2.
+  EXPECT_DOUBLE_EQ(optimize::observed_order(4.0, 2.0, 1.0, 0.3, 0.1), std::log(3.0) / std::log(2.0));
+  // No order: levels that do not refine, a zero difference.
+  EXPECT_TRUE(std::isnan(optimize::observed_order(5.4, 5.4, 5.4, 0.1, 0.1)));
+  EXPECT_TRUE(std::isnan(optimize::observed_order(1.0, 0.5, 1.0 / 3.0, 0.0, 0.1)));
+}
+
 TEST(BenchConvergence, QuarterCarrierIsTheSceneWithQuarterSymmetry) {
   // `bench convergence --carrier quarter` forms the scene as shipped: its base level builds the
   // model that `lamiflow run` builds with only mesh.charge.symmetry="quarter" (the same mesh,
