@@ -513,7 +513,6 @@ int bench_convergence(const ConvergenceOptions& opt, const CaseReader& read_case
   std::string json = "{\"scene\": \"" + o.scene + "\", \"carrier\": \"" + (quarter ? "quarter" : "reduced") + "\", \"controls\": [";
   bool ok = true;
   std::size_t n_json = 0;
-
   const auto num = [](double v) { return std::isfinite(v) ? fmt::format("{:.4g}", v) : std::string("null"); };
   // The base's controls are a level of every control: each distinct set of controls runs once.
   std::vector<CarrierRun> done;
