@@ -66,6 +66,17 @@ struct Laminate {
     }
     return v;
   }
+  /// Largest |V / V0 - 1| over the LFT elements (the material each holds against its volume),
+  /// each element also expected within tol.
+  double volume_misfit(double tol) const {
+    double worst = 0.0;
+    for (std::size_t e = 0; e < m.n_elements(); ++e) {
+      if (!susp[e]) continue;
+      EXPECT_NEAR(volume(e) / V0[e], 1.0, tol) << e;
+      worst = std::max(worst, std::abs(volume(e) / V0[e] - 1.0));
+    }
+    return worst;
+  }
   ColumnRemapFields fields() {
     return {m.x.data(), m.y.data(), m.z.data(), V0.data(),
             {A[0].data(), A[1].data(), A[2].data(), A[3].data(), A[4].data(), A[5].data()}, kappa.data()};
@@ -162,12 +173,7 @@ TEST(ColumnRemap, TakesAColumnTiltedOverBackByTiltMaxPerRemap) {
   // The material each element holds matches its volume. Here the outer nodes move in their own
   // plane (z = 0) along parallel columns, for which the swept-volume flux is exact (measured 0);
   // 1e-12 is round-off.
-  double worst = 0.0;
-  for (std::size_t e = 0; e < l.m.n_elements(); ++e) {
-    if (!l.susp[e]) continue;
-    EXPECT_NEAR(l.volume(e) / l.V0[e], 1.0, 1e-12) << e;
-    worst = std::max(worst, std::abs(l.volume(e) / l.V0[e] - 1.0));
-  }
+  const double worst = l.volume_misfit(1e-12);
   std::printf("column taken back over 4 remaps: max |V / V0 - 1| %.2e\n", worst);
 }
 
@@ -285,12 +291,7 @@ TEST(ColumnRemap, MaterialCrossesTheFaceBetweenTheElementsOfAColumn) {
   EXPECT_EQ(undo_harmful_moves(p, l.m.hex, l.fields(), dx, st), 0u);
   advect_column_fields(p, l.m.hex, l.fields(), dV0, dx, st);
   EXPECT_EQ(st.moved, 24u);  // 6 interior columns per layer, 2 nodes each; the top layer's do not move
-  double worst = 0.0;
-  for (std::size_t e = 0; e < l.m.n_elements(); ++e) {
-    if (!l.susp[e]) continue;
-    worst = std::max(worst, std::abs(l.volume(e) / l.V0[e] - 1.0));
-    EXPECT_NEAR(l.volume(e) / l.V0[e], 1.0, 2e-3) << e;
-  }
+  const double worst = l.volume_misfit(2e-3);
   const double v1 = l.lft_sums(a1);
   EXPECT_NEAR(v1, v0, TOL_SUM * v0);
   for (int k = 0; k < 6; ++k) EXPECT_NEAR(a1[k], a0[k], TOL_SUM * v0) << k;
@@ -332,12 +333,7 @@ TEST(ColumnRemap, PutsTheMiddleNodesOfAColumnBackAtTheirReferenceFractions) {
   // the one-point volumes and the middle faces' mean move is zero, so nothing crosses them and
   // J stays 1 (measured 0 to round-off); 2e-3 is the swept-volume bound of the test above, for
   // a move that is not so symmetric.
-  double worst = 0.0;
-  for (std::size_t e = 0; e < l.m.n_elements(); ++e) {
-    if (!l.susp[e]) continue;
-    worst = std::max(worst, std::abs(l.volume(e) / l.V0[e] - 1.0));
-    EXPECT_NEAR(l.volume(e) / l.V0[e], 1.0, 2e-3) << e;
-  }
+  const double worst = l.volume_misfit(2e-3);
   std::printf("middle surface zig-zag put back: max |J - 1| after the remap %.2e\n", worst);
 }
 
