@@ -81,6 +81,23 @@ struct Laminate {
     return {m.x.data(), m.y.data(), m.z.data(), V0.data(),
             {A[0].data(), A[1].data(), A[2].data(), A[3].data(), A[4].data(), A[5].data()}, kappa.data()};
   }
+  /// One remap (move, guard, advection) that the guard must not touch; dV0 gets each element's
+  /// change of material volume.
+  ColumnRemapStats remap_once(ColumnRemapPlan& p, std::vector<double>& dV0) {
+    dV0.assign(m.n_elements(), 0.0);
+    std::vector<double> dx(3 * m.n_nodes(), 0.0);
+    ColumnRemapStats st = move_column_nodes(p, m.hex, bc, fields(), dx);
+    EXPECT_EQ(undo_harmful_moves(p, m.hex, fields(), dx, st), 0u);
+    advect_column_fields(p, m.hex, fields(), dV0, dx, st);
+    return st;
+  }
+  /// The LFT's material volume and material-weighted A are those of before (v0, a0), to round-off.
+  void expect_conserved(double v0, const double (&a0)[6]) const {
+    double a1[6];
+    const double v1 = lft_sums(a1);
+    EXPECT_NEAR(v1, v0, TOL_SUM * v0);
+    for (int k = 0; k < 6; ++k) EXPECT_NEAR(a1[k], a0[k], TOL_SUM * v0) << k;
+  }
 };
 
 TEST(ColumnRemap, TakesTheInteriorColumnsOfBothLftLayersAndTheirSharedLateralFaces) {
@@ -110,10 +127,8 @@ TEST(ColumnRemap, UndoesATiltOfTheOuterNodesAndConservesMaterialAndOrientation) 
     if (l.m.z[i] == 0.0) l.m.x[i] += 0.3;
   double a_sum[6];
   const double v0_sum = l.lft_sums(a_sum);
-  std::vector<double> dV0(l.m.n_elements(), 0.0), dx(3 * l.m.n_nodes(), 0.0);
-  ColumnRemapStats st = move_column_nodes(p, l.m.hex, l.bc, l.fields(), dx);
-  EXPECT_EQ(undo_harmful_moves(p, l.m.hex, l.fields(), dx, st), 0u);
-  advect_column_fields(p, l.m.hex, l.fields(), dV0, dx, st);
+  std::vector<double> dV0;
+  ColumnRemapStats st = l.remap_once(p, dV0);
   EXPECT_EQ(st.moved, 12u);
   EXPECT_NEAR(st.max_tilt_before, 0.3, 1e-12);  // 0.3 mm over the 1 mm layer
   // Interior bottom nodes are back under their anchors; the edge columns stay tilted.
@@ -123,8 +138,6 @@ TEST(ColumnRemap, UndoesATiltOfTheOuterNodesAndConservesMaterialAndOrientation) 
     EXPECT_NEAR(l.m.x[o], l.m.x[a], 1e-12);
     EXPECT_NEAR(l.m.y[o], l.m.y[a], 1e-12);
   }
-  double a_after[6];
-  const double v0_after = l.lft_sums(a_after);
   for (std::size_t e = 0; e < l.m.n_elements(); ++e) {
     if (!l.susp[e]) continue;
     EXPECT_NEAR(l.A[0][e] + l.A[1][e] + l.A[2][e], 1.0, 1e-12) << e;  // still trace 1
@@ -132,8 +145,7 @@ TEST(ColumnRemap, UndoesATiltOfTheOuterNodesAndConservesMaterialAndOrientation) 
     // second order: (0.3 mm / 10 mm)^2 ~ 1e-3, against the 3e-2 the penalty is asked to hold.
     EXPECT_NEAR(l.volume(e) / l.V0[e], 1.0, 2e-3) << e;
   }
-  EXPECT_NEAR(v0_after, v0_sum, TOL_SUM * v0_sum);
-  for (int k = 0; k < 6; ++k) EXPECT_NEAR(a_after[k], a_sum[k], TOL_SUM * v0_sum) << k;
+  l.expect_conserved(v0_sum, a_sum);
   // Material moved: the elements next to the edge columns gave or took some.
   double moved = 0.0;
   for (double d : dV0) moved += std::abs(d);
@@ -149,14 +161,12 @@ TEST(ColumnRemap, TakesAColumnTiltedOverBackByTiltMaxPerRemap) {
   ColumnRemapPlan p = build_column_remap(l.m.hex, l.susp, l.m.n_nodes(), l.bc, l.m.x, l.m.y, l.m.z);
   for (std::size_t i = 0; i < l.m.n_nodes(); ++i)
     if (l.m.z[i] == 0.0) l.m.x[i] += 2.0;
-  double a0[6], a1[6];
+  double a0[6];
   const double v0 = l.lft_sums(a0);
   const double expected[4] = {1.5, 1.0, 0.5, 0.0};
   for (double tilt : expected) {
-    std::vector<double> dV0(l.m.n_elements(), 0.0), dx(3 * l.m.n_nodes(), 0.0);
-    ColumnRemapStats st = move_column_nodes(p, l.m.hex, l.bc, l.fields(), dx);
-    EXPECT_EQ(undo_harmful_moves(p, l.m.hex, l.fields(), dx, st), 0u);
-    advect_column_fields(p, l.m.hex, l.fields(), dV0, dx, st);
+    std::vector<double> dV0;
+    ColumnRemapStats st = l.remap_once(p, dV0);
     EXPECT_EQ(st.skipped, 0u);
     // The bottom layer's 6 interior columns go part of the way while tilted beyond 0.5 mm.
     EXPECT_EQ(st.partial, tilt > 0.0 ? 6u : 0u) << tilt;
@@ -166,9 +176,7 @@ TEST(ColumnRemap, TakesAColumnTiltedOverBackByTiltMaxPerRemap) {
       if (l.m.z[o] != 0.0) continue;  // the top layer was not tilted
       EXPECT_NEAR(l.m.x[o] - l.m.x[a], tilt, 1e-12) << c;
     }
-    const double v1 = l.lft_sums(a1);
-    EXPECT_NEAR(v1, v0, TOL_SUM * v0);
-    for (int k = 0; k < 6; ++k) EXPECT_NEAR(a1[k], a0[k], TOL_SUM * v0) << k;
+    l.expect_conserved(v0, a0);
   }
   // The material each element holds matches its volume. Here the outer nodes move in their own
   // plane (z = 0) along parallel columns, for which the swept-volume flux is exact (measured 0);
@@ -198,11 +206,9 @@ TEST(ColumnRemap, AnElementCrushedInAColumnOfTwoFreezesTheColumnsAroundIt) {
     }
   }
   ASSERT_EQ(crushed, 1u);
-  std::vector<double> dV0(l.m.n_elements(), 0.0), dx(3 * l.m.n_nodes(), 0.0);
   const std::vector<double> x0 = l.m.x;
-  ColumnRemapStats st = move_column_nodes(p, l.m.hex, l.bc, l.fields(), dx);
-  EXPECT_EQ(undo_harmful_moves(p, l.m.hex, l.fields(), dx, st), 0u);
-  advect_column_fields(p, l.m.hex, l.fields(), dV0, dx, st);
+  std::vector<double> dV0;
+  ColumnRemapStats st = l.remap_once(p, dV0);
   EXPECT_EQ(st.skipped, 4u);
   for (std::size_t c = 0; c < p.n_columns(); ++c) {
     const auto b = static_cast<std::size_t>(p.col_start[c]);
@@ -239,7 +245,7 @@ TEST(ColumnRemap, UndoesAMoveThatWouldTurnAnElementInsideOut) {
     ASSERT_GT(sj0[e], 0.0) << e;  // nothing is folded before the remap
   }
   const std::vector<double> x0 = l.m.x;
-  double a0[6], a1[6];
+  double a0[6];
   const double v0 = l.lft_sums(a0);
   std::vector<double> dV0(l.m.n_elements(), 0.0), dx(3 * l.m.n_nodes(), 0.0);
   ColumnRemapStats st = move_column_nodes(p, l.m.hex, l.bc, l.fields(), dx);
@@ -258,9 +264,7 @@ TEST(ColumnRemap, UndoesAMoveThatWouldTurnAnElementInsideOut) {
     if (l.m.z[o] != 0.0 || x0[a] != 0.5) continue;
     EXPECT_NEAR(l.m.x[o], 0.9, 1e-12) << c;  // the harmful moves are undone
   }
-  const double v1 = l.lft_sums(a1);
-  EXPECT_NEAR(v1, v0, TOL_SUM * v0);
-  for (int k = 0; k < 6; ++k) EXPECT_NEAR(a1[k], a0[k], TOL_SUM * v0) << k;
+  l.expect_conserved(v0, a0);
   std::printf("guard: %zu columns undone, the move alone inverted %zu elements\n", undone, inverted);
 }
 
@@ -284,17 +288,13 @@ TEST(ColumnRemap, MaterialCrossesTheFaceBetweenTheElementsOfAColumn) {
     if (l.m.z[i] < 0.9) l.m.x[i] += 0.4;
   }
   for (std::size_t e = 0; e < l.m.n_elements(); ++e) l.V0[e] = l.volume(e);  // the material as it lies
-  double a0[6], a1[6];
+  double a0[6];
   const double v0 = l.lft_sums(a0);
-  std::vector<double> dV0(l.m.n_elements(), 0.0), dx(3 * l.m.n_nodes(), 0.0);
-  ColumnRemapStats st = move_column_nodes(p, l.m.hex, l.bc, l.fields(), dx);
-  EXPECT_EQ(undo_harmful_moves(p, l.m.hex, l.fields(), dx, st), 0u);
-  advect_column_fields(p, l.m.hex, l.fields(), dV0, dx, st);
+  std::vector<double> dV0;
+  ColumnRemapStats st = l.remap_once(p, dV0);
   EXPECT_EQ(st.moved, 24u);  // 6 interior columns per layer, 2 nodes each; the top layer's do not move
   const double worst = l.volume_misfit(2e-3);
-  const double v1 = l.lft_sums(a1);
-  EXPECT_NEAR(v1, v0, TOL_SUM * v0);
-  for (int k = 0; k < 6; ++k) EXPECT_NEAR(a1[k], a0[k], TOL_SUM * v0) << k;
+  l.expect_conserved(v0, a0);
   std::printf("inclined face between a column's elements: max |J - 1| after the remap %.2e\n", worst);
 }
 
@@ -318,17 +318,13 @@ TEST(ColumnRemap, PutsTheMiddleNodesOfAColumnBackAtTheirReferenceFractions) {
   }
   ASSERT_EQ(interior.size(), 6u);
   for (std::size_t e = 0; e < l.m.n_elements(); ++e) l.V0[e] = l.volume(e);  // the material as it lies
-  double a0[6], a1[6];
+  double a0[6];
   const double v0 = l.lft_sums(a0);
-  std::vector<double> dV0(l.m.n_elements(), 0.0), dx(3 * l.m.n_nodes(), 0.0);
-  ColumnRemapStats st = move_column_nodes(p, l.m.hex, l.bc, l.fields(), dx);
-  EXPECT_EQ(undo_harmful_moves(p, l.m.hex, l.fields(), dx, st), 0u);
-  advect_column_fields(p, l.m.hex, l.fields(), dV0, dx, st);
+  std::vector<double> dV0;
+  l.remap_once(p, dV0);
   for (std::size_t i : interior) EXPECT_NEAR(l.m.z[i], 0.5, 1e-12) << i;
   for (std::size_t i : edge) EXPECT_NE(l.m.z[i], 0.5) << i;  // the flow front stays Lagrangian
-  const double v1 = l.lft_sums(a1);
-  EXPECT_NEAR(v1, v0, TOL_SUM * v0);
-  for (int k = 0; k < 6; ++k) EXPECT_NEAR(a1[k], a0[k], TOL_SUM * v0) << k;
+  l.expect_conserved(v0, a0);
   // Each element's J after the remap, against the volume its material had. The zig-zag keeps
   // the one-point volumes and the middle faces' mean move is zero, so nothing crosses them and
   // J stays 1 (measured 0 to round-off); 2e-3 is the swept-volume bound of the test above, for
@@ -347,10 +343,8 @@ TEST(ColumnRemap, LeavesARigidRotationAlone) {
     l.m.z[i] = -s * x + c * z - 2.0;
   }
   const std::vector<double> v0 = l.V0, a0 = l.A[0];
-  std::vector<double> dV0(l.m.n_elements(), 0.0), dx(3 * l.m.n_nodes(), 0.0);
-  ColumnRemapStats st = move_column_nodes(p, l.m.hex, l.bc, l.fields(), dx);
-  EXPECT_EQ(undo_harmful_moves(p, l.m.hex, l.fields(), dx, st), 0u);
-  advect_column_fields(p, l.m.hex, l.fields(), dV0, dx, st);
+  std::vector<double> dV0;
+  ColumnRemapStats st = l.remap_once(p, dV0);
   EXPECT_LT(st.max_move, 1e-12);
   for (std::size_t e = 0; e < l.m.n_elements(); ++e) {
     EXPECT_NEAR(l.V0[e], v0[e], 1e-12 * v0[e]);
