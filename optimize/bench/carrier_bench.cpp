@@ -492,10 +492,10 @@ int bench_convergence(const ConvergenceOptions& opt, const CaseReader& read_case
       sr.labels.push_back(fmt::format(fmt::runtime(label), v));
     }
     const double a = static_cast<double>(values[0]), b = static_cast<double>(values[1]), c = static_cast<double>(values[2]);
-    sr.ratio = finer_is_larger ? ratio_of(1.0 / a, 1.0 / b, 1.0 / c) : ratio_of(a, b, c);
     sr.h[0] = finer_is_larger ? 1.0 / a : a;
     sr.h[1] = finer_is_larger ? 1.0 / b : b;
     sr.h[2] = finer_is_larger ? 1.0 / c : c;
+    sr.ratio = ratio_of(sr.h[0], sr.h[1], sr.h[2]);
     plan.push_back(std::move(sr));
   };
   add("in-plane mesh", o.mesh_size, &CarrierControls::mesh_size, "{:g} mm", false);
