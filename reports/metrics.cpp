@@ -386,8 +386,11 @@ FillResult mold_fill(const ChargeTopology& t, std::span<const std::int64_t> hex,
     r.sample_offsets[tri + 1] = r.sample_offsets[tri] + static_cast<std::int64_t>(r.subdivisions[tri]) * r.subdivisions[tri];
   }
   r.sample_state.assign(static_cast<std::size_t>(r.sample_offsets.back()), 2);
-  double covered = 0.0, area = 0.0;
-#pragma omp parallel for schedule(dynamic, 64) reduction(+ : covered, area)
+  // Per triangle, summed in triangle order after the loop: a reduction over a dynamic schedule
+  // adds in an order that changes from run to run, and a study's optimizer (COBYLA on a fill
+  // constraint that hardly varies) turned those last-digit differences into different paths.
+  std::vector<double> tri_covered(nt, 0.0), tri_sampled(nt, 0.0);
+#pragma omp parallel for schedule(dynamic, 64)
   for (std::size_t tri = 0; tri < nt; ++tri) {
     const Vec3 p0 = point(tv, tt[3 * tri]), p1 = point(tv, tt[3 * tri + 1]), p2 = point(tv, tt[3 * tri + 2]);
     const Vec3 e1 = sub(p1, p0), e2 = sub(p2, p0);
@@ -439,8 +442,13 @@ FillResult mold_fill(const ChargeTopology& t, std::span<const std::int64_t> hex,
           r.sample_state[sample] = hit ? 1 : 0;
         }
     if (tri_area > 0) r.triangle_covered[tri] = tri_cov / tri_area;
-    covered += tri_cov;
-    area += tri_area;
+    tri_covered[tri] = tri_cov;
+    tri_sampled[tri] = tri_area;
+  }
+  double covered = 0.0, area = 0.0;
+  for (std::size_t tri = 0; tri < nt; ++tri) {
+    covered += tri_covered[tri];
+    area += tri_sampled[tri];
   }
   r.covered_area = covered;
   r.area = area;
