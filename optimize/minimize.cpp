@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <exception>
 #include <limits>
 #include <map>
 #include <stdexcept>
@@ -61,6 +62,7 @@ struct State {
   double penalty = 100.0;
   MinimizeResult result;
   double best_violation = std::numeric_limits<double>::infinity();
+  std::exception_ptr error;  ///< what the evaluator threw (rethrown by minimize)
 
   std::vector<double> to_x(const std::vector<double>& u) const {
     std::vector<double> x(u.size());
@@ -109,9 +111,25 @@ struct State {
   }
 };
 
+/// Runs a callback body; any exception but NLopt's own stop is kept in State::error and stops
+/// the optimizer, so that minimize() rethrows it with its own message (NLopt's C++ wrapper would
+/// turn it into a generic "nlopt failure").
+template <class F>
+double guarded(State& s, F&& f) {
+  try {
+    return f();
+  } catch (const nlopt::forced_stop&) {
+    throw;
+  } catch (...) {
+    if (!s.error) s.error = std::current_exception();
+    throw nlopt::forced_stop();
+  }
+}
+
 double objective_cb(unsigned n, const double* u, double* grad, void* data) {
+  auto& s = *static_cast<State*>(data);
   if (grad) throw std::invalid_argument("gradient-based algorithms are not supported");
-  return static_cast<State*>(data)->objective(std::vector<double>(u, u + n));
+  return guarded(s, [&] { return s.objective(std::vector<double>(u, u + n)); });
 }
 
 struct ConstraintData {
@@ -120,7 +138,7 @@ struct ConstraintData {
 };
 double constraint_cb(unsigned n, const double* u, double*, void* data) {
   auto* c = static_cast<ConstraintData*>(data);
-  return c->state->at(std::vector<double>(u, u + n)).g[c->index];
+  return guarded(*c->state, [&] { return c->state->at(std::vector<double>(u, u + n)).g[c->index]; });
 }
 
 }  // namespace
@@ -197,7 +215,13 @@ MinimizeResult minimize(const std::function<Evaluation(const std::vector<double>
     s.result.status = "MAXEVAL_REACHED";
   } catch (const nlopt::roundoff_limited&) {
     s.result.status = "ROUNDOFF_LIMITED";
+  } catch (const std::runtime_error& e) {
+    // NLopt's generic failure (NLOPT_FAILURE, e.g. COBYLA's linear program breaking down where
+    // no point meets a constraint): the evaluations so far stand, and the best of them is reported.
+    if (s.error) std::rethrow_exception(s.error);
+    s.result.status = fmt::format("FAILURE ({})", e.what());
   }
+  if (s.error) std::rethrow_exception(s.error);
   if (s.result.status == "FORCED_STOP") s.result.status = "MAXEVAL_REACHED";
   s.result.evaluations = s.evals;
   return s.result;

@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <stdexcept>
 
 #include "optimize/minimize.hpp"
 
@@ -76,4 +77,26 @@ TEST(StudyMinimize, FailedPointsAreInfeasibleAndTheLimitHolds) {
   EXPECT_THROW(minimize(f, {0, 0}, {2, 2}, {1, 1}, 1, [] { MinimizeOptions b; b.algorithm = "simplex"; return b; }()),
                std::invalid_argument);
   EXPECT_THROW(minimize(f, {1, 0}, {1, 2}, {1, 1}, 1, o), std::invalid_argument);  // empty bounds
+}
+
+TEST(StudyMinimize, WhatTheEvaluatorThrowsReachesTheCallerWithItsMessage) {
+  // NLopt's C++ wrapper turns an exception in a callback into its generic "nlopt failure";
+  // minimize() must hand the caller the evaluator's own error, for every algorithm and
+  // constraint handling (the objective and the constraint callbacks both evaluate).
+  for (const char* algorithm : {"cobyla", "bobyqa", "neldermead"}) {
+    int calls = 0;
+    const auto f = [&](const std::vector<double>& x) {
+      if (++calls == 3) throw std::runtime_error("point 3: results.h5 is unreadable");
+      return quadratic(x);
+    };
+    MinimizeOptions o;
+    o.algorithm = algorithm;
+    try {
+      minimize(f, {0, 0}, {2, 2}, {0.9, 1.5}, 1, o);
+      ADD_FAILURE() << algorithm << ": no exception";
+    } catch (const std::runtime_error& e) {
+      EXPECT_STREQ(e.what(), "point 3: results.h5 is unreadable") << algorithm;
+    }
+    EXPECT_EQ(calls, 3) << algorithm;
+  }
 }
