@@ -1025,7 +1025,7 @@ int optimize_study(const std::string& plan_file, const StudyRunOptions& o, const
                  history.size(), std::count_if(history.begin(), history.end(), [](const auto& h) { return !h.point.cached; }),
                  sum.wall_seconds, (fs::path(dir) / "history.csv").string());
     else
-      fmt::print(stderr, "no feasible point found ({} evaluations, {})\n", history.size(), res.status);
+      fmt::print(stderr, "no feasible point found ({}): {}\n", res.status, infeasibility_summary(p, history));
   }
   return best ? 0 : 1;
 }

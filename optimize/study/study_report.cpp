@@ -181,7 +181,7 @@ H.vars.forEach((v, k) => lfChart('var' + k, 'Variable ' + v, 'evaluation', v,
   head += "<th>feasible</th><th>message</th></tr>\n";
   std::string optimum = s.best ? fmt::format("<p>Optimum ({} stage, folder {}): {} = <b>{:.6g}</b>", s.best->stage,
                                              html_escape(s.best->point.folder), html_escape(p.objective), s.best->objective)
-                               : std::string("<p class=\"fail\">No feasible point was found.");
+                               : "<p class=\"fail\">No feasible point was found: " + html_escape(infeasibility_summary(p, history));
   if (s.best)
     for (std::size_t i = 0; i < p.variables.size(); ++i) optimum += fmt::format(", {} = {:.6g}", html_escape(p.variables[i].key), s.best->x[i]);
   const auto cached = std::count_if(history.begin(), history.end(), [](const OptimizationRecord& h) { return h.point.cached; });
@@ -449,6 +449,43 @@ D.metrics.forEach((mname, m) => D.factors.forEach((f, k) => {
        << "<h2>Cases</h2>\n<p>Click a heading to sort; a case name links to its own report where the plan wrote one.</p>\n"
        << "<table id=\"cases\">\n" << head << rows << "</table>\n<script>\n" << CHART_HELPER << data << "try {\n" << script << extra
        << SCRIPT_END << "</script>\n</body></html>\n";
+}
+
+std::string infeasibility_summary(const StudyPlan& p, const std::vector<OptimizationRecord>& history) {
+  std::size_t done = 0;
+  for (const auto& h : history) done += h.point.status == "done" ? 1 : 0;
+  std::string out = fmt::format("{} evaluation{}, {} finished, {} failed", history.size(), history.size() == 1 ? "" : "s", done, history.size() - done);
+  const auto range = [&](auto value) {
+    double lo = INFINITY, hi = -INFINITY;
+    for (const auto& h : history) {
+      if (h.point.status != "done") continue;
+      const double v = value(h);
+      if (!std::isfinite(v)) continue;
+      lo = std::min(lo, v);
+      hi = std::max(hi, v);
+    }
+    return std::pair{lo, hi};
+  };
+  for (std::size_t i = 0; i < p.constraints.size(); ++i) {
+    const StudyConstraint& c = p.constraints[i];
+    const auto [lo, hi] = range([&](const OptimizationRecord& h) { return h.constraint_values[i]; });
+    std::size_t met = 0;
+    for (const auto& h : history) {
+      const double v = h.constraint_values.size() > i ? h.constraint_values[i] : NAN;
+      met += h.point.status == "done" && v >= c.min && v <= c.max ? 1 : 0;
+    }
+    std::string bound;
+    if (c.min > -1e300) bound += fmt::format(" >= {:.4g}", c.min);
+    if (c.max < 1e300) bound += fmt::format("{} <= {:.4g}", bound.empty() ? "" : " and", c.max);
+    out += fmt::format("; {}{}: ", c.metric, bound);
+    out += std::isfinite(lo) ? fmt::format("{:.3g} to {:.3g}, met by {} of {}", lo, hi, met, done) : "no value";
+  }
+  const auto [g0, g1] = range([](const OptimizationRecord& h) {
+    const auto it = h.point.metrics.find("final_gap");
+    return it == h.point.metrics.end() ? NAN : it->second;
+  });
+  if (std::isfinite(g0)) out += fmt::format("; gap reached {:.3g} to {:.3g} mm", g0, g1);
+  return out;
 }
 
 }  // namespace lamiflow::study

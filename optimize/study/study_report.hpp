@@ -32,6 +32,13 @@ struct OptimizationSummary {
 void write_optimization_outputs(const std::string& dir, const OptimizationSummary& s,
                                 const std::vector<OptimizationRecord>& history);
 
+/// Why a study found no feasible point, from its evaluations: how many ran and failed, for
+/// each constraint the range of its metric over the finished runs against its bound and how
+/// many runs met it, and the gap the runs' presses reached (metric final_gap) when they have one.
+/// E.g. "11 evaluations, 10 finished, 1 failed; fill >= 0.99: 0.538 to 0.578, met by 0 of 10;
+/// max_shear <= 35: 3.67 to 15.3, met by 10 of 10; gap reached 3.86 to 3.87 mm".
+std::string infeasibility_summary(const StudyPlan& p, const std::vector<OptimizationRecord>& history);
+
 struct DoeSummary {
   const StudyPlan* plan = nullptr;
   const std::vector<DoePoint>* points = nullptr;
