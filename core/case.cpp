@@ -50,6 +50,7 @@ void ChargeMeshSection::visit(Visitor& v) {
 void MeshSection::visit(Visitor& v) {
   v.begin_section("mesh", "Charge mesh. Node sets: block: xmin xmax ymin ymax zmin zmax all; cylinder: zmin zmax rim x0 y0 all; charge: bottom top x0 y0 all.");
   v.value({"type", "-", "Mesh generator: built-in block or cylinder, or gmsh charges.", -INF, INF, false, false, {"block", "cylinder", "charge"}}, type);
+  v.value({"woven_edge_rings", "-", "Element rings of the woven (orthotropic) layers along the laminate's free edges (not symmetry planes) that are LFT instead, of the nearest suspension layer: the woven sheet is cut that much smaller than the LFT sheets, and the LFT fills the gap past its edge. With the column remap (time.remap_interval > 0) the LFT squeezed out from under the woven layer flows into them instead of tilting the edge's elements over (core/README.md \"Column remap of the LFT layers\"). 0: the layers end together.", 0, 1000}, woven_edge_rings);
   if (type == "block" || v.all_branches()) block.visit(v);
   if (type == "cylinder" || v.all_branches()) cylinder.visit(v);
   if (type == "charge" || v.all_branches()) charge.visit(v);
@@ -332,6 +333,39 @@ void check_structure_load(const StructureSection& st) {
                                 "the structural load case has no load (e.g. force = [0, 0, -100] or pressure = 0.01)");
 }
 
+void give_woven_edge_to_suspension(ModelSpec& s, int rings) {
+  const std::size_t nn = s.mesh.n_nodes();
+  std::vector<std::int32_t> dof(3 * nn, -1);  // the symmetry planes' prescribed components
+  for (const BoundaryCondition& bc : s.bcs) {
+    const auto it = s.mesh.node_sets.find(bc.node_set);
+    if (bc.kind != BcKind::fixed || it == s.mesh.node_sets.end()) continue;
+    for (const std::int32_t n : it->second)
+      for (std::size_t d = 0; d < 3; ++d)
+        if (bc.components[d]) dof[3 * static_cast<std::size_t>(n) + d] = 0;
+  }
+  const auto suspension = [&](std::size_t m) { return std::holds_alternative<SuspensionParams>(s.materials[m].law); };
+  std::vector<int> nearest(s.materials.size(), -1);  // per layer: its nearest suspension layer
+  for (std::size_t k = 0; k < s.materials.size(); ++k) {
+    if (suspension(k)) continue;
+    for (std::size_t d = 1; d < s.materials.size() && nearest[k] < 0; ++d) {
+      if (k >= d && suspension(k - d)) nearest[k] = static_cast<int>(k - d);
+      else if (k + d < s.materials.size() && suspension(k + d)) nearest[k] = static_cast<int>(k + d);
+    }
+  }
+  bool woven = false, lft = false;
+  for (std::size_t k = 0; k < s.materials.size(); ++k) (suspension(k) ? lft : woven) = true;
+  if (!woven || !lft)
+    throw std::invalid_argument(fmt::format("mesh.woven_edge_rings = {}: needs a woven (orthotropic) and a suspension layer in [[layers]]; this stack has {}",
+                                            rings, woven ? "no suspension layer" : "no woven layer"));
+  const std::vector<std::uint8_t> band = flow_front_band(s.mesh.hex, nn, dof, rings);
+  for (std::size_t e = 0; e < s.mesh.n_elements(); ++e) {
+    const auto k = static_cast<std::size_t>(s.mesh.layer[e]);
+    if (!band[e] || suspension(k)) continue;
+    s.mesh.layer[e] = nearest[k];
+    s.element_material[e] = nearest[k];
+  }
+}
+
 ModelSpec build_model(const Case& c) {
   if (c.mesh.type == "charge")
     throw std::invalid_argument("mesh.type = \"charge\" needs the geometry library: build the model with the lamiflow app");
@@ -564,6 +598,7 @@ ModelSpec build_model(const Case& c, Mesh external_mesh, std::vector<ToolSpec> e
   s.output.history_every = c.output.history_every;
   s.output.progress_seconds = c.output.progress_seconds;
   s.output.frames_enabled = c.output.write_frames;
+  if (c.mesh.woven_edge_rings > 0) give_woven_edge_to_suspension(s, static_cast<int>(c.mesh.woven_edge_rings));
   check_bc_consistency(c, s);
   return s;
 }

@@ -86,6 +86,7 @@ struct ChargeMeshSection {
 
 struct MeshSection {
   std::string type = "block";
+  long woven_edge_rings = 0;  ///< element rings of the woven layers along the free edges given to the LFT
   BlockMeshSection block;
   CylinderMeshSection cylinder;
   ChargeMeshSection charge;
@@ -243,6 +244,13 @@ void check_structure_load(const StructureSection& st);
 /// Builds the model (mesh, materials per element, BCs, controls). Throws std::invalid_argument
 /// naming the case key on inconsistent input. `mesh` and `extra_tools` come from the geometry
 /// library for mesh.type = "charge" (the app's make_model); core builds the built-in meshes.
+/// mesh.woven_edge_rings: the elements of the woven (non-suspension) layers within `rings`
+/// element rings of the laminate's free lateral edges (flow_front_band in core/mesh/mesh.hpp:
+/// symmetry planes, taken from the fixed components of s.bcs, excluded) take the layer and
+/// material of the nearest suspension layer of the stack (the one below on a tie). Throws
+/// std::invalid_argument naming the key when the stack lacks a woven or a suspension layer.
+void give_woven_edge_to_suspension(ModelSpec& s, int rings);
+
 ModelSpec build_model(const Case& c);
 ModelSpec build_model(const Case& c, Mesh mesh, std::vector<ToolSpec> extra_tools);
 

@@ -27,6 +27,64 @@ void area_vector(const double (&p)[4][3], double (&s)[3]) {
   s[2] = 0.5 * (d1[0] * d2[1] - d1[1] * d2[0]);
 }
 
+/// A free column (column_remap.hpp): its middle nodes go to their reference fractions of the
+/// chord between its end nodes; a front column is first shifted, ends included, by the mean
+/// deviation of its polyline from the chord (each segment weighted by its extent along the
+/// chord), so that the straightened front sweeps no net area in the column's plane: the
+/// material it sweeps out of one element's boundary it sweeps into another's.
+void move_free_column(const ColumnRemapPlan& plan, std::size_t c, std::span<const std::int32_t> dof_bc, double* const (&X)[3],
+                      std::span<double> dx, ColumnRemapStats& st) {
+  const auto b = static_cast<std::size_t>(plan.col_start[c]), e = static_cast<std::size_t>(plan.col_start[c + 1]);
+  const std::size_t m = e - b;
+  double P[MAX_COLUMN_NODES][3];
+  for (std::size_t k = 0; k < m; ++k)
+    for (int d = 0; d < 3; ++d) P[k][d] = X[d][static_cast<std::size_t>(plan.col_nodes[b + k])];
+  double ch[3] = {P[m - 1][0] - P[0][0], P[m - 1][1] - P[0][1], P[m - 1][2] - P[0][2]};
+  const double lc = std::sqrt(dot3(ch, ch));
+  if (!(lc > 0.0)) {
+    ++st.skipped;
+    return;
+  }
+  for (double& v : ch) v /= lc;
+  double shift[3] = {0.0, 0.0, 0.0};
+  if (plan.col_ref[c] == FRONT_COLUMN) {
+    double wsum = 0.0;
+    for (std::size_t k = 0; k + 1 < m; ++k) {
+      double dev[2][3];
+      for (int q = 0; q < 2; ++q) {
+        const double r[3] = {P[k + q][0] - P[0][0], P[k + q][1] - P[0][1], P[k + q][2] - P[0][2]};
+        const double t = dot3(r, ch);
+        for (int d = 0; d < 3; ++d) dev[q][d] = r[d] - t * ch[d];
+      }
+      const double seg[3] = {P[k + 1][0] - P[k][0], P[k + 1][1] - P[k][1], P[k + 1][2] - P[k][2]};
+      const double w = std::abs(dot3(seg, ch));
+      wsum += w;
+      for (int d = 0; d < 3; ++d) shift[d] += w * 0.5 * (dev[0][d] + dev[1][d]);
+    }
+    if (wsum > 0.0)
+      for (double& v : shift) v /= wsum;
+  }
+  double h0 = 0.0, below = 0.0;
+  for (std::size_t k = b + 1; k < e; ++k) h0 += plan.seg_h0[k];
+  for (std::size_t k = 0; k < m; ++k) {
+    const auto n = static_cast<std::size_t>(plan.col_nodes[b + k]);
+    if (k > 0) below += plan.seg_h0[b + k];
+    const bool end = k == 0 || k + 1 == m;
+    if (end && plan.col_ref[c] != FRONT_COLUMN) continue;
+    double moved2 = 0.0;
+    for (std::size_t d = 0; d < 3; ++d) {
+      if (dof_bc[3 * n + d] >= 0) continue;  // prescribed: kept
+      // The ends by the shift only (the caller puts a node the move took into a mold back onto it).
+      const double u = end ? shift[d] : P[0][d] + below / h0 * (P[m - 1][d] - P[0][d]) + shift[d] - X[d][n];
+      moved2 += u * u;
+      dx[3 * n + d] = u;
+      X[d][n] += u;
+    }
+    st.max_move = std::max(st.max_move, std::sqrt(moved2));
+    ++st.moved;
+  }
+}
+
 }  // namespace
 
 ColumnRemapPlan build_column_remap(std::span<const std::int32_t> conn, std::span<const std::uint8_t> suspension,
@@ -90,14 +148,16 @@ ColumnRemapPlan build_column_remap(std::span<const std::int32_t> conn, std::span
   plan.col_start.push_back(0);
   for (std::size_t n = 0; n < n_nodes; ++n) {
     if (!in_solid[n]) continue;
-    const bool below = down[n] >= 0 && up[n] == NONE && wup[n] >= 0;   // LFT under the WFT
-    const bool above = up[n] >= 0 && down[n] == NONE && wdown[n] >= 0;  // LFT on top of the WFT
+    // An LFT link along the WFT's own edge (an LFT element beside the woven layer, past its
+    // edge) does not make the node an LFT-LFT node.
+    const bool below = down[n] >= 0 && (up[n] == NONE || up[n] == wup[n]) && wup[n] >= 0 && down[n] != wdown[n];
+    const bool above = up[n] >= 0 && (down[n] == NONE || down[n] == wdown[n]) && wdown[n] >= 0 && up[n] != wup[n];
     if (below == above) continue;
     const std::vector<std::int32_t>& next = below ? down : up;
     std::vector<std::int32_t> chain{static_cast<std::int32_t>(n)};
     bool ok = !edge[n];
     for (std::int32_t k = next[n]; ok && k != NONE; k = next[static_cast<std::size_t>(k)]) {
-      if (k == MANY || in_solid[static_cast<std::size_t>(k)] || edge[static_cast<std::size_t>(k)] || chain.size() > 64) ok = false;
+      if (k == MANY || in_solid[static_cast<std::size_t>(k)] || edge[static_cast<std::size_t>(k)] || chain.size() >= MAX_COLUMN_NODES) ok = false;
       else chain.push_back(k);
     }
     if (!ok || chain.size() < 2) continue;
@@ -106,6 +166,29 @@ ColumnRemapPlan build_column_remap(std::span<const std::int32_t> conn, std::span
     plan.col_nodes.insert(plan.col_nodes.end(), chain.begin(), chain.end());
     plan.col_start.push_back(static_cast<std::int32_t>(plan.col_nodes.size()));
     plan.col_ref.push_back(below ? wup[n] : wdown[n]);
+    for (std::size_t k = 0; k < chain.size(); ++k) {
+      const auto q = static_cast<std::size_t>(chain[k]), p = static_cast<std::size_t>(chain[k == 0 ? 0 : k - 1]);
+      plan.seg_h0.push_back(std::sqrt((x[q] - x[p]) * (x[q] - x[p]) + (y[q] - y[p]) * (y[q] - y[p]) + (z[q] - z[p]) * (z[q] - z[p])));
+    }
+  }
+  // Free columns: LFT-only chains from a bottom node (no LFT element below it) to a top node,
+  // none of them on the woven layer: the LFT past the woven layer's edge (mesh.woven_edge_rings).
+  // FRONT_COLUMN where a node is on the free edge, else INTERIOR_COLUMN. Chains of one element
+  // (no middle node) are left out: there is nothing to put back.
+  for (std::size_t n = 0; n < n_nodes; ++n) {
+    if (in_solid[n] || down[n] != NONE || up[n] < 0 || col_of[n] >= 0) continue;
+    std::vector<std::int32_t> chain{static_cast<std::int32_t>(n)};
+    bool ok = true, front = edge[n] != 0;
+    for (std::int32_t k = up[n]; ok && k != NONE; k = up[static_cast<std::size_t>(k)]) {
+      if (k == MANY || in_solid[static_cast<std::size_t>(k)] || chain.size() >= MAX_COLUMN_NODES) ok = false;
+      else chain.push_back(k), front = front || edge[static_cast<std::size_t>(k)];
+    }
+    if (!ok || chain.size() < 3) continue;
+    const std::int32_t c = static_cast<std::int32_t>(plan.n_columns());
+    for (std::int32_t k : chain) col_of[static_cast<std::size_t>(k)] = c;
+    plan.col_nodes.insert(plan.col_nodes.end(), chain.begin(), chain.end());
+    plan.col_start.push_back(static_cast<std::int32_t>(plan.col_nodes.size()));
+    plan.col_ref.push_back(front ? FRONT_COLUMN : INTERIOR_COLUMN);
     for (std::size_t k = 0; k < chain.size(); ++k) {
       const auto q = static_cast<std::size_t>(chain[k]), p = static_cast<std::size_t>(chain[k == 0 ? 0 : k - 1]);
       plan.seg_h0.push_back(std::sqrt((x[q] - x[p]) * (x[q] - x[p]) + (y[q] - y[p]) * (y[q] - y[p]) + (z[q] - z[p]) * (z[q] - z[p])));
@@ -186,8 +269,11 @@ ColumnRemapStats move_column_nodes(ColumnRemapPlan& plan, std::span<const std::i
   for (std::size_t c = 0; c < nc; ++c) {
     const auto b = static_cast<std::size_t>(plan.col_start[c]), e = static_cast<std::size_t>(plan.col_start[c + 1]);
     const auto an = static_cast<std::size_t>(plan.col_nodes[b]);
-    const auto rf = static_cast<std::size_t>(plan.col_ref[c]);
-    const double dir[3] = {X[0][an] - X[0][rf], X[1][an] - X[1][rf], X[2][an] - X[2][rf]};
+    // A free column's direction is its chord (bottom to top), an anchored one's the WFT's.
+    const bool free_col = plan.col_ref[c] < 0;
+    const auto p0 = free_col ? an : static_cast<std::size_t>(plan.col_ref[c]);
+    const auto p1 = free_col ? static_cast<std::size_t>(plan.col_nodes[e - 1]) : an;
+    const double dir[3] = {X[0][p1] - X[0][p0], X[1][p1] - X[1][p0], X[2][p1] - X[2][p0]};
     const double ld = std::sqrt(dot3(dir, dir));
     bool crushed = !(ld > 0.0);
     for (std::size_t k = b + 1; k < e && !crushed; ++k) {
@@ -213,6 +299,11 @@ ColumnRemapStats move_column_nodes(ColumnRemapPlan& plan, std::span<const std::i
     bool frozen = false;
     for (auto k = static_cast<std::size_t>(plan.col_el_start[c]); k < static_cast<std::size_t>(plan.col_el_start[c + 1]); ++k)
       frozen = frozen || plan.frozen[static_cast<std::size_t>(plan.col_els[k])];
+    if (plan.col_ref[c] < 0) {
+      if (frozen) ++st.skipped;
+      else move_free_column(plan, c, dof_bc, X, dx, st);
+      continue;
+    }
     if (!(ld > 0.0) || frozen) {
       ++st.skipped;
       continue;

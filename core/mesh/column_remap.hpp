@@ -21,6 +21,16 @@
 /// leaves it; nodes in between go onto the line at their distance along it. Prescribed DOFs
 /// (symmetry planes) keep their coordinates.
 ///
+/// Past the woven layer's edge (mesh.woven_edge_rings: the woven layer's edge elements are LFT)
+/// the edge's columns are interior ones and shed their material into the LFT there, which has
+/// no anchor: its node chains from mold to mold are free columns. Their middle nodes go to
+/// their reference fractions of the chord between the end nodes (material moves between the
+/// elements of the chain; the ends stay). A free column on the free edge is the flow front: it
+/// is straightened too, and shifted as a whole (ends sliding on the molds) by its polyline's
+/// mean deviation from the chord, so that the front sweeps no net area: without that, the LFT
+/// in the woven layer's plane, which no face flux reaches, is squeezed into a tongue ahead of
+/// the LFT beside it and turns inside out (core/README.md "Column remap of the LFT layers").
+///
 /// What is conserved: across the faces between two LFT elements (lateral, and between the
 /// elements of a column when a layer has several), the material volume
 /// (sum of V0) exactly (each face's flux leaves one element and enters the other); A stays a
@@ -38,10 +48,16 @@
 
 namespace lamiflow {
 
+/// col_ref of a free column (no anchor: the LFT past the woven layer's edge, mesh.woven_edge_rings).
+inline constexpr std::int32_t INTERIOR_COLUMN = -1;
+inline constexpr std::int32_t FRONT_COLUMN = -2;  ///< a free column on the free edge: the flow front
+/// Most nodes of one column (a chain with more is not a column).
+inline constexpr std::size_t MAX_COLUMN_NODES = 64;
+
 struct ColumnRemapPlan {
   std::vector<std::int32_t> col_start;  ///< n_columns + 1 offsets into col_nodes
-  std::vector<std::int32_t> col_nodes;  ///< per column: anchor first, then outwards to the outer node
-  std::vector<std::int32_t> col_ref;    ///< per column: the WFT node on the other side of the anchor (its direction)
+  std::vector<std::int32_t> col_nodes;  ///< per column: anchor first, then outwards to the outer node (free: bottom to top)
+  std::vector<std::int32_t> col_ref;    ///< per column: the WFT node on the other side of the anchor (its direction); < 0: free
   std::vector<double> seg_h0;           ///< per col_nodes entry: its reference distance from the node before (anchor: 0), mm
   std::vector<std::int32_t> col_el_start, col_els;  ///< per column: the LFT elements that hold its nodes (CSR)
   std::vector<std::array<std::int32_t, 4>> faces;  ///< faces shared by two LFT elements (lateral, and between a column's elements)

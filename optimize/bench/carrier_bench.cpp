@@ -211,6 +211,9 @@ std::vector<std::string> reduced_carrier_sets(const CarrierControls& c) {
           // Fully Lagrangian, as the tables were measured (the scene now remaps its LFT layers;
           // --set time.remap_interval=20 measures the remapped reduced carrier).
           "time.remap_interval=0",
+          // The woven sheet as large as the LFT sheets, as the tables were measured (the scene now
+          // cuts it one element short: mesh.woven_edge_rings).
+          "mesh.woven_edge_rings=0",
           fmt::format("charges[0].mesh_size={:g}", c.mesh_size), fmt::format("layers[0].divisions={}", d),
           fmt::format("layers[1].divisions={}", d), fmt::format("layers[2].divisions={}", d),
           "press.schedule=[[41.0, 20.0], [7.0, 20.0], [5.0, 2.0], [3.0, 2.0]]",

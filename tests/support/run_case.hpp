@@ -86,7 +86,10 @@ inline const std::vector<std::string> SMALL_TRAY = {
     "materials.lft.kappa_mode=\"fixed\"", "press.capacity=0", "time.max_volume_change=0.75",
     // Fully Lagrangian, as its figures were measured before the scene remapped its LFT layers
     // (BatteryCarrierSmall.IncompressibleLftStallsThePressShortOfTheFinalGap runs the remap).
-    "time.remap_interval=0"};  // as its figures in core/README.md were measured
+    "time.remap_interval=0",
+    // The woven sheet as large as the LFT sheets (the scene cuts it one element short,
+    // mesh.woven_edge_rings, which needs the remap).
+    "mesh.woven_edge_rings=0"};  // as its figures in core/README.md were measured
 
 /// Last value of a history series.
 inline double last_value(const Simulation& s, const std::string& key) { return s.history().at(key).back(); }

@@ -130,5 +130,55 @@ TEST(ColumnRemapRun, TwoElementsThroughEachLftLayerKeepTheirColumnsToo) {
               TOL_FORCE);
 }
 
+TEST(ColumnRemapRun, AnLftRingPastTheWovenEdgeTakesTheFrontAndEveryElementStaysSound) {
+  // mesh.woven_edge_rings = 1: the woven layer's last element column (x = 95-100 mm) is LFT, so
+  // the LFT squeezed out from under the woven layer flows into a region that fills the gap, and
+  // the flow front there is a free column that the remap keeps straight. Measured: no element
+  // below 0.2 in any sample (the worst corner scaled Jacobian of the run 0.995), against 4 with
+  // the layers ending together (the wedge of the previous tests: 12.1 mm past the woven edge
+  // over 0.77 mm); LFT max |J - 1| 0.017; the front's boundary sweeps added 0.41 mm^3 to the
+  // 2,100 mm^3 of LFT (2e-4: they cancel to first order).
+  const auto ring = run_strip(20, {"mesh.woven_edge_rings=1"});
+  const Simulation& s = *ring->sim;
+  std::size_t ring_elements = 0;
+  for (std::size_t e = 0; e < s.n_elements(); ++e) {
+    double xc = 0.0, zc = 0.0;
+    for (int a = 0; a < 8; ++a) {
+      const auto n = static_cast<std::size_t>(s.mesh().hex[8 * e + static_cast<std::size_t>(a)]);
+      xc += 0.125 * s.mesh().x[n];
+      zc += 0.125 * s.mesh().z[n];
+    }
+    if (xc > 95.0 && zc > 1.0 && zc < 3.0) {
+      ++ring_elements;
+      EXPECT_EQ(s.mesh().layer[e], 0) << e;  // the LFT layer below the woven one
+    }
+  }
+  EXPECT_EQ(ring_elements, 4u);  // 2 across y x 2 through the woven layer
+  // Sound in every sample, with a margin for the build: the run's worst is 0.995.
+  EXPECT_EQ(ring->summary.poor_elements_max, 0);
+  EXPECT_GT(ring->summary.min_corner_jacobian, 0.9);
+  EXPECT_LE(ring->summary.max_volume_error_lft, 0.03);  // issue 16 item 2
+  const auto& h = s.history();
+  EXPECT_LT(std::abs(h.at("energy_error").back()), TOL_ENERGY * h.at("external_work").back());
+  // The front's sweeps cancel to first order: 2e-4 of the LFT measured, 1e-3 allowed.
+  EXPECT_LT(std::abs(h.at("remap_boundary_volume").back()), 1e-3 * 2100.0);
+  // The squeeze is the same one: the final press force within TOL_FORCE of the strip whose
+  // layers end together (measured 7.6 % lower: the woven layer is 5 % shorter).
+  const auto plain = run_strip(20);
+  EXPECT_NEAR(h.at("press_force").back() / plain->sim->history().at("press_force").back(), 1.0, TOL_FORCE);
+}
+
+TEST(ColumnRemapRun, AWovenEdgeRingNeedsAWovenAndAnLftLayer) {
+  const std::string file = std::string(LAMIFLOW_SOURCE_DIR) + "/tests/data/cases/laminate_strip.toml";
+  try {
+    geometry::make_model(app::read_case(file, {"mesh.woven_edge_rings=1", "layers[1].material=lft"}));
+    ADD_FAILURE() << "no error";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("mesh.woven_edge_rings = 1: needs a woven (orthotropic) and a suspension layer"),
+              std::string::npos)
+        << e.what();
+  }
+}
+
 }  // namespace
 }  // namespace lamiflow::test

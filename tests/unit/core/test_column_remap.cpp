@@ -333,6 +333,59 @@ TEST(ColumnRemap, PutsTheMiddleNodesOfAColumnBackAtTheirReferenceFractions) {
   std::printf("middle surface zig-zag put back: max |J - 1| after the remap %.2e\n", worst);
 }
 
+TEST(ColumnRemap, StraightensAFrontPastTheWovenEdgeWithoutChangingItsVolume) {
+  // The woven layer's edge ring made LFT (mesh.woven_edge_rings = 1): its inner 2 x 1 elements
+  // stay woven, so the LFT fills the gap around them. The node chains that do not touch the
+  // woven layer (14 of the 5 x 4, all on the free edge) are free front columns from mold to mold;
+  // the woven layer's 6 node columns anchor 12 columns (6 below, 6 above). The front at x = 40
+  // mm is bowed into a tongue (its middle nodes 0.3 mm ahead): the remap puts its five nodes on
+  // one line, shifted by the tongue's mean (0.225 mm), and the swept volumes cancel: the
+  // material volume is conserved to round-off, and every element keeps J (the tongue's material
+  // goes to the elements the straightened front sweeps into).
+  Laminate l;
+  std::size_t ring = 0;
+  for (std::size_t e = 0; e < l.m.n_elements(); ++e) {
+    if (l.susp[e]) continue;
+    bool edge = false;
+    for (int a = 0; a < 8; ++a) {
+      const auto n = static_cast<std::size_t>(l.m.hex[8 * e + static_cast<std::size_t>(a)]);
+      edge = edge || l.m.x[n] == 0.0 || l.m.x[n] == 40.0 || l.m.y[n] == 0.0 || l.m.y[n] == 30.0;
+    }
+    if (edge) l.susp[e] = 1, ++ring;
+  }
+  ASSERT_EQ(ring, 2u * (12u - 2u));  // the outer ring of the 4 x 3 elements, 2 through the woven layer
+  ColumnRemapPlan p = build_column_remap(l.m.hex, l.susp, l.m.n_nodes(), l.bc, l.m.x, l.m.y, l.m.z);
+  std::size_t anchored = 0, front = 0, interior = 0;
+  for (std::size_t c = 0; c < p.n_columns(); ++c) {
+    const std::int32_t r = p.col_ref[c];
+    (r >= 0 ? anchored : r == FRONT_COLUMN ? front : interior)++;
+  }
+  EXPECT_EQ(anchored, 12u);
+  EXPECT_EQ(front, 14u);
+  EXPECT_EQ(interior, 0u);
+  std::vector<std::size_t> tongue;
+  for (std::size_t i = 0; i < l.m.n_nodes(); ++i)
+    if (l.m.x[i] == 40.0) {
+      if (l.m.z[i] > 0.0 && l.m.z[i] < 4.0) l.m.x[i] += 0.3;
+      tongue.push_back(i);
+    }
+  for (std::size_t e = 0; e < l.m.n_elements(); ++e) l.V0[e] = l.volume(e);  // the material as it lies
+  double a0[6];
+  const double v0 = l.lft_sums(a0);
+  std::vector<double> dV0;
+  const ColumnRemapStats st = l.remap_once(p, dV0);
+  for (std::size_t i : tongue) EXPECT_NEAR(l.m.x[i], 40.225, 1e-12) << i;
+  double a1[6];
+  EXPECT_NEAR(l.lft_sums(a1), v0, TOL_SUM * v0);
+  EXPECT_NEAR(st.boundary_volume, 0.0, TOL_SUM * v0);
+  // J after the remap against each element's material: the sweeps keep J (at its own density)
+  // and the face fluxes between elements carry theirs, so only the faces' first-order swept
+  // volumes differ from the exact ones: 2e-3 as above (measured 1e-16: these sweeps are exact).
+  const double worst = l.volume_misfit(2e-3);
+  for (std::size_t e = 0; e < l.m.n_elements(); ++e) EXPECT_GT(l.corner_sj(e), 0.999) << e;
+  std::printf("front tongue straightened: max |J - 1| after the remap %.2e\n", worst);
+}
+
 TEST(ColumnRemap, LeavesARigidRotationAlone) {
   Laminate l;
   ColumnRemapPlan p = build_column_remap(l.m.hex, l.susp, l.m.n_nodes(), l.bc, l.m.x, l.m.y, l.m.z);
