@@ -335,10 +335,12 @@ void check_structure_load(const StructureSection& st) {
 
 void give_woven_edge_to_suspension(ModelSpec& s, int rings) {
   const std::size_t nn = s.mesh.n_nodes();
-  std::vector<std::int32_t> dof(3 * nn, -1);  // the symmetry planes' prescribed components
+  // Prescribed components as the simulation marks them (fixed and velocity conditions alike), so
+  // that the edge given to the LFT is the free edge its flow front band and column remap see.
+  std::vector<std::int32_t> dof(3 * nn, -1);
   for (const BoundaryCondition& bc : s.bcs) {
     const auto it = s.mesh.node_sets.find(bc.node_set);
-    if (bc.kind != BcKind::fixed || it == s.mesh.node_sets.end()) continue;
+    if (it == s.mesh.node_sets.end()) continue;
     for (const std::int32_t n : it->second)
       for (std::size_t d = 0; d < 3; ++d)
         if (bc.components[d]) dof[3 * static_cast<std::size_t>(n) + d] = 0;

@@ -246,7 +246,7 @@ void check_structure_load(const StructureSection& st);
 /// library for mesh.type = "charge" (the app's make_model); core builds the built-in meshes.
 /// mesh.woven_edge_rings: the elements of the woven (non-suspension) layers within `rings`
 /// element rings of the laminate's free lateral edges (flow_front_band in core/mesh/mesh.hpp:
-/// symmetry planes, taken from the fixed components of s.bcs, excluded) take the layer and
+/// faces whose nodes share a component that s.bcs prescribe, such as symmetry planes, excluded) take the layer and
 /// material of the nearest suspension layer of the stack (the one below on a tie). Throws
 /// std::invalid_argument naming the key when the stack lacks a woven or a suspension layer.
 void give_woven_edge_to_suspension(ModelSpec& s, int rings);
