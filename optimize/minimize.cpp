@@ -217,8 +217,8 @@ MinimizeResult minimize(const std::function<Evaluation(const std::vector<double>
     s.result.status = "ROUNDOFF_LIMITED";
   } catch (const std::runtime_error& e) {
     // NLopt's generic failure (NLOPT_FAILURE, e.g. COBYLA's linear program breaking down where
-    // no point meets a constraint): the evaluations so far stand, and the best of them is reported.
-    if (s.error) std::rethrow_exception(s.error);
+    // no point meets a constraint): the evaluations so far stand, and the best of them is reported
+    // (an exception of the evaluator is rethrown below).
     s.result.status = fmt::format("FAILURE ({})", e.what());
   }
   if (s.error) std::rethrow_exception(s.error);

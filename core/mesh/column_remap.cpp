@@ -146,6 +146,18 @@ ColumnRemapPlan build_column_remap(std::span<const std::int32_t> conn, std::span
   // Columns: from each anchor (a node the LFT shares with the WFT) outwards through the LFT.
   std::vector<std::int32_t> col_of(n_nodes, -1);
   plan.col_start.push_back(0);
+  // A chain of nodes (first to last) becomes column n_columns() with reference ref.
+  const auto add_column = [&](const std::vector<std::int32_t>& chain, std::int32_t ref) {
+    const std::int32_t c = static_cast<std::int32_t>(plan.n_columns());
+    for (std::int32_t k : chain) col_of[static_cast<std::size_t>(k)] = c;
+    plan.col_nodes.insert(plan.col_nodes.end(), chain.begin(), chain.end());
+    plan.col_start.push_back(static_cast<std::int32_t>(plan.col_nodes.size()));
+    plan.col_ref.push_back(ref);
+    for (std::size_t k = 0; k < chain.size(); ++k) {
+      const auto q = static_cast<std::size_t>(chain[k]), p = static_cast<std::size_t>(chain[k == 0 ? 0 : k - 1]);
+      plan.seg_h0.push_back(std::sqrt((x[q] - x[p]) * (x[q] - x[p]) + (y[q] - y[p]) * (y[q] - y[p]) + (z[q] - z[p]) * (z[q] - z[p])));
+    }
+  };
   for (std::size_t n = 0; n < n_nodes; ++n) {
     if (!in_solid[n]) continue;
     // An LFT link along the WFT's own edge (an LFT element beside the woven layer, past its
@@ -161,15 +173,7 @@ ColumnRemapPlan build_column_remap(std::span<const std::int32_t> conn, std::span
       else chain.push_back(k);
     }
     if (!ok || chain.size() < 2) continue;
-    const std::int32_t c = static_cast<std::int32_t>(plan.n_columns());
-    for (std::int32_t k : chain) col_of[static_cast<std::size_t>(k)] = c;
-    plan.col_nodes.insert(plan.col_nodes.end(), chain.begin(), chain.end());
-    plan.col_start.push_back(static_cast<std::int32_t>(plan.col_nodes.size()));
-    plan.col_ref.push_back(below ? wup[n] : wdown[n]);
-    for (std::size_t k = 0; k < chain.size(); ++k) {
-      const auto q = static_cast<std::size_t>(chain[k]), p = static_cast<std::size_t>(chain[k == 0 ? 0 : k - 1]);
-      plan.seg_h0.push_back(std::sqrt((x[q] - x[p]) * (x[q] - x[p]) + (y[q] - y[p]) * (y[q] - y[p]) + (z[q] - z[p]) * (z[q] - z[p])));
-    }
+    add_column(chain, below ? wup[n] : wdown[n]);
   }
   // Free columns: LFT-only chains from a bottom node (no LFT element below it) to a top node,
   // none of them on the woven layer: the LFT past the woven layer's edge (mesh.woven_edge_rings).
@@ -184,15 +188,7 @@ ColumnRemapPlan build_column_remap(std::span<const std::int32_t> conn, std::span
       else chain.push_back(k), front = front || edge[static_cast<std::size_t>(k)];
     }
     if (!ok || chain.size() < 3) continue;
-    const std::int32_t c = static_cast<std::int32_t>(plan.n_columns());
-    for (std::int32_t k : chain) col_of[static_cast<std::size_t>(k)] = c;
-    plan.col_nodes.insert(plan.col_nodes.end(), chain.begin(), chain.end());
-    plan.col_start.push_back(static_cast<std::int32_t>(plan.col_nodes.size()));
-    plan.col_ref.push_back(front ? FRONT_COLUMN : INTERIOR_COLUMN);
-    for (std::size_t k = 0; k < chain.size(); ++k) {
-      const auto q = static_cast<std::size_t>(chain[k]), p = static_cast<std::size_t>(chain[k == 0 ? 0 : k - 1]);
-      plan.seg_h0.push_back(std::sqrt((x[q] - x[p]) * (x[q] - x[p]) + (y[q] - y[p]) * (y[q] - y[p]) + (z[q] - z[p]) * (z[q] - z[p])));
-    }
+    add_column(chain, front ? FRONT_COLUMN : INTERIOR_COLUMN);
   }
   // Outer faces: only the columns' outer nodes take their normals.
   std::vector<std::int32_t> outer_col(n_nodes, -1);
